@@ -1,0 +1,1 @@
+//! Renders `modelDescription.xml` of each model from the variable table (the one source of truth).
