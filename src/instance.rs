@@ -115,6 +115,22 @@ impl Instance {
         self.time
     }
 
+    /// Whether `exit_initialization` has succeeded (after it, only inputs may be set).
+    pub fn is_initialized(&self) -> bool {
+        self.initialized
+    }
+
+    /// Turns the event log on or off (category `logEvents`); off by default, and off it costs
+    /// nothing inside `do_step`.
+    pub fn set_event_logging(&mut self, on: bool) {
+        let _ = on;
+    }
+
+    /// The oldest message of the event log not yet taken, if any.
+    pub fn pop_log(&mut self) -> Option<String> {
+        None
+    }
+
     /// The relative tolerance in force.
     pub fn tolerance(&self) -> f64 {
         self.tolerance

@@ -135,6 +135,15 @@ pub struct ModelDef {
 
 include!(concat!(env!("OUT_DIR"), "/model_table.rs"));
 
+/// The log categories of every FMU (`<LogCategories>`), name and description. Errors are logged
+/// whatever `fmi2SetDebugLogging` says; the others only when enabled.
+pub const LOG_CATEGORIES: &[(&str, &str)] = &[
+    ("logStatusError", "Calls that return fmi2Error or fmi2Discard, with the reason"),
+    ("logStatusWarning", "Calls that return fmi2Warning, e.g. a clamped tolerance"),
+    ("logEvents", "Every event located inside fmi2DoStep: time, kind and the new mode"),
+    ("logCalls", "Every call of an fmi2 function, with its arguments"),
+];
+
 impl ModelKind {
     /// Position of the model in the table (bit of `VarDef::models`).
     pub fn index(self) -> usize {
