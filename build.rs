@@ -196,7 +196,7 @@ fn main() {
     for e in &table.enumeration {
         let _ = writeln!(out, "/// Values of the enumeration `{}`.\n#[allow(non_upper_case_globals)]\npub mod {} {{", e.name, e.name.to_lowercase());
         for it in &e.items {
-            let _ = writeln!(out, "    /// {}\n    pub const {}: i32 = {};", it.description, camel(&it.name).to_uppercase(), it.value);
+            let _ = writeln!(out, "    /// {}\n    pub const {}: i32 = {};", it.description, it.name.to_uppercase(), it.value);
         }
         out.push_str("}\n\n");
     }

@@ -15,3 +15,6 @@ pub mod instance;
 pub mod model_description;
 
 mod fmi2;
+pub mod integrator;
+pub mod kernel;
+pub mod simulation;

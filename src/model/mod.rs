@@ -2,6 +2,7 @@
 //! per model of MODELS.md, its data for the generic kernel (coordinates, M, f, v_n, v_t, contact
 //! law, friction elements). No numerics live here.
 
+pub mod defs;
 pub mod table;
 
 pub use table::{vr, ModelKind};

@@ -1,0 +1,368 @@
+//! Dormand–Prince 5(4) with its 4th-order dense output (Hairer, Nørsett & Wanner, *Solving ODEs
+//! I*, II.5 and II.6, the `dopri5` code), and the Illinois root finder that locates event
+//! functions on the dense output.
+//!
+//! Written by hand rather than taken from a crate: the integrator has to stop at the first
+//! sign change of a *mode-dependent* set of event functions, return the state just past it, and
+//! be restarted in a new mode; it must also run without touching the heap and keep its step size
+//! between calls (one call per `fmi2DoStep`). The ODE crates on crates.io either allocate per
+//! call (`Vec` states), or have event handling that only stops without reporting the bracket, or
+//! cannot be driven one communication step at a time with fixed-size arrays.
+
+use crate::kernel::{NEV, NY};
+
+/// The ODE as the integrator sees it.
+pub trait Ode {
+    /// Number of states in use (≤ NY).
+    fn dim(&self) -> usize;
+    /// ẏ = f(t, y).
+    fn rhs(&mut self, t: f64, y: &[f64; NY], dy: &mut [f64; NY]);
+    /// Number of event functions in use (≤ NEV).
+    fn nev(&self) -> usize;
+    /// Event functions at (t, y); an event is a change from ≥ 0 to < 0.
+    fn events(&mut self, t: f64, y: &[f64; NY], g: &mut [f64; NEV]);
+    /// Absolute scale of state i: the error of state i is measured against
+    /// rtol · (scale_i + |y_i|).
+    fn scale(&self, i: usize) -> f64;
+}
+
+/// Counters, for benchmarks and tests.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Stats {
+    /// Right-hand-side evaluations
+    pub rhs: u64,
+    /// Accepted steps
+    pub steps: u64,
+    /// Rejected steps
+    pub rejected: u64,
+    /// Evaluations of the event functions
+    pub event_evals: u64,
+}
+
+/// How `advance` stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stop {
+    /// `t_end` reached.
+    Reached,
+    /// Event function `index` changed sign; the state returned is just past the crossing (the
+    /// right end of the final bracket, at most `event_tolerance` after the crossing).
+    Event {
+        /// Index of the event function
+        index: usize,
+    },
+    /// The step size fell below round-off at time t (the ODE is not integrable there).
+    StepTooSmall,
+}
+
+/// Dormand–Prince 5(4) state kept between calls: step size and the error of the last step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Dopri5 {
+    /// Step size to try next (0: choose one)
+    pub h: f64,
+    err_old: f64,
+    /// Counters
+    pub stats: Stats,
+}
+
+// Butcher tableau of DOPRI5.
+const C2: f64 = 1.0 / 5.0;
+const C3: f64 = 3.0 / 10.0;
+const C4: f64 = 4.0 / 5.0;
+const C5: f64 = 8.0 / 9.0;
+const A21: f64 = 1.0 / 5.0;
+const A31: f64 = 3.0 / 40.0;
+const A32: f64 = 9.0 / 40.0;
+const A41: f64 = 44.0 / 45.0;
+const A42: f64 = -56.0 / 15.0;
+const A43: f64 = 32.0 / 9.0;
+const A51: f64 = 19372.0 / 6561.0;
+const A52: f64 = -25360.0 / 2187.0;
+const A53: f64 = 64448.0 / 6561.0;
+const A54: f64 = -212.0 / 729.0;
+const A61: f64 = 9017.0 / 3168.0;
+const A62: f64 = -355.0 / 33.0;
+const A63: f64 = 46732.0 / 5247.0;
+const A64: f64 = 49.0 / 176.0;
+const A65: f64 = -5103.0 / 18656.0;
+const A71: f64 = 35.0 / 384.0;
+const A73: f64 = 500.0 / 1113.0;
+const A74: f64 = 125.0 / 192.0;
+const A75: f64 = -2187.0 / 6784.0;
+const A76: f64 = 11.0 / 84.0;
+const E1: f64 = 71.0 / 57600.0;
+const E3: f64 = -71.0 / 16695.0;
+const E4: f64 = 71.0 / 1920.0;
+const E5: f64 = -17253.0 / 339200.0;
+const E6: f64 = 22.0 / 525.0;
+const E7: f64 = -1.0 / 40.0;
+// Dense output (contd5).
+const D1: f64 = -12715105075.0 / 11282082432.0;
+const D3: f64 = 87487479700.0 / 32700410799.0;
+const D4: f64 = -10690763975.0 / 1880347072.0;
+const D5: f64 = 701980252875.0 / 199316789632.0;
+const D6: f64 = -1453857185.0 / 822651844.0;
+const D7: f64 = 69997945.0 / 29380423.0;
+
+/// The interpolant of one accepted step: y(t0 + θ h).
+#[derive(Clone, Copy, Debug)]
+pub struct Dense {
+    t0: f64,
+    h: f64,
+    n: usize,
+    r: [[f64; NY]; 5],
+}
+
+impl Dense {
+    /// The interpolated state at time t (within the step).
+    #[inline]
+    pub fn eval(&self, t: f64, y: &mut [f64; NY]) {
+        let th = (t - self.t0) / self.h;
+        let th1 = 1.0 - th;
+        for i in 0..self.n {
+            let r = &self.r;
+            y[i] = r[0][i] + th * (r[1][i] + th1 * (r[2][i] + th * (r[3][i] + th1 * r[4][i])));
+        }
+    }
+}
+
+/// Time resolution of event location: 1e-12 s, or a few ulps of t where that is coarser.
+pub fn event_tolerance(t: f64) -> f64 {
+    1e-12f64.max(8.0 * f64::EPSILON * t.abs())
+}
+
+impl Dopri5 {
+    fn norm<O: Ode>(ode: &O, rtol: f64, y0: &[f64; NY], y1: &[f64; NY], e: &[f64; NY]) -> f64 {
+        let n = ode.dim();
+        let mut s = 0.0;
+        for i in 0..n {
+            let sc = rtol * (ode.scale(i) + y0[i].abs().max(y1[i].abs()));
+            let r = e[i] / sc;
+            s += r * r;
+        }
+        (s / n as f64).sqrt()
+    }
+
+    /// Initial step size (Hairer's `hinit`): two extra right-hand-side evaluations.
+    fn initial_step<O: Ode>(&mut self, ode: &mut O, t: f64, y: &[f64; NY], k1: &[f64; NY], rtol: f64, hmax: f64) -> f64 {
+        let n = ode.dim();
+        let mut dnf = 0.0;
+        let mut dny = 0.0;
+        for i in 0..n {
+            let sc = rtol * (ode.scale(i) + y[i].abs());
+            dnf += (k1[i] / sc).powi(2);
+            dny += (y[i] / sc).powi(2);
+        }
+        let mut h = if dnf <= 1e-10 || dny <= 1e-10 { 1e-6 } else { (dny / dnf).sqrt() * 0.01 };
+        h = h.min(hmax);
+        let mut y1 = [0.0; NY];
+        for i in 0..n {
+            y1[i] = y[i] + h * k1[i];
+        }
+        let mut k2 = [0.0; NY];
+        ode.rhs(t + h, &y1, &mut k2);
+        self.stats.rhs += 1;
+        let mut der2 = 0.0;
+        for i in 0..n {
+            let sc = rtol * (ode.scale(i) + y[i].abs());
+            der2 += ((k2[i] - k1[i]) / sc).powi(2);
+        }
+        let der2 = der2.sqrt() / h;
+        let der12 = der2.max(dnf.sqrt());
+        let h1 = if der12 <= 1e-15 { (h * 1e-3).max(1e-6) } else { (0.01 / der12).powf(0.2) };
+        (100.0 * h).min(h1).min(hmax)
+    }
+
+    /// Integrates from (t, y) towards `t_end`, stopping at the first event. `fresh`: the
+    /// right-hand side changed (start or new mode), so the step size is chosen anew.
+    pub fn advance<O: Ode>(
+        &mut self,
+        ode: &mut O,
+        t: &mut f64,
+        y: &mut [f64; NY],
+        t_end: f64,
+        rtol: f64,
+        fresh: bool,
+    ) -> Stop {
+        let n = ode.dim();
+        let nev = ode.nev();
+        let mut k1 = [0.0; NY];
+        ode.rhs(*t, y, &mut k1);
+        self.stats.rhs += 1;
+        let mut g_old = [0.0; NEV];
+        if nev > 0 {
+            ode.events(*t, y, &mut g_old);
+            self.stats.event_evals += 1;
+            // A function that starts a mode marginally negative (consistent to round-off) counts
+            // as zero: falling further is an event.
+            for g in &mut g_old[..nev] {
+                *g = g.max(0.0);
+            }
+        }
+        if fresh || self.h <= 0.0 || !self.h.is_finite() {
+            let span = t_end - *t;
+            self.h = self.initial_step(ode, *t, y, &k1, rtol, span.max(0.0));
+            self.err_old = 1e-4;
+        }
+        let (mut k2, mut k3, mut k4, mut k5, mut k6, mut k7) =
+            ([0.0; NY], [0.0; NY], [0.0; NY], [0.0; NY], [0.0; NY], [0.0; NY]);
+        let mut yt = [0.0; NY];
+        let mut y1 = [0.0; NY];
+        let mut e = [0.0; NY];
+        let mut g_new = [0.0; NEV];
+        let mut reject = false;
+        loop {
+            let remaining = t_end - *t;
+            if remaining <= event_tolerance(t_end) * 0.5 {
+                *t = t_end;
+                return Stop::Reached;
+            }
+            let mut h = self.h;
+            let last = h >= remaining * 0.999_999;
+            if last {
+                h = remaining;
+            }
+            if h < 16.0 * f64::EPSILON * t.abs().max(1.0) {
+                return Stop::StepTooSmall;
+            }
+            let t0 = *t;
+            for i in 0..n {
+                yt[i] = y[i] + h * A21 * k1[i];
+            }
+            ode.rhs(t0 + C2 * h, &yt, &mut k2);
+            for i in 0..n {
+                yt[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i]);
+            }
+            ode.rhs(t0 + C3 * h, &yt, &mut k3);
+            for i in 0..n {
+                yt[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]);
+            }
+            ode.rhs(t0 + C4 * h, &yt, &mut k4);
+            for i in 0..n {
+                yt[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]);
+            }
+            ode.rhs(t0 + C5 * h, &yt, &mut k5);
+            for i in 0..n {
+                yt[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
+            }
+            let t1 = if last { t_end } else { t0 + h };
+            ode.rhs(t1, &yt, &mut k6);
+            for i in 0..n {
+                y1[i] = y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
+            }
+            ode.rhs(t1, &y1, &mut k7);
+            self.stats.rhs += 6;
+            for i in 0..n {
+                e[i] = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+            }
+            let err = Self::norm(ode, rtol, y, &y1, &e);
+            // Step size control: Hairer's PI controller of dopri5 (beta = 0.04).
+            let fac11 = err.powf(0.2 - 0.04 * 0.75);
+            if !(err <= 1.0) {
+                // rejected (also when err is NaN: halve)
+                self.stats.rejected += 1;
+                let fac = if err.is_finite() { (fac11 / 0.9).min(5.0) } else { 2.0 };
+                self.h = h / fac;
+                reject = true;
+                continue;
+            }
+            // Accepted: look for events.
+            let mut dense = Dense { t0, h, n, r: [[0.0; NY]; 5] };
+            let mut first: Option<(usize, f64, f64)> = None;
+            if nev > 0 {
+                ode.events(t1, &y1, &mut g_new);
+                self.stats.event_evals += 1;
+                for i in 0..nev {
+                    if g_old[i] >= 0.0 && g_new[i] < 0.0 {
+                        // build the interpolant once
+                        if first.is_none() {
+                            for k in 0..n {
+                                let ydiff = y1[k] - y[k];
+                                let bspl = h * k1[k] - ydiff;
+                                dense.r[0][k] = y[k];
+                                dense.r[1][k] = ydiff;
+                                dense.r[2][k] = bspl;
+                                dense.r[3][k] = ydiff - h * k7[k] - bspl;
+                                dense.r[4][k] = h
+                                    * (D1 * k1[k] + D3 * k3[k] + D4 * k4[k] + D5 * k5[k] + D6 * k6[k] + D7 * k7[k]);
+                            }
+                        }
+                        let (a, b) = self.locate(ode, &dense, i, t0, t1, g_old[i], g_new[i]);
+                        if first.is_none_or(|(_, _, fb)| b < fb) {
+                            first = Some((i, a, b));
+                        }
+                    }
+                }
+            }
+            if let Some((index, _a, b)) = first {
+                // Restart just past the crossing; the step size stays as a hint.
+                dense.eval(b, y);
+                *t = b;
+                self.stats.steps += 1;
+                return Stop::Event { index };
+            }
+            self.stats.steps += 1;
+            *t = t1;
+            *y = y1;
+            k1 = k7;
+            g_old = g_new;
+            let mut fac = fac11 / self.err_old.powf(0.04);
+            fac = (fac / 0.9).clamp(0.1, 5.0);
+            let mut hnew = h / fac;
+            if reject {
+                hnew = hnew.min(h);
+                reject = false;
+            }
+            self.err_old = err.max(1e-4);
+            if !last {
+                self.h = hnew;
+            } else {
+                // keep the controller's proposal, not the truncated last step
+                self.h = hnew.max(self.h.min(hnew * 2.0));
+                *t = t_end;
+                return Stop::Reached;
+            }
+        }
+    }
+
+    /// Illinois on event function `i` along the interpolant, between t0 (g ≥ 0) and t1 (g < 0).
+    /// Returns the final bracket (a, b) with g(a) ≥ 0 > g(b) and b − a ≤ `event_tolerance`.
+    #[allow(clippy::too_many_arguments)]
+    fn locate<O: Ode>(&mut self, ode: &mut O, dense: &Dense, i: usize, t0: f64, t1: f64, g0: f64, g1: f64) -> (f64, f64) {
+        let (mut a, mut b) = (t0, t1);
+        let (mut fa, mut fb) = (g0, g1);
+        let tol = event_tolerance(t1);
+        let mut yt = [0.0; NY];
+        let mut g = [0.0; NEV];
+        let mut side = 0i8;
+        for _ in 0..200 {
+            if b - a <= tol {
+                break;
+            }
+            let mut c = if fa - fb != 0.0 { b - fb * (b - a) / (fb - fa) } else { 0.5 * (a + b) };
+            // keep c strictly inside and away from the ends by a fraction of the tolerance
+            if !(c > a && c < b) {
+                c = 0.5 * (a + b);
+            }
+            dense.eval(c, &mut yt);
+            ode.events(c, &yt, &mut g);
+            self.stats.event_evals += 1;
+            let fc = g[i];
+            if fc < 0.0 {
+                b = c;
+                fb = fc;
+                if side == -1 {
+                    fa *= 0.5;
+                }
+                side = -1;
+            } else {
+                a = c;
+                fa = fc;
+                if side == 1 {
+                    fb *= 0.5;
+                }
+                side = 1;
+            }
+        }
+        (a, b)
+    }
+}

@@ -1,0 +1,285 @@
+//! The generic description of a lead screw model that the kernel solves (MODELS.md, "The generic
+//! form"): coordinates q, diagonal M, f = b(t) − K q − C q̇, contact directions v_n and v_t, the
+//! contact law, and the friction elements with their groups.
+//!
+//! A model (see `crate::model::defs`) only fills one [`ModelData`]; everything derived from it
+//! (independent coordinates of a rigid pair, friction groups) is computed here, generically.
+
+/// Largest number of generalized coordinates.
+pub const NQ: usize = 3;
+/// Largest number of independent coordinates.
+pub const ND: usize = 3;
+/// Largest number of friction elements.
+pub const NE: usize = 3;
+/// Largest number of friction groups.
+pub const NG: usize = 3;
+
+/// Index of θ (screw rotation) in q; the coupling acts on it.
+pub const THETA: usize = 0;
+/// Index of x (nut position) in q; the load acts on it.
+pub const X: usize = 1;
+
+/// The Tustin friction law (5.1) of the threads.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tustin {
+    /// μ̃1: value at rest (breakaway)
+    pub mu_rest: f64,
+    /// μ̃2: Stribeck drop
+    pub mu_drop: f64,
+    /// μ̃3: viscous slope, s/m
+    pub mu_visc: f64,
+    /// v0: Stribeck velocity, m/s
+    pub v0: f64,
+}
+
+impl Tustin {
+    /// μ at sliding speed `speed` = s · v_s, with s the sign held by the mode (so that the law
+    /// extends smoothly a little beyond the mode's domain, MODELS.md "Make the signs part of the
+    /// mode").
+    #[inline]
+    pub fn mu(&self, speed: f64) -> f64 {
+        self.mu_rest + self.mu_drop * ((-speed / self.v0).exp() - 1.0) + self.mu_visc * speed
+    }
+}
+
+/// The thread contact law.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ContactLaw {
+    /// Kinematic pair w · q = 0; N is a Lagrange multiplier.
+    Rigid {
+        /// Constraint vector w
+        w: [f64; NQ],
+    },
+    /// N = k_c δ + c_c δ̇ (5.24).
+    Linear {
+        /// k_c
+        kc: f64,
+        /// c_c
+        cc: f64,
+    },
+    /// The backlash law (5.27).
+    Backlash {
+        /// k_c, N/m^(1+n)
+        kc: f64,
+        /// c_c, N s/m^(1+n)
+        cc: f64,
+        /// δ_b / 2
+        half_gap: f64,
+        /// n
+        exponent: f64,
+        /// clamp a pulling contact force to zero
+        clamp: bool,
+    },
+}
+
+/// What limits the force of a friction element.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ElementLaw {
+    /// The threads: capacity μ(v_s) |N|.
+    Thread,
+    /// A Coulomb element with constant capacity (T0 of the supports, F0 of the nut bearing).
+    Coulomb(f64),
+}
+
+/// What a friction element is, for the outputs `mode_support` and `mode_nut`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ElementRole {
+    /// Thread friction
+    Thread,
+    /// Screw supports (T0)
+    Support,
+    /// Nut bearing (F0)
+    Nut,
+}
+
+/// A friction element j: slip velocity u_j = g_j · q̇, force F_j entering as −g_j F_j.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Element {
+    /// g_j
+    pub g: [f64; NQ],
+    /// Force law
+    pub law: ElementLaw,
+    /// What it is
+    pub role: ElementRole,
+}
+
+/// One model as the kernel sees it, with everything derived from it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelData {
+    /// Number of generalized coordinates
+    pub n: usize,
+    /// Diagonal of M
+    pub mass: [f64; NQ],
+    /// Diagonal of K in f = b(t) − K q − C q̇ (k on θ, k1 on x1, k2 on θ2)
+    pub stiffness: [f64; NQ],
+    /// Diagonal of C (c on θ, c_x on x, c1 on x1, c2 on θ2)
+    pub damping: [f64; NQ],
+    /// Coupling stiffness k: b_θ = k θ_i(t)
+    pub k_coupling: f64,
+    /// v_n
+    pub v_n: [f64; NQ],
+    /// v_t
+    pub v_t: [f64; NQ],
+    /// Contact law
+    pub law: ContactLaw,
+    /// Friction law of the threads
+    pub tustin: Tustin,
+    /// Friction elements (first `ne`)
+    pub elements: [Element; NE],
+    /// Number of friction elements
+    pub ne: usize,
+    /// Antibacklash preload P = k_n δ_n (0: no preloaded half), 5.4
+    pub preload: f64,
+    /// r_m
+    pub r_m: f64,
+    /// tan λ
+    pub tan_l: f64,
+    /// Scale of each coordinate for the integrator's absolute tolerance (rad or m)
+    pub scale: [f64; NQ],
+
+    // ---- derived by `derive`
+    /// Number of independent coordinates p
+    pub d: usize,
+    /// q = B p: column k of B is `basis[k]`
+    pub basis: [[f64; NQ]; ND],
+    /// M B, row i, column k
+    pub mb: [[f64; ND]; NQ],
+    /// Number of friction groups
+    pub ng: usize,
+    /// Group of each element
+    pub group_of: [usize; NE],
+    /// u_j = alpha_j u_G
+    pub alpha: [f64; NE],
+    /// Reduced slip direction of each group: u_G = ĝ_G · ṗ
+    pub group_dir: [[f64; ND]; NG],
+    /// Full-space direction of a stuck group's reaction (its first element's g)
+    pub group_reaction: [[f64; NQ]; NG],
+    /// Index of the thread element
+    pub thread: usize,
+}
+
+fn dot(a: &[f64; NQ], b: &[f64; NQ], n: usize) -> f64 {
+    (0..n).map(|i| a[i] * b[i]).sum()
+}
+
+impl ModelData {
+    /// Computes the independent coordinates and the friction groups. Errors name what is
+    /// degenerate (these come from parameters that validation lets through only by mistake).
+    pub fn derive(mut self) -> Result<ModelData, String> {
+        let n = self.n;
+        // Independent coordinates: with a rigid pair, x (index X) is eliminated through
+        // w · q = 0, x = −Σ_{i≠X} w_i q_i / w_X; otherwise p = q.
+        self.basis = [[0.0; NQ]; ND];
+        match self.law {
+            ContactLaw::Rigid { w } => {
+                if w[X] == 0.0 {
+                    return Err("the kinematic constraint does not involve x".into());
+                }
+                self.d = n - 1;
+                let mut k = 0;
+                for i in 0..n {
+                    if i == X {
+                        continue;
+                    }
+                    self.basis[k][i] = 1.0;
+                    self.basis[k][X] = -w[i] / w[X];
+                    k += 1;
+                }
+            }
+            _ => {
+                self.d = n;
+                for i in 0..n {
+                    self.basis[i][i] = 1.0;
+                }
+            }
+        }
+        let d = self.d;
+        self.mb = [[0.0; ND]; NQ];
+        for i in 0..n {
+            for k in 0..d {
+                self.mb[i][k] = self.mass[i] * self.basis[k][i];
+            }
+        }
+        // Friction groups: elements whose reduced directions B^T g_j are parallel slip together
+        // (MODELS.md "Solving for the accelerations"). The grouping follows from g_j and w only.
+        let reduced = |g: &[f64; NQ]| -> [f64; ND] {
+            let mut r = [0.0; ND];
+            for (k, rk) in r.iter_mut().enumerate().take(d) {
+                *rk = dot(g, &self.basis[k], n);
+            }
+            r
+        };
+        self.ng = 0;
+        self.thread = usize::MAX;
+        for j in 0..self.ne {
+            if self.elements[j].law == ElementLaw::Thread {
+                self.thread = j;
+            }
+            let gj = reduced(&self.elements[j].g);
+            let nj: f64 = gj.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if nj == 0.0 {
+                return Err(format!("friction element {j} cannot slip"));
+            }
+            let mut found = None;
+            for gi in 0..self.ng {
+                let gd = &self.group_dir[gi];
+                let ngd: f64 = gd.iter().map(|x| x * x).sum::<f64>().sqrt();
+                let c: f64 = (0..d).map(|k| gd[k] * gj[k]).sum::<f64>() / (ngd * nj);
+                if (c.abs() - 1.0).abs() < 1e-12 {
+                    found = Some((gi, c.signum() * nj / ngd));
+                    break;
+                }
+            }
+            match found {
+                Some((gi, a)) => {
+                    self.group_of[j] = gi;
+                    self.alpha[j] = a;
+                }
+                None => {
+                    let gi = self.ng;
+                    self.ng += 1;
+                    self.group_dir[gi] = gj;
+                    self.group_reaction[gi] = self.elements[j].g;
+                    self.group_of[j] = gi;
+                    self.alpha[j] = 1.0;
+                }
+            }
+        }
+        if self.thread == usize::MAX {
+            return Err("no thread friction element".into());
+        }
+        Ok(self)
+    }
+
+    /// q and q̇ from the independent coordinates.
+    #[inline]
+    pub fn expand(&self, p: &[f64], pd: &[f64], q: &mut [f64; NQ], qd: &mut [f64; NQ]) {
+        for i in 0..self.n {
+            let mut a = 0.0;
+            let mut b = 0.0;
+            for k in 0..self.d {
+                a += self.basis[k][i] * p[k];
+                b += self.basis[k][i] * pd[k];
+            }
+            q[i] = a;
+            qd[i] = b;
+        }
+    }
+
+    /// Slip velocity of group `gi` at independent velocities ṗ.
+    #[inline]
+    pub fn group_velocity(&self, gi: usize, pd: &[f64]) -> f64 {
+        (0..self.d).map(|k| self.group_dir[gi][k] * pd[k]).sum()
+    }
+
+    /// The group of the element with this role, if the model has one.
+    pub fn group_with_role(&self, role: ElementRole) -> Option<usize> {
+        (0..self.ne).find(|&j| self.elements[j].role == role).map(|j| self.group_of[j])
+    }
+
+    /// Thread deflection δ = −v_n · q and its rate.
+    #[inline]
+    pub fn deflection(&self, q: &[f64; NQ], qd: &[f64; NQ]) -> (f64, f64) {
+        (-dot(&self.v_n, q, self.n), -dot(&self.v_n, qd, self.n))
+    }
+}

@@ -1,0 +1,1052 @@
+//! The generic non-smooth solver of MODELS.md: for a model given as [`data::ModelData`], the
+//! accelerations in a mode (which friction groups slip and in which direction, which flank
+//! carries N), the event functions that tell when the mode stops being valid, and the decision
+//! of the new mode at an event (stick/breakaway rule, flank choice, kinematic constraint
+//! instability). It knows nothing of FMI and nothing of a particular model.
+//!
+//! Every sign in the equations is held by the [`Mode`]: between events the right-hand side is
+//! smooth and may be evaluated slightly beyond the mode's domain (as the trial stages of an
+//! adaptive step do); consistency is tested only where a mode is decided.
+
+pub mod data;
+pub mod linalg;
+
+use data::{ContactLaw, ElementLaw, ModelData, ND, NG, NQ, THETA, X};
+use linalg::System;
+
+/// Length of the integrator state: p, ṗ, dissipated energy, input work.
+pub const NY: usize = 2 * ND + 2;
+/// Largest number of event functions of one mode.
+pub const NEV: usize = 16;
+
+/// The discrete state between events.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Mode {
+    /// Per friction group: +1 slipping forward, −1 backward, 0 stuck.
+    pub slip: [i8; NG],
+    /// Sign of N held by the mode: ±1; 0 only with compliant contact when N ≡ 0 (backlash gap,
+    /// or a pulling force clamped to zero).
+    pub flank: i8,
+    /// Backlash: +1 / −1 in contact on the upper / lower flank (|δ| > δ_b/2), 0 in the gap.
+    /// Unused (0) for the other laws.
+    pub side: i8,
+    /// Bit G set: group G is stuck but its constraint is implied by the other stuck groups
+    /// (a statically indeterminate stick, handled by [`Kernel`]'s interval test).
+    pub implied: u8,
+}
+
+/// What an event function watches.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EventKind {
+    /// A slipping group's velocity reaches zero.
+    SlipStop(usize),
+    /// A stuck group's breakaway acceleration in direction ±1 changes sign.
+    Breakaway(usize, i8),
+    /// The flank sign of N in a stuck group's breakaway trial changes (rigid contact).
+    TrialFlank(usize, i8),
+    /// N changes sign (the load moves to the other flank).
+    Flank,
+    /// The effective inertia (A of MODELS.md) vanishes: kinematic constraint instability.
+    Painleve,
+    /// The main half of the antibacklash nut lifts off (N1 → 0).
+    LiftOff,
+    /// Backlash contact begins or ends (|δ| − δ_b/2 crosses zero), on side +1 or −1.
+    Contact(i8),
+    /// A clamped (pulling) backlash contact force would push again.
+    Unclamp,
+    /// The statically indeterminate stick has no admissible friction forces any more.
+    Indeterminate,
+}
+
+/// A mode with its event functions and the constants the right-hand side needs.
+#[derive(Clone, Copy, Debug)]
+pub struct ModeInfo {
+    /// The mode
+    pub mode: Mode,
+    /// Event functions of the mode; each is > 0 inside the mode's domain
+    pub events: [EventKind; NEV],
+    /// Number of event functions
+    pub nev: usize,
+    /// Determinant of the mode's system with μ = 0 (normalises the Painlevé event function)
+    pub det0: f64,
+}
+
+/// Prescribed motor angle θ_i(t) = a0 + a1 τ + a2 τ² and load R(t) = r0 + r1 τ, τ = t − t0,
+/// within one communication step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Excitation {
+    /// Start of the step
+    pub t0: f64,
+    /// θ_i coefficients
+    pub theta: [f64; 3],
+    /// R coefficients
+    pub load: [f64; 2],
+}
+
+impl Excitation {
+    /// θ_i and θ̇_i at t.
+    #[inline]
+    pub fn theta_i(&self, t: f64) -> (f64, f64) {
+        let tau = t - self.t0;
+        (
+            self.theta[0] + tau * (self.theta[1] + tau * self.theta[2]),
+            self.theta[1] + 2.0 * tau * self.theta[2],
+        )
+    }
+
+    /// R at t.
+    #[inline]
+    pub fn load(&self, t: f64) -> f64 {
+        self.load[0] + (t - self.t0) * self.load[1]
+    }
+}
+
+/// Everything the solve of one mode gives at one state.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Solution {
+    /// Accelerations of the independent coordinates
+    pub pdd: [f64; ND],
+    /// N (rigid: the Lagrange multiplier; compliant: the contact law)
+    pub normal: f64,
+    /// Reactions of the stuck groups (along their reaction directions)
+    pub react: [f64; NG],
+    /// Determinant of the system (0: singular)
+    pub det: f64,
+    /// Thread friction force μ_s N while the threads slip (0 when stuck; see `Kernel::outputs`)
+    pub f_thread: f64,
+    /// Thread sliding velocity v_t · q̇
+    pub v_s: f64,
+    /// Friction coefficient used for the threads
+    pub mu: f64,
+    /// Dissipated power
+    pub p_diss: f64,
+    /// Input power τ θ̇_i + R ẋ
+    pub p_in: f64,
+    /// Normal force of the preloaded nut half (antibacklash)
+    pub n2: f64,
+}
+
+/// Why the kernel cannot go on.
+#[derive(Clone, Debug, PartialEq)]
+pub enum KernelError {
+    /// No or two consistent N (MODELS.md, Painlevé).
+    Painleve {
+        /// Time
+        t: f64,
+        /// Flank sign in play
+        flank: i8,
+        /// Effective inertia I − r_m² tan λ ξ m (generalised), kg m²
+        inertia: f64,
+        /// What was found
+        what: &'static str,
+    },
+    /// The antibacklash main half lost contact.
+    LiftOff {
+        /// Time
+        t: f64,
+        /// Load R
+        load: f64,
+        /// Preload P
+        preload: f64,
+    },
+    /// Both slip directions are consistent for a group.
+    Ambiguous {
+        /// Time
+        t: f64,
+        /// Group
+        group: usize,
+    },
+    /// No consistent mode at all (should not happen for valid parameters).
+    NoMode {
+        /// Time
+        t: f64,
+    },
+}
+
+impl std::fmt::Display for KernelError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            KernelError::Painleve { t, flank, inertia, what } => write!(
+                f,
+                "kinematic constraint instability at t = {t:.15} s: {what} for the thread normal force (flank sign {flank:+}); effective inertia I - r_m^2 tan(lambda) xi m = {inertia:.6e} kg.m2 is not positive for that sign"
+            ),
+            KernelError::LiftOff { t, load, preload } => write!(
+                f,
+                "antibacklash contact lost at t = {t:.15} s: the main nut half lifts off its flank (N1 -> 0) under the load F_load = {load} N against the preload P = {preload} N; the model (5.4) holds only while N1 > 0"
+            ),
+            KernelError::Ambiguous { t, group } => write!(
+                f,
+                "ambiguous friction mode at t = {t:.15} s: friction group {group} could break away in both directions"
+            ),
+            KernelError::NoMode { t } => {
+                write!(f, "no consistent friction mode at t = {t:.15} s")
+            }
+        }
+    }
+}
+
+/// The kernel of one instance: the model data plus scratch nothing (it is `Copy`-cheap to call).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Kernel {
+    /// The model
+    pub md: ModelData,
+}
+
+/// Everything an FMU reports at a state.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Outputs {
+    /// q
+    pub q: [f64; NQ],
+    /// q̇
+    pub qd: [f64; NQ],
+    /// N (physical: during stick the admissible value described in `Kernel::outputs`)
+    pub normal: f64,
+    /// Thread friction force
+    pub f_thread: f64,
+    /// Thread sliding velocity
+    pub v_s: f64,
+    /// Coupling torque k (θ_i − θ)
+    pub tau: f64,
+    /// Stored energy
+    pub e_stored: f64,
+    /// Thread deflection (compliant)
+    pub delta: f64,
+    /// Preloaded half's normal force (antibacklash)
+    pub n2: f64,
+    /// Whether a flank is in contact
+    pub in_contact: bool,
+}
+
+#[inline]
+fn sgn(x: i8) -> f64 {
+    f64::from(x)
+}
+
+impl Kernel {
+    /// A kernel for this model.
+    pub fn new(md: ModelData) -> Kernel {
+        Kernel { md }
+    }
+
+    /// Number of integrator states.
+    pub fn ny(&self) -> usize {
+        2 * self.md.d + 2
+    }
+
+    fn is_rigid(&self) -> bool {
+        matches!(self.md.law, ContactLaw::Rigid { .. })
+    }
+
+    /// The stuck groups whose constraint is imposed, in order.
+    fn imposed(&self, mode: &Mode) -> ([usize; NG], usize) {
+        let mut s = [0usize; NG];
+        let mut ns = 0;
+        for g in 0..self.md.ng {
+            if mode.slip[g] == 0 && mode.implied & (1 << g) == 0 {
+                s[ns] = g;
+                ns += 1;
+            }
+        }
+        (s, ns)
+    }
+
+    /// Compliant contact force N and its elastic part at deflection δ, δ̇ in `mode`.
+    #[inline]
+    fn contact_force(&self, delta: f64, ddelta: f64, mode: &Mode) -> (f64, f64) {
+        match self.md.law {
+            ContactLaw::Rigid { .. } => (0.0, 0.0),
+            ContactLaw::Linear { kc, cc } => (kc * delta + cc * ddelta, kc * delta),
+            ContactLaw::Backlash { kc, cc, half_gap, exponent, .. } => {
+                if mode.side == 0 || mode.flank == 0 {
+                    return (0.0, 0.0);
+                }
+                let s = sgn(mode.side);
+                // g = |δ| − δ_b/2 with the side held by the mode: s δ − δ_b/2.
+                let g = s * delta - half_gap;
+                let gn = if exponent == 0.0 { 1.0 } else { g.max(0.0).powf(exponent) };
+                let el = kc * (delta - s * half_gap) * gn;
+                (el + cc * ddelta * gn, el)
+            }
+        }
+    }
+
+    /// The sign factor h of the compliant contact force (N = g^n h): its zero is a flank change.
+    #[inline]
+    fn contact_factor(&self, delta: f64, ddelta: f64, side: i8) -> f64 {
+        match self.md.law {
+            ContactLaw::Rigid { .. } => 0.0,
+            ContactLaw::Linear { kc, cc } => kc * delta + cc * ddelta,
+            ContactLaw::Backlash { kc, cc, half_gap, .. } => {
+                kc * (delta - sgn(side) * half_gap) + cc * ddelta
+            }
+        }
+    }
+
+    /// Solves the mode's linear system at state `y`, time `t`.
+    pub fn solve(&self, t: f64, y: &[f64; NY], mode: &Mode, exc: &Excitation) -> Solution {
+        let md = &self.md;
+        let (n, d) = (md.n, md.d);
+        let mut q = [0.0; NQ];
+        let mut qd = [0.0; NQ];
+        md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
+        let (th_i, om_i) = exc.theta_i(t);
+        let load = exc.load(t);
+
+        // Smooth applied forces f = b(t) − K q − C q̇.
+        let mut f = [0.0; NQ];
+        let mut p_diss = 0.0;
+        for i in 0..n {
+            f[i] = -md.stiffness[i] * q[i] - md.damping[i] * qd[i];
+            p_diss += md.damping[i] * qd[i] * qd[i];
+        }
+        f[THETA] += md.k_coupling * th_i;
+        f[X] += load;
+        let tau = md.k_coupling * (th_i - q[THETA]);
+        let p_in = tau * om_i + load * qd[X];
+
+        // Thread sliding velocity and friction coefficient with the held sign.
+        let v_s: f64 = (0..n).map(|i| md.v_t[i] * qd[i]).sum();
+        let gt = md.group_of[md.thread];
+        let s_t = md.alpha[md.thread].signum() * sgn(mode.slip[gt]);
+        let mu = md.tustin.mu(s_t * v_s);
+
+        // Contact.
+        let rigid = self.is_rigid();
+        let mut normal = 0.0;
+        if !rigid {
+            let (delta, ddelta) = md.deflection(&q, &qd);
+            let (nf, nel) = self.contact_force(delta, ddelta, mode);
+            normal = nf;
+            for i in 0..n {
+                f[i] += md.v_n[i] * nf;
+            }
+            p_diss += ddelta * (nf - nel);
+        }
+
+        // Slipping friction elements; a_n is the column of the unknown N (rigid contact).
+        let mut a_n = [0.0; NQ];
+        if rigid {
+            a_n[..n].copy_from_slice(&md.v_n[..n]);
+        }
+        let mut f_thread = 0.0;
+        for j in 0..md.ne {
+            let e = &md.elements[j];
+            let gi = md.group_of[j];
+            if mode.slip[gi] == 0 {
+                continue;
+            }
+            let s_j = md.alpha[j].signum() * sgn(mode.slip[gi]);
+            let u_j: f64 = (0..n).map(|i| e.g[i] * qd[i]).sum();
+            match e.law {
+                ElementLaw::Coulomb(cap) => {
+                    for i in 0..n {
+                        f[i] -= e.g[i] * cap * s_j;
+                    }
+                    p_diss += cap * s_j * u_j;
+                }
+                ElementLaw::Thread if rigid => {
+                    // F_t = μ |N| s = μ flank N s: linear in the unknown N.
+                    let coef = mu * sgn(mode.flank) * s_j;
+                    for i in 0..n {
+                        a_n[i] -= e.g[i] * coef;
+                    }
+                }
+                ElementLaw::Thread => {
+                    let ft = mu * sgn(mode.flank) * normal * s_j;
+                    f_thread = ft;
+                    for i in 0..n {
+                        f[i] -= e.g[i] * ft;
+                    }
+                    p_diss += ft * u_j;
+                }
+            }
+        }
+        // Preloaded half of the antibacklash nut (5.4): generalized force (−r_m ξ2 P, +P).
+        let mut n2 = 0.0;
+        let mut preload_f = [0.0; NQ];
+        if md.preload > 0.0 {
+            let (mu_b, s) = if mode.slip[gt] != 0 { (mu, s_t) } else { (md.tustin.mu_rest, 0.0) };
+            let ms = mu_b * s;
+            let xi2 = (ms + md.tan_l) / (1.0 - ms * md.tan_l);
+            let cl = 1.0 / (1.0 + md.tan_l * md.tan_l).sqrt();
+            n2 = md.preload / (cl - ms * md.tan_l * cl);
+            preload_f[THETA] = -md.r_m * xi2 * md.preload;
+            preload_f[X] = md.preload;
+            for i in 0..n {
+                f[i] += preload_f[i];
+                p_diss -= preload_f[i] * qd[i];
+            }
+        }
+
+        // Unknowns: p̈ (d), N (rigid), one reaction per imposed stuck group.
+        let (stuck, ns) = self.imposed(mode);
+        let r = usize::from(rigid);
+        let mut sys = System::new(d + r + ns);
+        for i in 0..n {
+            sys.a[i][..d].copy_from_slice(&md.mb[i][..d]);
+            if rigid {
+                sys.a[i][d] = -a_n[i];
+            }
+            for (k, &g) in stuck[..ns].iter().enumerate() {
+                sys.a[i][d + r + k] = md.group_reaction[g][i];
+            }
+            sys.b[i] = f[i];
+        }
+        for (k, &g) in stuck[..ns].iter().enumerate() {
+            sys.a[n + k][..d].copy_from_slice(&md.group_dir[g][..d]);
+        }
+        let det = sys.solve();
+        let mut sol = Solution { det, v_s, mu, p_diss, p_in, n2, ..Default::default() };
+        if det == 0.0 {
+            return sol;
+        }
+        sol.pdd[..d].copy_from_slice(&sys.b[..d]);
+        if rigid {
+            normal = sys.b[d];
+            if mode.slip[gt] != 0 {
+                f_thread = mu * sgn(mode.flank) * normal * s_t;
+                let u_t: f64 = (0..n).map(|i| md.v_t[i] * qd[i]).sum();
+                sol.p_diss += f_thread * u_t;
+            }
+        }
+        for (k, &g) in stuck[..ns].iter().enumerate() {
+            sol.react[g] = sys.b[d + r + k];
+        }
+        sol.normal = normal;
+        sol.f_thread = f_thread;
+        sol
+    }
+
+    /// Derivative of the integrator state in `mode`.
+    #[inline]
+    pub fn rhs(&self, t: f64, y: &[f64; NY], mode: &Mode, exc: &Excitation, dy: &mut [f64; NY]) {
+        let d = self.md.d;
+        let s = self.solve(t, y, mode, exc);
+        for k in 0..d {
+            dy[k] = y[d + k];
+            dy[d + k] = s.pdd[k];
+        }
+        dy[2 * d] = s.p_diss;
+        dy[2 * d + 1] = s.p_in;
+    }
+
+    /// Acceleration of group `g` if it slipped in direction `dir` from rest, the other groups as
+    /// in `mode` (MODELS.md u̇₊ / u̇₋), with the N of that trial.
+    fn trial(&self, t: f64, y: &[f64; NY], mode: &Mode, g: usize, dir: i8, exc: &Excitation) -> (f64, Solution) {
+        let mut m = *mode;
+        m.slip[g] = dir;
+        m.implied = 0;
+        let s = self.solve(t, y, &m, exc);
+        (self.md.group_velocity(g, &s.pdd), s)
+    }
+
+    /// The event functions of a mode, and the determinant normaliser.
+    pub fn mode_info(&self, t: f64, y: &[f64; NY], mode: Mode, exc: &Excitation) -> ModeInfo {
+        let mut ev = [EventKind::Flank; NEV];
+        let mut k = 0;
+        let mut push = |e: EventKind| {
+            if k < NEV {
+                ev[k] = e;
+                k += 1;
+            }
+        };
+        let md = &self.md;
+        let gt = md.group_of[md.thread];
+        let rigid = self.is_rigid();
+        if mode.implied != 0 {
+            push(EventKind::Indeterminate);
+        }
+        for g in 0..md.ng {
+            if mode.slip[g] != 0 {
+                push(EventKind::SlipStop(g));
+            } else if mode.implied == 0 {
+                push(EventKind::Breakaway(g, 1));
+                push(EventKind::Breakaway(g, -1));
+                if rigid && g == gt {
+                    push(EventKind::TrialFlank(g, 1));
+                    push(EventKind::TrialFlank(g, -1));
+                }
+            }
+        }
+        match md.law {
+            ContactLaw::Rigid { .. } => {
+                if mode.slip[gt] != 0 {
+                    push(if md.preload > 0.0 { EventKind::LiftOff } else { EventKind::Flank });
+                    push(EventKind::Painleve);
+                } else if md.preload > 0.0 {
+                    push(EventKind::LiftOff);
+                }
+            }
+            ContactLaw::Linear { .. } => push(EventKind::Flank),
+            ContactLaw::Backlash { half_gap, .. } => {
+                if mode.side == 0 {
+                    push(EventKind::Contact(1));
+                    push(EventKind::Contact(-1));
+                } else {
+                    push(EventKind::Contact(mode.side));
+                    if mode.flank != 0 {
+                        push(EventKind::Flank);
+                    } else {
+                        push(EventKind::Unclamp);
+                    }
+                }
+                let _ = half_gap;
+            }
+        }
+        // det0: the same system with the thread friction coefficient set to zero, so that the
+        // Painlevé function det/det0 is A/A(μ = 0) (dimensionless, 1 without friction).
+        let mut det0 = 1.0;
+        if rigid && mode.slip[gt] != 0 {
+            let mut k0 = self.clone();
+            k0.md.tustin = data::Tustin { mu_rest: 0.0, mu_drop: 0.0, mu_visc: 0.0, v0: 1.0 };
+            det0 = k0.solve(t, y, &mode, exc).det;
+            if det0 == 0.0 {
+                det0 = 1.0;
+            }
+        }
+        ModeInfo { mode, events: ev, nev: k, det0 }
+    }
+
+    /// Values of the mode's event functions at (t, y); each is > 0 inside the mode's domain.
+    pub fn events(&self, t: f64, y: &[f64; NY], info: &ModeInfo, exc: &Excitation, out: &mut [f64; NEV]) {
+        let md = &self.md;
+        let d = md.d;
+        let mode = &info.mode;
+        let mut main: Option<Solution> = None;
+        let mut get_main = |k: &Kernel| -> Solution {
+            *main.get_or_insert_with(|| k.solve(t, y, mode, exc))
+        };
+        let mut q = [0.0; NQ];
+        let mut qd = [0.0; NQ];
+        md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
+        let (delta, ddelta) = md.deflection(&q, &qd);
+        for (i, e) in info.events[..info.nev].iter().enumerate() {
+            out[i] = match *e {
+                EventKind::SlipStop(g) => sgn(mode.slip[g]) * md.group_velocity(g, &y[d..2 * d]),
+                EventKind::Breakaway(g, dir) => -sgn(dir) * self.trial(t, y, mode, g, dir, exc).0,
+                EventKind::TrialFlank(g, dir) => {
+                    sgn(mode.flank) * self.trial(t, y, mode, g, dir, exc).1.normal
+                }
+                EventKind::Flank => match md.law {
+                    ContactLaw::Rigid { .. } => sgn(mode.flank) * get_main(self).normal,
+                    _ => sgn(mode.flank) * self.contact_factor(delta, ddelta, mode.side),
+                },
+                EventKind::LiftOff => {
+                    let gt = md.group_of[md.thread];
+                    if mode.slip[gt] != 0 {
+                        get_main(self).normal
+                    } else {
+                        self.stick_normal(t, y, mode, exc).0
+                    }
+                }
+                EventKind::Painleve => get_main(self).det / info.det0,
+                EventKind::Contact(side) => match md.law {
+                    ContactLaw::Backlash { half_gap, .. } => {
+                        if mode.side == 0 {
+                            // in the gap: |δ| < δ_b/2 on that side
+                            half_gap - sgn(side) * delta
+                        } else {
+                            sgn(side) * delta - half_gap
+                        }
+                    }
+                    _ => 1.0,
+                },
+                EventKind::Unclamp => -sgn(mode.side) * self.contact_factor(delta, ddelta, mode.side),
+                EventKind::Indeterminate => self.indeterminate_margin(t, y, mode, exc).0,
+            };
+        }
+    }
+
+    /// N and thread friction during a stick of the thread group with rigid contact: the convex
+    /// combination of the two breakaway trials that has zero group acceleration. Its forces
+    /// satisfy the equations of motion and stay within the friction capacities, so it is one
+    /// admissible value of the (statically indeterminate) stuck forces.
+    fn stick_normal(&self, t: f64, y: &[f64; NY], mode: &Mode, exc: &Excitation) -> (f64, f64, f64) {
+        let md = &self.md;
+        let gt = md.group_of[md.thread];
+        let (up, sp) = self.trial(t, y, mode, gt, 1, exc);
+        let (um, sm) = self.trial(t, y, mode, gt, -1, exc);
+        let beta = if (um - up).abs() > 0.0 { um / (um - up) } else { 0.5 };
+        let n = beta * sp.normal + (1.0 - beta) * sm.normal;
+        let ft = beta * sp.f_thread + (1.0 - beta) * sm.f_thread;
+        let n2 = beta * sp.n2 + (1.0 - beta) * sm.n2;
+        (n, ft, n2)
+    }
+
+    /// The statically indeterminate stick of compliant models (all groups stuck, one more group
+    /// than degrees of freedom): the reactions λ = λ0 + t z satisfy the force balance for every
+    /// t; the stick holds while some t keeps every |λ_j| within its capacity. Returns the width
+    /// of that admissible interval (negative: empty) and the thread reaction at its midpoint.
+    fn indeterminate_margin(&self, t: f64, y: &[f64; NY], mode: &Mode, exc: &Excitation) -> (f64, f64) {
+        let md = &self.md;
+        let d = md.d;
+        // Applied forces with all groups held (no friction element slipping).
+        let mut m0 = *mode;
+        for g in 0..md.ng {
+            m0.slip[g] = 0;
+        }
+        let mut q = [0.0; NQ];
+        let mut qd = [0.0; NQ];
+        md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
+        let (th_i, _) = exc.theta_i(t);
+        let mut f = [0.0; NQ];
+        for i in 0..md.n {
+            f[i] = -md.stiffness[i] * q[i] - md.damping[i] * qd[i];
+        }
+        f[THETA] += md.k_coupling * th_i;
+        f[X] += exc.load(t);
+        let (delta, ddelta) = md.deflection(&q, &qd);
+        let (nf, _) = self.contact_force(delta, ddelta, mode);
+        for i in 0..md.n {
+            f[i] += md.v_n[i] * nf;
+        }
+        // Only the pattern of our models: d = 2, three single-element groups, p̈ = 0:
+        // Σ_j g_j λ_j = f with g_j in R².
+        if d != 2 || md.ng != 3 {
+            return (-1.0, 0.0);
+        }
+        let g = |j: usize| md.group_reaction[j];
+        let det2 = |a: [f64; NQ], b: [f64; NQ]| a[0] * b[1] - a[1] * b[0];
+        let z = [det2(g(1), g(2)), -det2(g(0), g(2)), det2(g(0), g(1))];
+        // particular solution with λ_k = 0 for the k of largest |z_k|
+        let kz = (0..3).max_by(|&a, &b| z[a].abs().total_cmp(&z[b].abs())).unwrap_or(0);
+        let (a, b) = match kz {
+            0 => (1, 2),
+            1 => (0, 2),
+            _ => (0, 1),
+        };
+        let dd = det2(g(a), g(b));
+        let mut l0 = [0.0; 3];
+        l0[a] = (f[0] * g(b)[1] - f[1] * g(b)[0]) / dd;
+        l0[b] = (g(a)[0] * f[1] - g(a)[1] * f[0]) / dd;
+        let mut lo = f64::NEG_INFINITY;
+        let mut hi = f64::INFINITY;
+        let mut fixed_margin = f64::INFINITY;
+        let zn = z.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let mut thread_cap = 0.0;
+        for j in 0..3 {
+            let el = (0..md.ne).find(|&e| md.group_of[e] == j);
+            let cap = match el.map(|e| md.elements[e].law) {
+                Some(ElementLaw::Coulomb(c)) => c,
+                Some(ElementLaw::Thread) => {
+                    let c = md.tustin.mu_rest * nf.abs();
+                    thread_cap = c;
+                    c
+                }
+                None => 0.0,
+            };
+            if z[j].abs() <= 1e-14 * zn {
+                fixed_margin = fixed_margin.min(cap - l0[j].abs());
+            } else {
+                let t1 = (-cap - l0[j]) / z[j];
+                let t2 = (cap - l0[j]) / z[j];
+                lo = lo.max(t1.min(t2));
+                hi = hi.min(t1.max(t2));
+            }
+        }
+        let _ = thread_cap;
+        let width = (hi - lo) * zn;
+        let margin = width.min(fixed_margin);
+        let tm = 0.5 * (lo + hi);
+        let jt = md.group_of[md.thread];
+        (margin, l0[jt] + tm * z[jt])
+    }
+
+    /// The outputs at (t, y) in `mode`.
+    pub fn outputs(&self, t: f64, y: &[f64; NY], mode: &Mode, exc: &Excitation) -> Outputs {
+        let md = &self.md;
+        let d = md.d;
+        let mut o = Outputs::default();
+        md.expand(&y[..d], &y[d..2 * d], &mut o.q, &mut o.qd);
+        let s = self.solve(t, y, mode, exc);
+        o.v_s = s.v_s;
+        o.normal = s.normal;
+        o.f_thread = s.f_thread;
+        o.n2 = s.n2;
+        let gt = md.group_of[md.thread];
+        if mode.slip[gt] == 0 {
+            if self.is_rigid() {
+                let (n, ft, n2) = self.stick_normal(t, y, mode, exc);
+                o.normal = n;
+                o.f_thread = ft;
+                o.n2 = n2;
+            } else if mode.implied != 0 {
+                o.f_thread = self.indeterminate_margin(t, y, mode, exc).1;
+            } else {
+                o.f_thread = s.react[gt];
+            }
+        }
+        let (th_i, _) = exc.theta_i(t);
+        o.tau = md.k_coupling * (th_i - o.q[THETA]);
+        let (delta, ddelta) = md.deflection(&o.q, &o.qd);
+        o.delta = delta;
+        o.in_contact = match md.law {
+            ContactLaw::Backlash { .. } => mode.side != 0,
+            _ => true,
+        };
+        let mut e = 0.5 * o.tau * o.tau / md.k_coupling.max(f64::MIN_POSITIVE);
+        if md.k_coupling == 0.0 {
+            e = 0.0;
+        }
+        for i in 0..md.n {
+            e += 0.5 * md.mass[i] * o.qd[i] * o.qd[i] + 0.5 * md.stiffness[i] * o.q[i] * o.q[i];
+        }
+        // the coupling is in stiffness[THETA] too: count it once, as ½ k (θ_i − θ)²
+        e -= 0.5 * md.stiffness[THETA] * o.q[THETA] * o.q[THETA];
+        e += match md.law {
+            ContactLaw::Rigid { .. } => 0.0,
+            ContactLaw::Linear { kc, .. } => 0.5 * kc * delta * delta,
+            ContactLaw::Backlash { kc, half_gap, exponent, .. } => {
+                let g = delta.abs() - half_gap;
+                if g > 0.0 {
+                    kc * g.powf(exponent + 2.0) / (exponent + 2.0)
+                } else {
+                    0.0
+                }
+            }
+        };
+        let _ = ddelta;
+        o.e_stored = e;
+        o
+    }
+
+    /// Whether the stuck groups of `mode` have dependent constraints (then `implied` is needed).
+    fn stuck_rank(&self, mode: &Mode) -> (usize, usize) {
+        let md = &self.md;
+        let mut rows = [[0.0; ND]; NG];
+        let mut nr = 0;
+        for g in 0..md.ng {
+            if mode.slip[g] == 0 {
+                rows[nr] = md.group_dir[g];
+                nr += 1;
+            }
+        }
+        // rank by elimination with a relative threshold
+        let mut rank = 0;
+        let mut used = [false; NG];
+        let scale = rows[..nr].iter().flat_map(|r| r.iter()).fold(0.0f64, |a, b| a.max(b.abs()));
+        for col in 0..md.d {
+            let mut piv = None;
+            let mut best = 1e-12 * scale;
+            for (r, row) in rows[..nr].iter().enumerate() {
+                if !used[r] && row[col].abs() > best {
+                    best = row[col].abs();
+                    piv = Some(r);
+                }
+            }
+            if let Some(p) = piv {
+                used[p] = true;
+                rank += 1;
+                let pr = rows[p];
+                for (r, row) in rows[..nr].iter_mut().enumerate() {
+                    if r != p {
+                        let f = row[col] / pr[col];
+                        for c in 0..md.d {
+                            row[c] -= f * pr[c];
+                        }
+                    }
+                }
+            }
+        }
+        (rank, nr)
+    }
+
+    /// Consistency of a candidate mode at an accepted state (MODELS.md "Stick and breakaway",
+    /// "Kinematic constraint instability"). `at_zero[g]`: group g is at zero slip velocity.
+    /// Returns None when inconsistent, else |N| (for the flank tie-break).
+    fn consistent(&self, t: f64, y: &[f64; NY], mode: &mut Mode, at_zero: &[bool; NG], exc: &Excitation) -> Option<f64> {
+        let md = &self.md;
+        let d = md.d;
+        let rigid = self.is_rigid();
+        let gt = md.group_of[md.thread];
+        let (rank, nstuck) = self.stuck_rank(mode);
+        mode.implied = 0;
+        if rank < nstuck {
+            // statically indeterminate stick: only the fully constrained pattern is supported
+            if rigid || rank != d || nstuck != md.ng {
+                return None;
+            }
+            mode.implied = 1 << gt;
+            let (margin, _) = self.indeterminate_margin(t, y, mode, exc);
+            return if margin >= 0.0 { Some(0.0) } else { None };
+        }
+        let s = self.solve(t, y, mode, exc);
+        if s.det == 0.0 {
+            return None;
+        }
+        let tiny_n = 1e-9 * (1.0 + exc.load(t).abs() + md.preload);
+        if rigid {
+            if md.preload > 0.0 && mode.flank < 0 {
+                return None;
+            }
+            if mode.slip[gt] != 0 {
+                if sgn(mode.flank) * s.normal < -tiny_n {
+                    return None;
+                }
+                let info = self.mode_info(t, y, *mode, exc);
+                if s.det / info.det0 <= 0.0 {
+                    return None;
+                }
+            }
+        }
+        for g in 0..md.ng {
+            if mode.slip[g] != 0 && at_zero[g] {
+                let ud = md.group_velocity(g, &s.pdd);
+                if sgn(mode.slip[g]) * ud <= 0.0 {
+                    return None;
+                }
+            }
+            if mode.slip[g] == 0 {
+                let (up, sp) = self.trial(t, y, mode, g, 1, exc);
+                let (um, sm) = self.trial(t, y, mode, g, -1, exc);
+                if up > 0.0 || um < 0.0 {
+                    return None;
+                }
+                if rigid && g == gt
+                    && (sgn(mode.flank) * sp.normal < -tiny_n || sgn(mode.flank) * sm.normal < -tiny_n)
+                {
+                    return None;
+                }
+            }
+        }
+        let nabs = if rigid && mode.slip[gt] == 0 {
+            self.stick_normal(t, y, mode, exc).0.abs()
+        } else {
+            s.normal.abs()
+        };
+        Some(nabs)
+    }
+
+    /// Decides the mode at an accepted state: at the start, or after `fired` crossed zero.
+    /// Velocities of stuck groups are projected to exactly zero in `y`.
+    pub fn decide(
+        &self,
+        t: f64,
+        y: &mut [f64; NY],
+        prev: Option<&Mode>,
+        fired: Option<EventKind>,
+        exc: &Excitation,
+    ) -> Result<Mode, KernelError> {
+        let md = &self.md;
+        let d = md.d;
+        let rigid = self.is_rigid();
+        let gt = md.group_of[md.thread];
+        let mut q = [0.0; NQ];
+        let mut qd = [0.0; NQ];
+        md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
+        let (delta, ddelta) = md.deflection(&q, &qd);
+
+        // Contact sub-mode of compliant laws: it follows from the geometry and the event.
+        let (mut side, mut flank) = (0i8, 1i8);
+        match md.law {
+            ContactLaw::Rigid { .. } => {}
+            ContactLaw::Linear { .. } => {
+                let h = self.contact_factor(delta, ddelta, 0);
+                flank = match (fired, prev) {
+                    (Some(EventKind::Flank), Some(p)) => -p.flank,
+                    _ if h > 0.0 => 1,
+                    _ if h < 0.0 => -1,
+                    (_, Some(p)) if p.flank != 0 => p.flank,
+                    _ => 1,
+                };
+            }
+            ContactLaw::Backlash { half_gap, clamp, .. } => {
+                side = match (fired, prev) {
+                    (Some(EventKind::Contact(s)), Some(p)) => {
+                        if p.side == 0 {
+                            s
+                        } else if half_gap > 0.0 {
+                            0
+                        } else {
+                            -p.side
+                        }
+                    }
+                    (_, Some(p)) => p.side,
+                    _ if delta > half_gap => 1,
+                    _ if delta < -half_gap => -1,
+                    _ => 0,
+                };
+                if side == 0 {
+                    flank = 0;
+                } else {
+                    let h = self.contact_factor(delta, ddelta, side);
+                    flank = match (fired, prev) {
+                        (Some(EventKind::Flank), Some(p)) if p.side == side && p.flank != 0 => -p.flank,
+                        (Some(EventKind::Unclamp), _) => side,
+                        _ if h > 0.0 => 1,
+                        _ if h < 0.0 => -1,
+                        _ => side,
+                    };
+                    if clamp && sgn(flank) * sgn(side) < 0.0 {
+                        flank = 0;
+                    }
+                }
+            }
+        }
+
+        // Which groups are at zero velocity and so have a choice.
+        let mut at_zero = [false; NG];
+        let mut fixed = [0i8; NG];
+        for g in 0..md.ng {
+            let u = md.group_velocity(g, &y[d..2 * d]);
+            let was_stuck = prev.is_some_and(|p| p.slip[g] == 0);
+            let stopped = matches!(fired, Some(EventKind::SlipStop(h)) if h == g);
+            if was_stuck || stopped || u == 0.0 {
+                at_zero[g] = true;
+            } else {
+                fixed[g] = if u > 0.0 { 1 } else { -1 };
+            }
+        }
+        // A stuck group whose own breakaway fired must not stay stuck (the crossing has
+        // happened; staying would be a Zeno loop on round-off).
+        let forced = match fired {
+            Some(EventKind::Breakaway(g, dir)) => Some((g, dir)),
+            _ => None,
+        };
+
+        let choices: &[i8] = &[0, 1, -1];
+        let flanks: &[i8] = if rigid {
+            if md.preload > 0.0 {
+                &[1]
+            } else {
+                &[1, -1]
+            }
+        } else {
+            std::slice::from_ref(&flank)
+        };
+        let ng = md.ng;
+        let mut best: Option<(usize, Mode, f64)> = None;
+        let mut tie: Option<Mode> = None;
+        let total = 3usize.pow(ng as u32);
+        for code in 0..total {
+            let mut m = Mode { slip: [0; NG], flank, side, implied: 0 };
+            let mut c = code;
+            let mut ok = true;
+            for g in 0..ng {
+                let ch = choices[c % 3];
+                c /= 3;
+                if at_zero[g] {
+                    m.slip[g] = ch;
+                } else if ch != 0 {
+                    ok = false; // enumerate a fixed group only once
+                } else {
+                    m.slip[g] = fixed[g];
+                }
+                if let Some((fg, fd)) = forced {
+                    if g == fg && m.slip[g] != fd {
+                        ok = false;
+                    }
+                }
+            }
+            if !ok {
+                continue;
+            }
+            let nstuck = m.slip[..ng].iter().filter(|&&s| s == 0).count();
+            for &fl in flanks {
+                m.flank = fl;
+                let mut mm = m;
+                let Some(nabs) = self.consistent(t, y, &mut mm, &at_zero, exc) else { continue };
+                match &best {
+                    None => best = Some((nstuck, mm, nabs)),
+                    Some((bs, bm, bn)) => {
+                        if nstuck > *bs {
+                            best = Some((nstuck, mm, nabs));
+                            tie = None;
+                        } else if nstuck == *bs {
+                            let tiny_n = 1e-9 * (1.0 + exc.load(t).abs() + md.preload);
+                            if bm.slip == mm.slip && bm.flank != mm.flank {
+                                // two consistent N: Painlevé, unless both are zero (no load)
+                                if nabs > tiny_n && *bn > tiny_n {
+                                    return Err(self.painleve(t, y, &mm, exc, "two consistent values"));
+                                }
+                                let keep = prev.map_or(1, |p| p.flank);
+                                if mm.flank == keep {
+                                    best = Some((nstuck, mm, nabs));
+                                }
+                            } else if tie.is_none() {
+                                tie = Some(mm);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let Some((_, mode, _)) = best else {
+            if rigid {
+                // a consistent slip assignment fails only through N: report what fails
+                let mut m = Mode { slip: fixed, flank: 1, side: 0, implied: 0 };
+                for g in 0..ng {
+                    if at_zero[g] {
+                        m.slip[g] = if let Some((fg, fd)) = forced { if fg == g { fd } else { 0 } } else { 0 };
+                    }
+                }
+                if m.slip[gt] == 0 {
+                    m.slip[gt] = prev.map_or(1, |p| if p.slip[gt] != 0 { p.slip[gt] } else { 1 });
+                }
+                return Err(self.painleve(t, y, &m, exc, "no consistent value"));
+            }
+            return Err(KernelError::NoMode { t });
+        };
+        if let Some(other) = tie {
+            for g in 0..ng {
+                let mut a = mode;
+                a.slip[g] = other.slip[g];
+                if a == other && mode.slip[g] == -other.slip[g] && mode.slip[g] != 0 {
+                    return Err(KernelError::Ambiguous { t, group: g });
+                }
+            }
+        }
+        // Project the velocities of groups that stick, or slip from rest against their sign,
+        // to exactly zero (they are zero to the root finder's accuracy already).
+        let mut rows = [[0.0; ND]; NG];
+        let mut nr = 0;
+        for g in 0..ng {
+            let u = md.group_velocity(g, &y[d..2 * d]);
+            let zero = (mode.slip[g] == 0 && mode.implied & (1 << g) == 0)
+                || (at_zero[g] && sgn(mode.slip[g]) * u < 0.0);
+            if zero && u != 0.0 {
+                rows[nr] = md.group_dir[g];
+                nr += 1;
+            }
+        }
+        if nr > 0 {
+            let mut sys = System::new(nr);
+            for a in 0..nr {
+                for b in 0..nr {
+                    sys.a[a][b] = (0..d).map(|k| rows[a][k] * rows[b][k]).sum();
+                }
+                sys.b[a] = (0..d).map(|k| rows[a][k] * y[d + k]).sum();
+            }
+            if sys.solve() != 0.0 {
+                for k in 0..d {
+                    let corr: f64 = (0..nr).map(|a| rows[a][k] * sys.b[a]).sum();
+                    y[d + k] -= corr;
+                }
+            }
+        }
+        Ok(mode)
+    }
+
+    /// The Painlevé error with the effective inertia of `mode`'s flank sign.
+    pub fn painleve(&self, t: f64, y: &[f64; NY], mode: &Mode, exc: &Excitation, what: &'static str) -> KernelError {
+        KernelError::Painleve { t, flank: mode.flank, inertia: self.effective_inertia(t, y, mode, exc), what }
+    }
+
+    /// I − r_m² tan λ ξ m of (5.18), generalised: A · I m / (cos λ + μ_s sin λ) with
+    /// A = w · M⁻¹ (v_n − μ_s v_t) (MODELS.md, Painlevé).
+    pub fn effective_inertia(&self, t: f64, y: &[f64; NY], mode: &Mode, exc: &Excitation) -> f64 {
+        let md = &self.md;
+        let ContactLaw::Rigid { w } = md.law else { return f64::NAN };
+        let s = self.solve(t, y, mode, exc);
+        let gt = md.group_of[md.thread];
+        let s_t = md.alpha[md.thread].signum() * sgn(mode.slip[gt]);
+        let mu_s = s.mu * s_t * sgn(mode.flank);
+        let mut a = 0.0;
+        for i in 0..md.n {
+            a += w[i] * (md.v_n[i] - mu_s * md.v_t[i]) / md.mass[i];
+        }
+        let cl = 1.0 / (1.0 + md.tan_l * md.tan_l).sqrt();
+        let sl = md.tan_l * cl;
+        a * md.mass[THETA] * md.mass[X] / (cl + mu_s * sl)
+    }
+}

@@ -1,0 +1,224 @@
+//! One running simulation: the kernel of the model, the integrator state, the mode, and the
+//! event loop of a communication step (integrate to the first event, decide the new mode,
+//! restart, until the communication point).
+
+use crate::integrator::{Dopri5, Ode, Stats, Stop};
+use crate::kernel::data::ModelData;
+use crate::kernel::{EventKind, Excitation, Kernel, KernelError, Mode, ModeInfo, Outputs, NEV, NY};
+
+/// Events closer together than this many in one communication step, all at the same instant to
+/// the event tolerance, are a Zeno accumulation: reported, not simulated.
+const ZENO_LIMIT: u32 = 64;
+
+/// What a communication step needs from the inputs: the excitation polynomial.
+pub type StepInputs = Excitation;
+
+/// The kernel seen as an ODE in one mode.
+struct InMode<'a> {
+    kernel: &'a Kernel,
+    info: &'a ModeInfo,
+    exc: &'a Excitation,
+    scale: [f64; NY],
+}
+
+impl Ode for InMode<'_> {
+    fn dim(&self) -> usize {
+        self.kernel.ny()
+    }
+    #[inline]
+    fn rhs(&mut self, t: f64, y: &[f64; NY], dy: &mut [f64; NY]) {
+        self.kernel.rhs(t, y, &self.info.mode, self.exc, dy);
+    }
+    fn nev(&self) -> usize {
+        self.info.nev
+    }
+    fn events(&mut self, t: f64, y: &[f64; NY], g: &mut [f64; NEV]) {
+        self.kernel.events(t, y, self.info, self.exc, g);
+    }
+    fn scale(&self, i: usize) -> f64 {
+        self.scale[i]
+    }
+}
+
+/// A simulation after initialization.
+#[derive(Clone, Debug)]
+pub struct Simulation {
+    /// The kernel (model data)
+    pub kernel: Kernel,
+    /// Integrator state: p, ṗ, E_dissipated, W_input
+    pub y: [f64; NY],
+    /// Current mode and its event functions
+    pub info: ModeInfo,
+    /// Integrator (step size memory, counters)
+    pub integ: Dopri5,
+    /// Time
+    pub t: f64,
+    /// Events located since the start
+    pub events: u64,
+    /// The right-hand side changed since the last step (choose the step size anew)
+    pub fresh: bool,
+    /// Absolute scales of the states
+    scale: [f64; NY],
+    /// Event log (only when enabled)
+    pub log: Option<Vec<String>>,
+}
+
+/// Why a step failed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StepError {
+    /// The physics left the model's domain or became ill-posed.
+    Kernel(KernelError),
+    /// The integrator could not proceed.
+    Numerics(String),
+}
+
+impl std::fmt::Display for StepError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StepError::Kernel(e) => write!(f, "{e}"),
+            StepError::Numerics(s) => write!(f, "{s}"),
+        }
+    }
+}
+
+impl Simulation {
+    /// Starts at time t with the independent coordinates and velocities `p`, `pd`, deciding the
+    /// initial mode with the excitation of the first step.
+    pub fn start(md: ModelData, t: f64, p: &[f64], pd: &[f64], exc: &Excitation) -> Result<Simulation, StepError> {
+        let kernel = Kernel::new(md);
+        let d = kernel.md.d;
+        let mut y = [0.0; NY];
+        y[..d].copy_from_slice(&p[..d]);
+        y[d..2 * d].copy_from_slice(&pd[..d]);
+        let mode = kernel.decide(t, &mut y, None, None, exc).map_err(StepError::Kernel)?;
+        Ok(Simulation::restore(kernel.md, t, y, mode, Dopri5::default(), 0, true, exc))
+    }
+
+    /// A simulation from its parts (also a deserialized FMU state): everything else (event
+    /// functions, scales) is derived from them.
+    #[allow(clippy::too_many_arguments)]
+    pub fn restore(md: ModelData, t: f64, y: [f64; NY], mode: Mode, integ: Dopri5, events: u64, fresh: bool, exc: &Excitation) -> Simulation {
+        let kernel = Kernel::new(md);
+        let d = kernel.md.d;
+        // Absolute error scales: those of the independent coordinates, 1e-6 J for the energies.
+        let mut scale = [1e-6; NY];
+        let mut k = 0;
+        for i in 0..kernel.md.n {
+            if d < kernel.md.n && i == crate::kernel::data::X {
+                continue;
+            }
+            scale[k] = kernel.md.scale[i];
+            scale[d + k] = kernel.md.scale[i];
+            k += 1;
+        }
+        let info = kernel.mode_info(t, &y, mode, exc);
+        Simulation { kernel, y, info, integ, t, events, fresh, scale, log: None }
+    }
+
+    /// Integrator counters.
+    pub fn stats(&self) -> Stats {
+        self.integ.stats
+    }
+
+    /// Integrates to `t_end` with the excitation `exc`, locating and handling every event.
+    pub fn advance(&mut self, t_end: f64, rtol: f64, exc: &Excitation) -> Result<(), StepError> {
+        let mut same_time = 0u32;
+        let mut last_event_t = f64::NAN;
+        loop {
+            let stop = {
+                let mut ode = InMode { kernel: &self.kernel, info: &self.info, exc, scale: self.scale };
+                self.integ.advance(&mut ode, &mut self.t, &mut self.y, t_end, rtol, self.fresh)
+            };
+            self.fresh = false;
+            match stop {
+                Stop::Reached => return Ok(()),
+                Stop::StepTooSmall => {
+                    return Err(StepError::Numerics(format!(
+                        "step size fell below round-off at t = {:.15} s (mode {:?})",
+                        self.t, self.info.mode
+                    )))
+                }
+                Stop::Event { index } => {
+                    let kind = self.info.events[index];
+                    self.events += 1;
+                    if (self.t - last_event_t).abs() <= 2.0 * crate::integrator::event_tolerance(self.t) {
+                        same_time += 1;
+                        if same_time > ZENO_LIMIT {
+                            return Err(StepError::Numerics(format!(
+                                "events accumulate at t = {:.15} s (more than {ZENO_LIMIT} at one instant, last {kind:?}): Zeno behaviour is not simulated",
+                                self.t
+                            )));
+                        }
+                    } else {
+                        same_time = 0;
+                    }
+                    last_event_t = self.t;
+                    self.handle(kind, exc)?;
+                }
+            }
+        }
+    }
+
+    fn handle(&mut self, kind: EventKind, exc: &Excitation) -> Result<(), StepError> {
+        let k = &self.kernel;
+        match kind {
+            EventKind::Painleve => {
+                return Err(StepError::Kernel(k.painleve(
+                    self.t,
+                    &self.y,
+                    &self.info.mode,
+                    exc,
+                    "the effective inertia vanished, so there is no bounded value",
+                )))
+            }
+            EventKind::LiftOff => {
+                return Err(StepError::Kernel(KernelError::LiftOff {
+                    t: self.t,
+                    load: exc.load(self.t),
+                    preload: k.md.preload,
+                }))
+            }
+            _ => {}
+        }
+        let prev = self.info.mode;
+        let mode = k.decide(self.t, &mut self.y, Some(&prev), Some(kind), exc).map_err(StepError::Kernel)?;
+        self.info = k.mode_info(self.t, &self.y, mode, exc);
+        self.fresh = true;
+        if let Some(log) = &mut self.log {
+            log.push(format!(
+                "event {} at t = {:.15} s: {kind:?}; mode {:?} -> {:?}",
+                self.events, self.t, prev, mode
+            ));
+        }
+        Ok(())
+    }
+
+    /// The outputs at the current state.
+    pub fn outputs(&self, exc: &Excitation) -> Outputs {
+        self.kernel.outputs(self.t, &self.y, &self.info.mode, exc)
+    }
+
+    /// The state derivative at the current state (for output derivatives).
+    pub fn derivative(&self, exc: &Excitation) -> [f64; NY] {
+        let mut dy = [0.0; NY];
+        self.kernel.rhs(self.t, &self.y, &self.info.mode, exc, &mut dy);
+        dy
+    }
+
+    /// The outputs at (t ± ε) along the flow of the current mode (central difference of the
+    /// non-state outputs, for `fmi2GetRealOutputDerivatives`).
+    pub fn outputs_along_flow(&self, exc: &Excitation, eps: f64) -> (Outputs, Outputs) {
+        let dy = self.derivative(exc);
+        let mut yp = self.y;
+        let mut ym = self.y;
+        for i in 0..self.kernel.ny() {
+            yp[i] += eps * dy[i];
+            ym[i] -= eps * dy[i];
+        }
+        let m = &self.info.mode;
+        (
+            self.kernel.outputs(self.t + eps, &yp, m, exc),
+            self.kernel.outputs(self.t - eps, &ym, m, exc),
+        )
+    }
+}
