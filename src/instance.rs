@@ -3,8 +3,12 @@
 //! their serialization. The FFI layer (`fmi2`) owns the FMI state machine and the callbacks; it
 //! translates every C call into one call here and every [`FmuError`] into a status and a log line.
 
-use crate::model::table::{Causality, Initial, Start, VarDef, VarType, Variability, MAX_VR};
-use crate::model::{vr, ModelKind};
+use crate::kernel::data::{ElementRole, NQ, X};
+use crate::kernel::Excitation;
+use crate::model::table::{drive, Causality, Initial, Start, VarDef, VarType, Variability, MAX_VR};
+use crate::model::{defs, vr, ModelKind};
+use crate::simulation::Simulation;
+use std::collections::VecDeque;
 
 /// Why a call failed: the status to return and the text to log.
 #[derive(Clone, Debug, PartialEq)]
@@ -45,7 +49,7 @@ pub enum Phase {
     Stepping,
 }
 
-const NV: usize = MAX_VR as usize + 1;
+pub(crate) const NV: usize = MAX_VR as usize + 1;
 
 /// The values of all variables, indexed by value reference.
 #[derive(Clone, Debug, PartialEq)]
@@ -86,6 +90,29 @@ pub struct Instance {
     stop_time: Option<f64>,
     time: f64,
     initialized: bool,
+    /// First derivatives of theta_in, omega_in, F_load for the next step (`INPUTS` order)
+    input_der: [f64; 3],
+    /// Whether each of them was set
+    input_der_set: [bool; 3],
+    /// θ_i at the current time (drive = speed integrates omega_in into it)
+    theta_i: f64,
+    /// The running simulation, after initialization
+    sim: Option<Simulation>,
+    event_logging: bool,
+    log: VecDeque<String>,
+}
+
+/// The inputs with derivatives, in the order of `Instance::input_der`.
+const INPUTS: [u32; 3] = [vr::THETA_IN, vr::OMEGA_IN, vr::F_LOAD];
+
+/// Value references of the position and the velocity of coordinate i of q, per model.
+fn coordinate_vrs(kind: ModelKind, i: usize) -> (u32, u32) {
+    match (i, kind) {
+        (0, _) => (vr::THETA, vr::OMEGA),
+        (1, _) => (vr::X, vr::V),
+        (_, ModelKind::NutCompliance) => (vr::THETA2, vr::OMEGA2),
+        _ => (vr::X1, vr::V1),
+    }
 }
 
 /// Relative tolerance when `fmi2SetupExperiment` gives none.
@@ -102,6 +129,12 @@ impl Instance {
             stop_time: None,
             time: 0.0,
             initialized: false,
+            input_der: [0.0; 3],
+            input_der_set: [false; 3],
+            theta_i: 0.0,
+            sim: None,
+            event_logging: false,
+            log: VecDeque::new(),
         }
     }
 
@@ -123,12 +156,20 @@ impl Instance {
     /// Turns the event log on or off (category `logEvents`); off by default, and off it costs
     /// nothing inside `do_step`.
     pub fn set_event_logging(&mut self, on: bool) {
-        let _ = on;
+        self.event_logging = on;
+        if let Some(sim) = &mut self.sim {
+            sim.log = if on { Some(Vec::new()) } else { None };
+        }
     }
 
     /// The oldest message of the event log not yet taken, if any.
     pub fn pop_log(&mut self) -> Option<String> {
-        None
+        self.log.pop_front()
+    }
+
+    /// The running simulation (after initialization), for tests and benchmarks.
+    pub fn simulation(&self) -> Option<&Simulation> {
+        self.sim.as_ref()
     }
 
     /// The relative tolerance in force.
@@ -138,7 +179,9 @@ impl Instance {
 
     /// Back to the state right after `new`: start values, time, tolerance (`fmi2Reset`).
     pub fn reset(&mut self) {
+        let logging = self.event_logging;
         *self = Instance::new(self.kind);
+        self.event_logging = logging;
     }
 
     fn lookup(&self, vref: u32, ty: VarType, what: &str) -> Result<&'static VarDef, FmuError> {
@@ -201,6 +244,14 @@ impl Instance {
             )));
         }
         self.values.real[vref as usize] = value;
+        if let Some(k) = INPUTS.iter().position(|&v| v == vref) {
+            // a new input value without a derivative is held constant over the step
+            self.input_der[k] = 0.0;
+            self.input_der_set[k] = false;
+        }
+        if phase == Phase::Initialization {
+            self.provisional_outputs();
+        }
         Ok(())
     }
 
@@ -209,6 +260,9 @@ impl Instance {
         let d = self.lookup(vref, VarType::Integer, "fmi2SetInteger")?;
         Self::check_settable(d, phase, "fmi2SetInteger")?;
         self.values.int[vref as usize] = value;
+        if phase == Phase::Initialization {
+            self.provisional_outputs();
+        }
         Ok(())
     }
 
@@ -217,6 +271,9 @@ impl Instance {
         let d = self.lookup(vref, VarType::Boolean, "fmi2SetBoolean")?;
         Self::check_settable(d, phase, "fmi2SetBoolean")?;
         self.values.boolean[vref as usize] = value;
+        if phase == Phase::Initialization {
+            self.provisional_outputs();
+        }
         Ok(())
     }
 
@@ -283,31 +340,246 @@ impl Instance {
 
     /// `fmi2EnterInitializationMode`.
     pub fn enter_initialization(&mut self) -> Result<(), FmuError> {
+        self.provisional_outputs();
         Ok(())
+    }
+
+    /// Outputs from the start values, so that `fmi2GetReal` in initialization mode gives the
+    /// initial outputs; parameters that do not validate leave them as they are (the error is
+    /// reported by `fmi2ExitInitializationMode`).
+    fn provisional_outputs(&mut self) {
+        if let Ok(sim) = self.start_simulation() {
+            let exc = self.excitation(self.time);
+            self.write_outputs(&sim, &exc);
+        }
+    }
+
+    fn start_simulation(&self) -> Result<Simulation, String> {
+        let md = defs::build(self.kind, &self.values)?;
+        let mut p = [0.0; NQ];
+        let mut pd = [0.0; NQ];
+        let mut k = 0;
+        for i in 0..md.n {
+            if md.d < md.n && i == X {
+                continue; // eliminated by the kinematic constraint
+            }
+            let (pos, vel) = coordinate_vrs(self.kind, i);
+            p[k] = self.values.real[pos as usize];
+            pd[k] = self.values.real[vel as usize];
+            k += 1;
+        }
+        let exc = Excitation {
+            t0: self.time,
+            theta: [self.values.real[vr::THETA_IN as usize], 0.0, 0.0],
+            load: [self.values.real[vr::F_LOAD as usize], 0.0],
+        };
+        Simulation::start(md, self.time, &p, &pd, &exc).map_err(|e| e.to_string())
     }
 
     /// `fmi2ExitInitializationMode`: validates the parameters and computes the initial outputs.
     pub fn exit_initialization(&mut self) -> Result<(), FmuError> {
+        self.theta_i = self.values.real[vr::THETA_IN as usize];
+        let mut sim = self
+            .start_simulation()
+            .map_err(|e| FmuError::Error(format!("fmi2ExitInitializationMode: {e}")))?;
+        if self.event_logging {
+            sim.log = Some(Vec::new());
+        }
+        let exc = self.excitation(self.time);
+        self.write_outputs(&sim, &exc);
+        self.sim = Some(sim);
         self.initialized = true;
         Ok(())
     }
 
+    /// θ_i(t) and R(t) over the step starting at t0, from the inputs and their derivatives.
+    fn excitation(&self, t0: f64) -> Excitation {
+        let v = &self.values.real;
+        let om = v[vr::OMEGA_IN as usize];
+        let theta = if self.values.int[vr::DRIVE as usize] == drive::SPEED {
+            [self.theta_i, om, 0.5 * self.input_der[1]]
+        } else {
+            let slope = if self.input_der_set[0] { self.input_der[0] } else { om };
+            [v[vr::THETA_IN as usize], slope, 0.0]
+        };
+        Excitation { t0, theta, load: [v[vr::F_LOAD as usize], self.input_der[2]] }
+    }
+
+    fn write_outputs(&mut self, sim: &Simulation, exc: &Excitation) {
+        let o = sim.outputs(exc);
+        let md = &sim.kernel.md;
+        let d = md.d;
+        let r = &mut self.values.real;
+        r[vr::THETA as usize] = o.q[0];
+        r[vr::OMEGA as usize] = o.qd[0];
+        r[vr::X as usize] = o.q[1];
+        r[vr::V as usize] = o.qd[1];
+        if md.n > 2 {
+            let (pos, vel) = coordinate_vrs(self.kind, 2);
+            r[pos as usize] = o.q[2];
+            r[vel as usize] = o.qd[2];
+        }
+        r[vr::N as usize] = o.normal;
+        r[vr::N1 as usize] = o.normal;
+        r[vr::N2 as usize] = o.n2;
+        r[vr::F_FRICTION as usize] = o.f_thread;
+        r[vr::V_SLIP as usize] = o.v_s;
+        r[vr::TAU_COUPLING as usize] = o.tau;
+        r[vr::E_DISSIPATED as usize] = sim.y[2 * d];
+        r[vr::W_INPUT as usize] = sim.y[2 * d + 1];
+        r[vr::E_STORED as usize] = o.e_stored;
+        r[vr::DELTA as usize] = o.delta;
+        let mode = &sim.info.mode;
+        let role_mode = |role: ElementRole| -> i32 {
+            (0..md.ne)
+                .find(|&j| md.elements[j].role == role)
+                .map_or(0, |j| (md.alpha[j].signum() as i32) * i32::from(mode.slip[md.group_of[j]]))
+        };
+        self.values.int[vr::MODE as usize] = role_mode(ElementRole::Thread);
+        self.values.int[vr::MODE_SUPPORT as usize] = role_mode(ElementRole::Support);
+        self.values.int[vr::MODE_NUT as usize] = role_mode(ElementRole::Nut);
+        self.values.int[vr::EVENTS as usize] = i32::try_from(sim.events).unwrap_or(i32::MAX);
+        self.values.boolean[vr::IN_CONTACT as usize] = o.in_contact;
+    }
+
     /// `fmi2DoStep` from `t` (must equal the instance's time) over `h` > 0.
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<Report, FmuError> {
-        let _ = (t, h, self.stop_time, self.start_time, vr::THETA);
-        Err(FmuError::Error("fmi2DoStep: not implemented yet".into()))
+        if !t.is_finite() || !h.is_finite() || h <= 0.0 {
+            return Err(FmuError::Error(format!(
+                "fmi2DoStep: currentCommunicationPoint = {t}, communicationStepSize = {h}: the step size must be finite and > 0"
+            )));
+        }
+        let slack = 1e-9 * self.time.abs().max(1.0);
+        if (t - self.time).abs() > slack {
+            return Err(FmuError::Error(format!(
+                "fmi2DoStep: currentCommunicationPoint = {t} does not match the FMU's time {}: steps must follow each other",
+                self.time
+            )));
+        }
+        let t_end = t + h;
+        if let Some(stop) = self.stop_time {
+            if t_end > stop + 1e-9 * stop.abs().max(1.0) {
+                return Err(FmuError::Error(format!(
+                    "fmi2DoStep: the step to {t_end} goes past stopTime = {stop} set by fmi2SetupExperiment"
+                )));
+            }
+        }
+        let exc = self.excitation(t);
+        let rtol = self.tolerance;
+        let Some(sim) = self.sim.as_mut() else {
+            return Err(FmuError::Error("fmi2DoStep: the instance is not initialized".into()));
+        };
+        sim.t = t;
+        let result = sim.advance(t_end, rtol, &exc);
+        if let Some(log) = &mut sim.log {
+            self.log.extend(log.drain(..));
+        }
+        if let Err(e) = result {
+            let sim_t = sim.t;
+            if let Some(sim) = self.sim.take() {
+                self.write_outputs(&sim, &exc);
+                self.sim = Some(sim);
+            }
+            self.time = sim_t;
+            return Err(FmuError::Error(format!("fmi2DoStep: {e}")));
+        }
+        // θ_i at the end of the step (speed drive: the integral of omega_in)
+        let (th_end, _) = exc.theta_i(t_end);
+        if self.values.int[vr::DRIVE as usize] == drive::SPEED {
+            self.theta_i = th_end;
+        }
+        self.time = t_end;
+        self.input_der = [0.0; 3];
+        self.input_der_set = [false; 3];
+        if let Some(sim) = self.sim.take() {
+            self.write_outputs(&sim, &exc);
+            self.sim = Some(sim);
+        }
+        Ok(Report::Ok)
     }
 
     /// `fmi2SetRealInputDerivatives` for one input; only order 1 is supported.
     pub fn set_input_derivative(&mut self, vref: u32, order: i32, value: f64) -> Result<(), FmuError> {
-        let _ = (vref, order, value);
-        Err(FmuError::Error("fmi2SetRealInputDerivatives: not implemented yet".into()))
+        let what = "fmi2SetRealInputDerivatives";
+        let d = self.lookup(vref, VarType::Real, what)?;
+        let Some(k) = INPUTS.iter().position(|&v| v == vref) else {
+            return Err(FmuError::Error(format!("{what}: variable {} is not an input", d.name)));
+        };
+        if order != 1 {
+            return Err(FmuError::Error(format!(
+                "{what}: variable {}, order {order}: only first derivatives (order 1) are supported",
+                d.name
+            )));
+        }
+        if !value.is_finite() {
+            return Err(FmuError::Error(format!(
+                "{what}: variable {} derivative = {value}: values must be finite",
+                d.name
+            )));
+        }
+        self.input_der[k] = value;
+        self.input_der_set[k] = true;
+        Ok(())
     }
 
-    /// `fmi2GetRealOutputDerivatives` for one output; only order 1 is supported.
+    /// `fmi2GetRealOutputDerivatives` for one output; only order 1 is supported. States give
+    /// their exact derivative; the other outputs a central difference along the flow of the
+    /// current mode over ±1e-7 s.
     pub fn output_derivative(&self, vref: u32, order: i32) -> Result<f64, FmuError> {
-        let _ = (vref, order);
-        Err(FmuError::Error("fmi2GetRealOutputDerivatives: not implemented yet".into()))
+        let what = "fmi2GetRealOutputDerivatives";
+        let d = self.lookup(vref, VarType::Real, what)?;
+        if d.causality != Causality::Output {
+            return Err(FmuError::Error(format!("{what}: variable {} is not an output", d.name)));
+        }
+        if order != 1 {
+            return Err(FmuError::Error(format!(
+                "{what}: variable {}, order {order}: only first derivatives (order 1) are supported",
+                d.name
+            )));
+        }
+        let Some(sim) = &self.sim else {
+            return Err(FmuError::Error(format!("{what}: the instance is not initialized")));
+        };
+        let exc = self.excitation(self.time);
+        let eps = 1e-7;
+        let (p, m) = sim.outputs_along_flow(&exc, eps);
+        let diff = |a: f64, b: f64| (a - b) / (2.0 * eps);
+        let md = &sim.kernel.md;
+        let dd = md.d;
+        let dy = sim.derivative(&exc);
+        let idx = |i: usize| -> usize {
+            // index of coordinate i among the independent coordinates
+            if dd < md.n && i > X {
+                i - 1
+            } else {
+                i
+            }
+        };
+        let v = match vref {
+            vr::THETA => sim.y[dd],
+            vr::OMEGA => dy[dd],
+            vr::X | vr::V if dd < md.n => {
+                let (a, b) = if vref == vr::X { (p.q[1], m.q[1]) } else { (p.qd[1], m.qd[1]) };
+                diff(a, b)
+            }
+            vr::X => sim.y[dd + 1],
+            vr::V => dy[dd + 1],
+            vr::X1 | vr::THETA2 => sim.y[dd + idx(2)],
+            vr::V1 | vr::OMEGA2 => dy[dd + idx(2)],
+            vr::E_DISSIPATED => dy[2 * dd],
+            vr::W_INPUT => dy[2 * dd + 1],
+            vr::N | vr::N1 => diff(p.normal, m.normal),
+            vr::N2 => diff(p.n2, m.n2),
+            vr::F_FRICTION => diff(p.f_thread, m.f_thread),
+            vr::V_SLIP => diff(p.v_s, m.v_s),
+            vr::TAU_COUPLING => diff(p.tau, m.tau),
+            vr::E_STORED => diff(p.e_stored, m.e_stored),
+            vr::DELTA => diff(p.delta, m.delta),
+            _ => {
+                return Err(FmuError::Error(format!("{what}: variable {} has no derivative", d.name)))
+            }
+        };
+        Ok(v)
     }
 
     /// Serialized FMU state: self-contained bytes (see `fmi2SerializeFMUstate`).

@@ -42,8 +42,6 @@ pub enum EventKind {
     SlipStop(usize),
     /// A stuck group's breakaway acceleration in direction ±1 changes sign.
     Breakaway(usize, i8),
-    /// The flank sign of N in a stuck group's breakaway trial changes (rigid contact).
-    TrialFlank(usize, i8),
     /// N changes sign (the load moves to the other flank).
     Flank,
     /// The effective inertia (A of MODELS.md) vanishes: kinematic constraint instability.
@@ -283,8 +281,27 @@ impl Kernel {
     }
 
     /// Solves the mode's linear system at state `y`, time `t`.
+    #[inline]
     pub fn solve(&self, t: f64, y: &[f64; NY], mode: &Mode, exc: &Excitation) -> Solution {
+        self.solve_with(t, y, mode, exc, None)
+    }
+
+    /// `solve`, with one group `(g, κ)` held neither stuck nor slipping: its elements push with
+    /// κ ∈ [−1, 1] times their breakaway capacities (κ = ±1: the breakaway trials of MODELS.md,
+    /// u̇₊ and u̇₋; in between: a stick whose friction forces are the same fraction of their
+    /// capacities).
+    pub fn solve_with(&self, t: f64, y: &[f64; NY], mode: &Mode, exc: &Excitation, frac: Option<(usize, f64)>) -> Solution {
         let md = &self.md;
+        // Friction direction factor of each group: the held slip sign, or κ.
+        let mut sig = [0.0; NG];
+        for (g, sg) in sig.iter_mut().enumerate().take(md.ng) {
+            *sg = sgn(mode.slip[g]);
+        }
+        let mut free = [false; NG];
+        if let Some((g, kappa)) = frac {
+            sig[g] = kappa;
+            free[g] = true;
+        }
         let (n, d) = (md.n, md.d);
         let mut q = [0.0; NQ];
         let mut qd = [0.0; NQ];
@@ -307,8 +324,9 @@ impl Kernel {
         // Thread sliding velocity and friction coefficient with the held sign.
         let v_s: f64 = (0..n).map(|i| md.v_t[i] * qd[i]).sum();
         let gt = md.group_of[md.thread];
-        let s_t = md.alpha[md.thread].signum() * sgn(mode.slip[gt]);
-        let mu = md.tustin.mu(s_t * v_s);
+        let s_t = md.alpha[md.thread].signum() * sig[gt];
+        // with κ the group is at rest (v_s = 0): μ(0) whatever κ is
+        let mu = if free[gt] { md.tustin.mu_rest } else { md.tustin.mu(s_t * v_s) };
 
         // Contact.
         let rigid = self.is_rigid();
@@ -332,10 +350,10 @@ impl Kernel {
         for j in 0..md.ne {
             let e = &md.elements[j];
             let gi = md.group_of[j];
-            if mode.slip[gi] == 0 {
+            if sig[gi] == 0.0 {
                 continue;
             }
-            let s_j = md.alpha[j].signum() * sgn(mode.slip[gi]);
+            let s_j = md.alpha[j].signum() * sig[gi];
             let u_j: f64 = (0..n).map(|i| e.g[i] * qd[i]).sum();
             match e.law {
                 ElementLaw::Coulomb(cap) => {
@@ -365,8 +383,7 @@ impl Kernel {
         let mut n2 = 0.0;
         let mut preload_f = [0.0; NQ];
         if md.preload > 0.0 {
-            let (mu_b, s) = if mode.slip[gt] != 0 { (mu, s_t) } else { (md.tustin.mu_rest, 0.0) };
-            let ms = mu_b * s;
+            let ms = mu * s_t;
             let xi2 = (ms + md.tan_l) / (1.0 - ms * md.tan_l);
             let cl = 1.0 / (1.0 + md.tan_l * md.tan_l).sqrt();
             n2 = md.preload / (cl - ms * md.tan_l * cl);
@@ -379,7 +396,13 @@ impl Kernel {
         }
 
         // Unknowns: p̈ (d), N (rigid), one reaction per imposed stuck group.
-        let (stuck, ns) = self.imposed(mode);
+        let (mut stuck, mut ns) = self.imposed(mode);
+        if let Some((g, _)) = frac {
+            if let Some(k) = stuck[..ns].iter().position(|&x| x == g) {
+                stuck.copy_within(k + 1..ns, k);
+                ns -= 1;
+            }
+        }
         let r = usize::from(rigid);
         let mut sys = System::new(d + r + ns);
         for i in 0..n {
@@ -403,7 +426,7 @@ impl Kernel {
         sol.pdd[..d].copy_from_slice(&sys.b[..d]);
         if rigid {
             normal = sys.b[d];
-            if mode.slip[gt] != 0 {
+            if sig[gt] != 0.0 {
                 f_thread = mu * sgn(mode.flank) * normal * s_t;
                 let u_t: f64 = (0..n).map(|i| md.v_t[i] * qd[i]).sum();
                 sol.p_diss += f_thread * u_t;
@@ -432,12 +455,33 @@ impl Kernel {
 
     /// Acceleration of group `g` if it slipped in direction `dir` from rest, the other groups as
     /// in `mode` (MODELS.md u̇₊ / u̇₋), with the N of that trial.
+    ///
+    /// When `g` holds the threads of a rigid pair, the trial takes the flank of N that is
+    /// consistent for it (MODELS.md: N is found by trying both signs); at N = 0 both give the
+    /// same solution, so the trial acceleration is continuous across the switch. The
+    /// antibacklash nut has only its main flank.
     fn trial(&self, t: f64, y: &[f64; NY], mode: &Mode, g: usize, dir: i8, exc: &Excitation) -> (f64, Solution) {
+        let md = &self.md;
         let mut m = *mode;
-        m.slip[g] = dir;
         m.implied = 0;
-        let s = self.solve(t, y, &m, exc);
-        (self.md.group_velocity(g, &s.pdd), s)
+        let s = if self.is_rigid() && g == md.group_of[md.thread] {
+            m.flank = 1;
+            let sp = self.solve_with(t, y, &m, exc, Some((g, f64::from(dir))));
+            if sp.normal >= 0.0 || md.preload > 0.0 {
+                sp
+            } else {
+                m.flank = -1;
+                let sm = self.solve_with(t, y, &m, exc, Some((g, f64::from(dir))));
+                if sm.normal <= 0.0 {
+                    sm
+                } else {
+                    sp // neither flank consistent: the Painlevé regime, decided elsewhere
+                }
+            }
+        } else {
+            self.solve_with(t, y, &m, exc, Some((g, f64::from(dir))))
+        };
+        (md.group_velocity(g, &s.pdd), s)
     }
 
     /// The event functions of a mode, and the determinant normaliser.
@@ -462,10 +506,7 @@ impl Kernel {
             } else if mode.implied == 0 {
                 push(EventKind::Breakaway(g, 1));
                 push(EventKind::Breakaway(g, -1));
-                if rigid && g == gt {
-                    push(EventKind::TrialFlank(g, 1));
-                    push(EventKind::TrialFlank(g, -1));
-                }
+
             }
         }
         match md.law {
@@ -524,9 +565,6 @@ impl Kernel {
             out[i] = match *e {
                 EventKind::SlipStop(g) => sgn(mode.slip[g]) * md.group_velocity(g, &y[d..2 * d]),
                 EventKind::Breakaway(g, dir) => -sgn(dir) * self.trial(t, y, mode, g, dir, exc).0,
-                EventKind::TrialFlank(g, dir) => {
-                    sgn(mode.flank) * self.trial(t, y, mode, g, dir, exc).1.normal
-                }
                 EventKind::Flank => match md.law {
                     ContactLaw::Rigid { .. } => sgn(mode.flank) * get_main(self).normal,
                     _ => sgn(mode.flank) * self.contact_factor(delta, ddelta, mode.side),
@@ -557,20 +595,63 @@ impl Kernel {
         }
     }
 
-    /// N and thread friction during a stick of the thread group with rigid contact: the convex
-    /// combination of the two breakaway trials that has zero group acceleration. Its forces
-    /// satisfy the equations of motion and stay within the friction capacities, so it is one
-    /// admissible value of the (statically indeterminate) stuck forces.
+    /// N, thread friction and N2 during a stick of the thread group with rigid contact. The
+    /// stuck forces are statically indeterminate; the value reported is the one where every
+    /// element of the group is at the same fraction κ of its breakaway capacity, κ found by
+    /// Illinois on the group acceleration u̇(κ) (u̇(−1) ≥ 0 ≥ u̇(+1) while stuck). It satisfies
+    /// the equations of motion and every friction capacity.
     fn stick_normal(&self, t: f64, y: &[f64; NY], mode: &Mode, exc: &Excitation) -> (f64, f64, f64) {
         let md = &self.md;
         let gt = md.group_of[md.thread];
-        let (up, sp) = self.trial(t, y, mode, gt, 1, exc);
-        let (um, sm) = self.trial(t, y, mode, gt, -1, exc);
-        let beta = if (um - up).abs() > 0.0 { um / (um - up) } else { 0.5 };
-        let n = beta * sp.normal + (1.0 - beta) * sm.normal;
-        let ft = beta * sp.f_thread + (1.0 - beta) * sm.f_thread;
-        let n2 = beta * sp.n2 + (1.0 - beta) * sm.n2;
-        (n, ft, n2)
+        let mut m = *mode;
+        m.implied = 0;
+        // the flank: that of N with the group's friction switched off
+        m.flank = 1;
+        let s0 = self.solve_with(t, y, &m, exc, Some((gt, 0.0)));
+        if s0.normal < 0.0 && md.preload == 0.0 {
+            m.flank = -1;
+        }
+        let ud = |kappa: f64| -> (f64, Solution) {
+            let s = self.solve_with(t, y, &m, exc, Some((gt, kappa)));
+            (md.group_velocity(gt, &s.pdd), s)
+        };
+        let (mut a, mut b) = (-1.0f64, 1.0f64);
+        let (mut fa, sa) = ud(a);
+        let (mut fb, sb) = ud(b);
+        let mut best = if fa.abs() < fb.abs() { sa } else { sb };
+        if fa >= 0.0 && fb <= 0.0 {
+            let mut side = 0;
+            for _ in 0..60 {
+                if b - a < 1e-13 {
+                    break;
+                }
+                let mut c = if fa != fb { b - fb * (b - a) / (fb - fa) } else { 0.5 * (a + b) };
+                if !(c > a && c < b) {
+                    c = 0.5 * (a + b);
+                }
+                let (fc, sc) = ud(c);
+                best = sc;
+                if fc == 0.0 {
+                    break;
+                }
+                if fc < 0.0 {
+                    b = c;
+                    fb = fc;
+                    if side == -1 {
+                        fa *= 0.5;
+                    }
+                    side = -1;
+                } else {
+                    a = c;
+                    fa = fc;
+                    if side == 1 {
+                        fb *= 0.5;
+                    }
+                    side = 1;
+                }
+            }
+        }
+        (best.normal, best.f_thread, best.n2)
     }
 
     /// The statically indeterminate stick of compliant models (all groups stuck, one more group
@@ -797,20 +878,21 @@ impl Kernel {
                 }
             }
             if mode.slip[g] == 0 {
-                let (up, sp) = self.trial(t, y, mode, g, 1, exc);
-                let (um, sm) = self.trial(t, y, mode, g, -1, exc);
+                let (up, _) = self.trial(t, y, mode, g, 1, exc);
+                let (um, _) = self.trial(t, y, mode, g, -1, exc);
                 if up > 0.0 || um < 0.0 {
-                    return None;
-                }
-                if rigid && g == gt
-                    && (sgn(mode.flank) * sp.normal < -tiny_n || sgn(mode.flank) * sm.normal < -tiny_n)
-                {
                     return None;
                 }
             }
         }
         let nabs = if rigid && mode.slip[gt] == 0 {
-            self.stick_normal(t, y, mode, exc).0.abs()
+            // stuck threads: the flank is that of the admissible stuck N (informative only)
+            let n = self.stick_normal(t, y, mode, exc).0;
+            mode.flank = if n < 0.0 && md.preload == 0.0 { -1 } else { 1 };
+            if md.preload > 0.0 && n <= 0.0 {
+                return None; // lift-off while stuck
+            }
+            n.abs()
         } else {
             s.normal.abs()
         };
@@ -942,7 +1024,8 @@ impl Kernel {
                 continue;
             }
             let nstuck = m.slip[..ng].iter().filter(|&&s| s == 0).count();
-            for &fl in flanks {
+            let once = rigid && m.slip[gt] == 0;
+            for &fl in flanks.iter().take(if once { 1 } else { flanks.len() }) {
                 m.flank = fl;
                 let mut mm = m;
                 let Some(nabs) = self.consistent(t, y, &mut mm, &at_zero, exc) else { continue };
