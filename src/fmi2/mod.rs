@@ -1,2 +1,21 @@
 //! The FMI 2.0 Co-Simulation C ABI: exported functions, the state machine, callbacks and logging.
 //! The only `unsafe` code of the crate lives here.
+//!
+//! - [`types`]: the C types of the FMI 2.0 headers;
+//! - [`states`]: the state machine as one table (function → states where it may be called);
+//! - [`component`]: what an `fmi2Component` points to, logging, and the one entry path of every
+//!   call (panic guard, state check, status/state bookkeeping);
+//! - [`exports`]: the 34 `#[no_mangle]` functions.
+//!
+//! One shared library serves every model: the GUID given to `fmi2Instantiate` selects it.
+
+#![allow(non_snake_case, non_camel_case_types, non_upper_case_globals)]
+#![deny(unsafe_op_in_unsafe_fn)]
+
+pub(crate) mod component;
+pub(crate) mod exports;
+pub(crate) mod states;
+pub(crate) mod types;
+
+#[cfg(test)]
+mod tests;

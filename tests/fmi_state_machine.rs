@@ -1,0 +1,1277 @@
+//! The FMI 2.0 Co-Simulation C ABI through the real shared library, as a master sees it: the
+//! state machine (from the very table the FMU uses, `src/fmi2/states.rs`, included below),
+//! instantiation checks, argument checks, logging ('%' included), FMU states, threads.
+//!
+//! The library must be built first — `cargo build --release --lib` (or the packaging step,
+//! `cargo run --release -p packaging`, which builds it) — because `cargo test` builds only the
+//! debug rlib. The test loads `target/release/libleadscrew_fmu.so` (the platform's name for it),
+//! or the file named by the environment variable `LEADSCREW_FMU_LIB`.
+//!
+//! The logger: a Rust function cannot be C-variadic on stable Rust, so the test logger is a plain
+//! `extern "C"` function of the five fixed arguments, transmuted to the variadic
+//! `fmi2CallbackLogger` type. Calling a non-variadic function through a variadic pointer is fine
+//! for reading the fixed arguments on the x86_64 System V ABI (the caller only adds the vector
+//! register count in %al, which the callee ignores) and on AArch64 (fixed arguments are passed in
+//! registers either way); the FMU passes no variadic argument anyway (its format strings have
+//! every '%' doubled).
+
+use std::collections::HashSet;
+use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
+use std::path::PathBuf;
+use std::ptr;
+use std::sync::{Mutex, OnceLock};
+
+use leadscrew_fmu::model::ModelKind;
+use libloading::Library;
+
+#[allow(dead_code)]
+#[path = "../src/fmi2/states.rs"]
+mod states;
+use states::{Func, State, STATE_TABLE};
+
+// ------------------------------------------------------------------------------------ C types
+
+type Comp = *mut c_void;
+type Vr = c_uint;
+type FmuState = *mut c_void;
+
+const OK: c_int = 0;
+const WARNING: c_int = 1;
+const DISCARD: c_int = 2;
+const ERROR: c_int = 3;
+
+const MODEL_EXCHANGE: c_int = 0;
+const CO_SIMULATION: c_int = 1;
+
+const DO_STEP_STATUS: c_int = 0;
+const PENDING_STATUS: c_int = 1;
+const LAST_SUCCESSFUL_TIME: c_int = 2;
+const TERMINATED: c_int = 3;
+
+type Logger =
+    unsafe extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char, ...);
+type FixedLogger = extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char);
+
+#[repr(C)]
+#[derive(Clone, Copy)]
+struct Callbacks {
+    logger: Option<Logger>,
+    allocate_memory: Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>,
+    free_memory: Option<unsafe extern "C" fn(*mut c_void)>,
+    step_finished: Option<unsafe extern "C" fn(*mut c_void, c_int)>,
+    component_environment: *mut c_void,
+}
+
+extern "C" {
+    fn calloc(n: usize, size: usize) -> *mut c_void;
+    fn free(p: *mut c_void);
+}
+
+// ------------------------------------------------------------------------- the loaded library
+
+#[allow(clippy::type_complexity)]
+struct Api {
+    _lib: Library,
+    get_types_platform: unsafe extern "C" fn() -> *const c_char,
+    get_version: unsafe extern "C" fn() -> *const c_char,
+    set_debug_logging: unsafe extern "C" fn(Comp, c_int, usize, *const *const c_char) -> c_int,
+    instantiate: unsafe extern "C" fn(
+        *const c_char,
+        c_int,
+        *const c_char,
+        *const c_char,
+        *const Callbacks,
+        c_int,
+        c_int,
+    ) -> Comp,
+    free_instance: unsafe extern "C" fn(Comp),
+    setup_experiment: unsafe extern "C" fn(Comp, c_int, f64, f64, c_int, f64) -> c_int,
+    enter_initialization_mode: unsafe extern "C" fn(Comp) -> c_int,
+    exit_initialization_mode: unsafe extern "C" fn(Comp) -> c_int,
+    terminate: unsafe extern "C" fn(Comp) -> c_int,
+    reset: unsafe extern "C" fn(Comp) -> c_int,
+    get_real: unsafe extern "C" fn(Comp, *const Vr, usize, *mut f64) -> c_int,
+    get_integer: unsafe extern "C" fn(Comp, *const Vr, usize, *mut c_int) -> c_int,
+    get_boolean: unsafe extern "C" fn(Comp, *const Vr, usize, *mut c_int) -> c_int,
+    get_string: unsafe extern "C" fn(Comp, *const Vr, usize, *mut *const c_char) -> c_int,
+    set_real: unsafe extern "C" fn(Comp, *const Vr, usize, *const f64) -> c_int,
+    set_integer: unsafe extern "C" fn(Comp, *const Vr, usize, *const c_int) -> c_int,
+    set_boolean: unsafe extern "C" fn(Comp, *const Vr, usize, *const c_int) -> c_int,
+    set_string: unsafe extern "C" fn(Comp, *const Vr, usize, *const *const c_char) -> c_int,
+    get_fmu_state: unsafe extern "C" fn(Comp, *mut FmuState) -> c_int,
+    set_fmu_state: unsafe extern "C" fn(Comp, FmuState) -> c_int,
+    free_fmu_state: unsafe extern "C" fn(Comp, *mut FmuState) -> c_int,
+    serialized_fmu_state_size: unsafe extern "C" fn(Comp, FmuState, *mut usize) -> c_int,
+    serialize_fmu_state: unsafe extern "C" fn(Comp, FmuState, *mut c_char, usize) -> c_int,
+    deserialize_fmu_state: unsafe extern "C" fn(Comp, *const c_char, usize, *mut FmuState) -> c_int,
+    get_directional_derivative: unsafe extern "C" fn(
+        Comp,
+        *const Vr,
+        usize,
+        *const Vr,
+        usize,
+        *const f64,
+        *mut f64,
+    ) -> c_int,
+    set_real_input_derivatives:
+        unsafe extern "C" fn(Comp, *const Vr, usize, *const c_int, *const f64) -> c_int,
+    get_real_output_derivatives:
+        unsafe extern "C" fn(Comp, *const Vr, usize, *const c_int, *mut f64) -> c_int,
+    do_step: unsafe extern "C" fn(Comp, f64, f64, c_int) -> c_int,
+    cancel_step: unsafe extern "C" fn(Comp) -> c_int,
+    get_status: unsafe extern "C" fn(Comp, c_int, *mut c_int) -> c_int,
+    get_real_status: unsafe extern "C" fn(Comp, c_int, *mut f64) -> c_int,
+    get_integer_status: unsafe extern "C" fn(Comp, c_int, *mut c_int) -> c_int,
+    get_boolean_status: unsafe extern "C" fn(Comp, c_int, *mut c_int) -> c_int,
+    get_string_status: unsafe extern "C" fn(Comp, c_int, *mut *const c_char) -> c_int,
+}
+
+fn library_path() -> PathBuf {
+    if let Some(p) = std::env::var_os("LEADSCREW_FMU_LIB") {
+        return PathBuf::from(p);
+    }
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let target = std::env::var_os("CARGO_TARGET_DIR")
+        .map(|t| root.join(t))
+        .unwrap_or_else(|| root.join("target"));
+    target
+        .join("release")
+        .join(libloading::library_filename("leadscrew_fmu"))
+}
+
+/// Warns (does not fail) if a source file is newer than the library.
+fn warn_if_stale(lib: &std::path::Path) {
+    fn newest(dir: &std::path::Path) -> Option<std::time::SystemTime> {
+        let mut best = None;
+        for entry in std::fs::read_dir(dir).ok()?.flatten() {
+            let p = entry.path();
+            let t = if p.is_dir() {
+                newest(&p)
+            } else {
+                entry.metadata().ok()?.modified().ok()
+            };
+            best = best.max(t);
+        }
+        best
+    }
+    let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("src");
+    let lib_time = std::fs::metadata(lib).and_then(|m| m.modified()).ok();
+    if let (Some(l), Some(s)) = (lib_time, newest(&src)) {
+        if s > l {
+            eprintln!(
+                "warning: {} is older than src/: run `cargo build --release --lib` to test the current code",
+                lib.display()
+            );
+        }
+    }
+}
+
+fn load() -> Result<Api, String> {
+    let path = library_path();
+    if !path.exists() {
+        return Err(format!(
+            "{} not found: build it first with `cargo build --release --lib` (or `cargo run --release -p packaging`), or set LEADSCREW_FMU_LIB",
+            path.display()
+        ));
+    }
+    warn_if_stale(&path);
+    // SAFETY: loading our own library; its initialisers are Rust's and do nothing unusual.
+    let lib = unsafe { Library::new(&path) }.map_err(|e| format!("{}: {e}", path.display()))?;
+    macro_rules! sym {
+        ($name:literal) => {
+            // SAFETY: the field's type is the symbol's C signature (fmi2FunctionTypes.h); the
+            // pointer is used only while `lib` (kept in Api) is loaded.
+            *unsafe { lib.get(concat!($name, "\0").as_bytes()) }
+                .map_err(|e| format!("{}: {e}", $name))?
+        };
+    }
+    Ok(Api {
+        get_types_platform: sym!("fmi2GetTypesPlatform"),
+        get_version: sym!("fmi2GetVersion"),
+        set_debug_logging: sym!("fmi2SetDebugLogging"),
+        instantiate: sym!("fmi2Instantiate"),
+        free_instance: sym!("fmi2FreeInstance"),
+        setup_experiment: sym!("fmi2SetupExperiment"),
+        enter_initialization_mode: sym!("fmi2EnterInitializationMode"),
+        exit_initialization_mode: sym!("fmi2ExitInitializationMode"),
+        terminate: sym!("fmi2Terminate"),
+        reset: sym!("fmi2Reset"),
+        get_real: sym!("fmi2GetReal"),
+        get_integer: sym!("fmi2GetInteger"),
+        get_boolean: sym!("fmi2GetBoolean"),
+        get_string: sym!("fmi2GetString"),
+        set_real: sym!("fmi2SetReal"),
+        set_integer: sym!("fmi2SetInteger"),
+        set_boolean: sym!("fmi2SetBoolean"),
+        set_string: sym!("fmi2SetString"),
+        get_fmu_state: sym!("fmi2GetFMUstate"),
+        set_fmu_state: sym!("fmi2SetFMUstate"),
+        free_fmu_state: sym!("fmi2FreeFMUstate"),
+        serialized_fmu_state_size: sym!("fmi2SerializedFMUstateSize"),
+        serialize_fmu_state: sym!("fmi2SerializeFMUstate"),
+        deserialize_fmu_state: sym!("fmi2DeSerializeFMUstate"),
+        get_directional_derivative: sym!("fmi2GetDirectionalDerivative"),
+        set_real_input_derivatives: sym!("fmi2SetRealInputDerivatives"),
+        get_real_output_derivatives: sym!("fmi2GetRealOutputDerivatives"),
+        do_step: sym!("fmi2DoStep"),
+        cancel_step: sym!("fmi2CancelStep"),
+        get_status: sym!("fmi2GetStatus"),
+        get_real_status: sym!("fmi2GetRealStatus"),
+        get_integer_status: sym!("fmi2GetIntegerStatus"),
+        get_boolean_status: sym!("fmi2GetBooleanStatus"),
+        get_string_status: sym!("fmi2GetStringStatus"),
+        _lib: lib,
+    })
+}
+
+fn api() -> &'static Api {
+    static API: OnceLock<Result<Api, String>> = OnceLock::new();
+    match API.get_or_init(load) {
+        Ok(api) => api,
+        Err(e) => panic!("{e}"),
+    }
+}
+
+// ------------------------------------------------------------------------------ the logger
+
+#[derive(Clone, Debug)]
+struct Entry {
+    name: String,
+    status: c_int,
+    category: String,
+    message: String,
+}
+
+#[derive(Default)]
+struct Capture {
+    entries: Mutex<Vec<Entry>>,
+}
+
+fn text(p: *const c_char) -> String {
+    if p.is_null() {
+        return "<NULL>".into();
+    }
+    // SAFETY: the FMU passes NUL-terminated strings.
+    unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+}
+
+extern "C" fn capture_logger(
+    env: *mut c_void,
+    name: *const c_char,
+    status: c_int,
+    category: *const c_char,
+    message: *const c_char,
+) {
+    let _ = std::panic::catch_unwind(|| {
+        if env.is_null() {
+            return;
+        }
+        // SAFETY: `env` is the Capture of the instance (it outlives the instance).
+        let capture = unsafe { &*(env as *const Capture) };
+        let entry = Entry {
+            name: text(name),
+            status,
+            category: text(category),
+            message: text(message),
+        };
+        if let Ok(mut v) = capture.entries.lock() {
+            v.push(entry);
+        }
+    });
+}
+
+fn logger() -> Logger {
+    // SAFETY: function pointers of the same size; calling it through the variadic type is fine
+    // for the fixed arguments (module doc).
+    unsafe { std::mem::transmute::<FixedLogger, Logger>(capture_logger) }
+}
+
+fn callbacks(capture: &Capture) -> Callbacks {
+    Callbacks {
+        logger: Some(logger()),
+        allocate_memory: Some(calloc),
+        free_memory: Some(free),
+        step_finished: None,
+        component_environment: capture as *const Capture as *mut c_void,
+    }
+}
+
+/// Every '%' of a logged format string is doubled (the FMU's escape).
+fn is_escaped(format: &str) -> bool {
+    !format.replace("%%", "").contains('%')
+}
+
+// ---------------------------------------------------------------------------- an instance
+
+struct Inst {
+    c: Comp,
+    capture: Box<Capture>,
+}
+
+impl Inst {
+    fn new(kind: ModelKind) -> Inst {
+        Inst::named(kind, "inst", false)
+    }
+
+    fn named(kind: ModelKind, name: &str, logging_on: bool) -> Inst {
+        let capture = Box::<Capture>::default();
+        let cb = callbacks(&capture);
+        let name = CString::new(name).expect("name");
+        let guid = CString::new(kind.def().guid).expect("guid");
+        // SAFETY: valid arguments.
+        let c = unsafe {
+            (api().instantiate)(
+                name.as_ptr(),
+                CO_SIMULATION,
+                guid.as_ptr(),
+                c"file:///nonexistent/resources".as_ptr(),
+                &cb,
+                0,
+                c_int::from(logging_on),
+            )
+        };
+        assert!(
+            !c.is_null(),
+            "fmi2Instantiate failed: {:?}",
+            capture.entries.lock().map(|v| v.clone())
+        );
+        Inst { c, capture }
+    }
+
+    fn log(&self) -> Vec<Entry> {
+        self.capture
+            .entries
+            .lock()
+            .map(|v| v.clone())
+            .unwrap_or_default()
+    }
+
+    fn clear_log(&self) {
+        if let Ok(mut v) = self.capture.entries.lock() {
+            v.clear();
+        }
+    }
+
+    fn errors(&self) -> Vec<String> {
+        self.log()
+            .into_iter()
+            .filter(|e| e.category == "logStatusError")
+            .map(|e| e.message)
+            .collect()
+    }
+
+    fn has_error(&self, needle: &str) -> bool {
+        self.errors().iter().any(|m| m.contains(needle))
+    }
+
+    /// The results of four calls that change nothing when legal (all succeed then) and nothing
+    /// when illegal: enough to tell the reachable states apart (see `probe_tells_states_apart`).
+    fn probe(&self) -> [bool; 4] {
+        let a = api();
+        let mut t = 0.0;
+        // SAFETY: live instance; zero-length arrays.
+        let r = unsafe {
+            [
+                (a.get_real)(self.c, ptr::null(), 0, ptr::null_mut()),
+                (a.set_real)(self.c, ptr::null(), 0, ptr::null()),
+                (a.get_real_status)(self.c, LAST_SUCCESSFUL_TIME, &mut t),
+                (a.get_real_output_derivatives)(
+                    self.c,
+                    ptr::null(),
+                    0,
+                    ptr::null(),
+                    ptr::null_mut(),
+                ),
+            ]
+        };
+        self.clear_log();
+        r.map(|s| s != ERROR)
+    }
+
+    fn snapshot(&self) -> FmuState {
+        let mut s: FmuState = ptr::null_mut();
+        // SAFETY: live instance, valid pointer.
+        assert_eq!(unsafe { (api().get_fmu_state)(self.c, &mut s) }, OK);
+        assert!(!s.is_null());
+        s
+    }
+}
+
+impl Drop for Inst {
+    fn drop(&mut self) {
+        if !self.c.is_null() {
+            // SAFETY: live instance, freed once.
+            unsafe { (api().free_instance)(self.c) };
+        }
+    }
+}
+
+const PROBES: [Func; 4] = [
+    Func::GetReal,
+    Func::SetReal,
+    Func::GetRealStatus,
+    Func::GetRealOutputDerivatives,
+];
+
+fn expected_probe(state: State) -> [bool; 4] {
+    PROBES.map(|f| f.allowed_in(state))
+}
+
+/// The states a master can reach now (stepFailed needs a discarded step; stepInProgress,
+/// stepCanceled and fatal never happen).
+const REACHABLE: [State; 5] = [
+    State::Instantiated,
+    State::InitializationMode,
+    State::StepComplete,
+    State::Terminated,
+    State::Error,
+];
+
+const MODEL: ModelKind = ModelKind::Backlash; // has Real, Integer, Enumeration and Boolean variables
+const THETA_IN: Vr = 20;
+const THETA: Vr = 30;
+const MODE: Vr = 40;
+const IN_CONTACT: Vr = 66;
+const R_M: Vr = 1;
+
+/// A new instance driven into `state` by legal calls.
+fn drive(state: State) -> Inst {
+    let a = api();
+    let i = Inst::new(MODEL);
+    // SAFETY: live instance, valid arguments.
+    unsafe {
+        if state == State::Error {
+            let nan = [f64::NAN];
+            assert_eq!((a.set_real)(i.c, [R_M].as_ptr(), 1, nan.as_ptr()), ERROR);
+        }
+        if matches!(
+            state,
+            State::InitializationMode | State::StepComplete | State::Terminated
+        ) {
+            assert_eq!((a.setup_experiment)(i.c, 0, 0.0, 0.0, 0, 0.0), OK);
+            assert_eq!((a.enter_initialization_mode)(i.c), OK);
+        }
+        if matches!(state, State::StepComplete | State::Terminated) {
+            assert_eq!((a.exit_initialization_mode)(i.c), OK);
+        }
+        if state == State::Terminated {
+            assert_eq!((a.terminate)(i.c), OK);
+        }
+    }
+    assert_eq!(i.probe(), expected_probe(state), "drive({state:?})");
+    i.clear_log();
+    i
+}
+
+/// Calls `func` on `i` with harmless, valid arguments; `None` for fmi2FreeInstance (void; the
+/// instance is gone afterwards).
+fn call(i: &mut Inst, func: Func, snapshot: FmuState) -> Option<c_int> {
+    let a = api();
+    let c = i.c;
+    let mut r = [0.0f64; 4];
+    let mut n = [0 as c_int; 4];
+    let mut s: [*const c_char; 4] = [ptr::null(); 4];
+    let mut new_state: FmuState = ptr::null_mut();
+    let mut size = 0usize;
+    let mut buf = vec![0 as c_char; 1 << 16];
+    // SAFETY: live instance; every array has the length given.
+    let status = unsafe {
+        match func {
+            Func::GetTypesPlatform | Func::GetVersion | Func::Instantiate => return Some(OK),
+            Func::SetDebugLogging => (a.set_debug_logging)(c, 1, 0, ptr::null()),
+            Func::FreeInstance => {
+                (a.free_instance)(c);
+                i.c = ptr::null_mut();
+                return None;
+            }
+            Func::SetupExperiment => (a.setup_experiment)(c, 1, 1e-6, 0.0, 1, 10.0),
+            Func::EnterInitializationMode => (a.enter_initialization_mode)(c),
+            Func::ExitInitializationMode => (a.exit_initialization_mode)(c),
+            Func::Terminate => (a.terminate)(c),
+            Func::Reset => (a.reset)(c),
+            Func::GetReal => (a.get_real)(c, [THETA, R_M].as_ptr(), 2, r.as_mut_ptr()),
+            Func::GetInteger => (a.get_integer)(c, [MODE].as_ptr(), 1, n.as_mut_ptr()),
+            Func::GetBoolean => (a.get_boolean)(c, [IN_CONTACT].as_ptr(), 1, n.as_mut_ptr()),
+            Func::GetString => (a.get_string)(c, ptr::null(), 0, s.as_mut_ptr()),
+            Func::SetReal => (a.set_real)(c, [THETA_IN].as_ptr(), 1, [0.25].as_ptr()),
+            Func::SetInteger => (a.set_integer)(c, ptr::null(), 0, ptr::null()),
+            Func::SetBoolean => (a.set_boolean)(c, ptr::null(), 0, ptr::null()),
+            Func::SetString => (a.set_string)(c, ptr::null(), 0, ptr::null()),
+            Func::GetFMUstate => (a.get_fmu_state)(c, &mut new_state),
+            Func::SetFMUstate => (a.set_fmu_state)(c, snapshot),
+            Func::FreeFMUstate => {
+                let mut p = snapshot;
+                (a.free_fmu_state)(c, &mut p)
+            }
+            Func::SerializedFMUstateSize => (a.serialized_fmu_state_size)(c, snapshot, &mut size),
+            Func::SerializeFMUstate => {
+                (a.serialize_fmu_state)(c, snapshot, buf.as_mut_ptr(), buf.len())
+            }
+            Func::DeSerializeFMUstate => {
+                (a.deserialize_fmu_state)(c, buf.as_ptr(), 0, &mut new_state)
+            }
+            Func::GetDirectionalDerivative => (a.get_directional_derivative)(
+                c,
+                [THETA].as_ptr(),
+                1,
+                [THETA_IN].as_ptr(),
+                1,
+                [1.0].as_ptr(),
+                r.as_mut_ptr(),
+            ),
+            Func::SetRealInputDerivatives => (a.set_real_input_derivatives)(
+                c,
+                [THETA_IN].as_ptr(),
+                1,
+                [1].as_ptr(),
+                [0.0].as_ptr(),
+            ),
+            Func::GetRealOutputDerivatives => (a.get_real_output_derivatives)(
+                c,
+                [THETA].as_ptr(),
+                1,
+                [1].as_ptr(),
+                r.as_mut_ptr(),
+            ),
+            Func::DoStep => (a.do_step)(c, 0.0, 1e-3, 0),
+            Func::CancelStep => (a.cancel_step)(c),
+            Func::GetStatus => (a.get_status)(c, DO_STEP_STATUS, n.as_mut_ptr()),
+            Func::GetRealStatus => (a.get_real_status)(c, LAST_SUCCESSFUL_TIME, r.as_mut_ptr()),
+            Func::GetIntegerStatus => (a.get_integer_status)(c, DO_STEP_STATUS, n.as_mut_ptr()),
+            Func::GetBooleanStatus => (a.get_boolean_status)(c, TERMINATED, n.as_mut_ptr()),
+            Func::GetStringStatus => (a.get_string_status)(c, PENDING_STATUS, s.as_mut_ptr()),
+        }
+    };
+    Some(status)
+}
+
+/// The state after a legal call of `func` in `state` that returned `status` (the snapshot used
+/// by fmi2SetFMUstate is taken in `state` itself).
+fn expected_after(state: State, func: Func, status: c_int) -> State {
+    match (func, status) {
+        (_, ERROR) => State::Error,
+        (Func::DoStep, DISCARD) => State::StepFailed,
+        (_, DISCARD) => state,
+        (Func::EnterInitializationMode, _) => State::InitializationMode,
+        (Func::ExitInitializationMode, _) => State::StepComplete,
+        (Func::Terminate, _) => State::Terminated,
+        (Func::Reset, _) => State::Instantiated,
+        // initialized snapshots (after fmi2ExitInitializationMode) restore to stepComplete
+        (Func::SetFMUstate, _) => match state {
+            State::StepComplete | State::Terminated => State::StepComplete,
+            _ => State::Instantiated,
+        },
+        _ => state,
+    }
+}
+
+// ---------------------------------------------------------------------------------- tests
+
+#[test]
+fn all_34_functions_are_exported() {
+    let a = api();
+    assert_eq!(STATE_TABLE.len(), 34);
+    for rule in STATE_TABLE {
+        let name = CString::new(rule.name).expect("name");
+        // SAFETY: only looks the symbol up.
+        let found = unsafe { a._lib.get::<*const c_void>(name.as_bytes_with_nul()) };
+        assert!(found.is_ok(), "{} not exported", rule.name);
+    }
+    // SAFETY: static strings of the library.
+    unsafe {
+        assert_eq!(text((a.get_types_platform)()), "default");
+        assert_eq!(text((a.get_version)()), "2.0");
+    }
+}
+
+#[test]
+fn probe_tells_states_apart() {
+    let prints: HashSet<[bool; 4]> = REACHABLE.iter().map(|&s| expected_probe(s)).collect();
+    assert_eq!(prints.len(), REACHABLE.len());
+}
+
+/// The heart of it: in every reachable state, every function either works (no "Illegal call
+/// sequence"; the state afterwards is what the standard says) or, where the table forbids it,
+/// returns fmi2Error, logs "<fn>: Illegal call sequence (state <state>)" and changes nothing.
+#[test]
+fn every_function_in_every_reachable_state_follows_the_table() {
+    for state in REACHABLE {
+        for rule in STATE_TABLE {
+            let func = rule.func;
+            if matches!(
+                func,
+                Func::GetTypesPlatform | Func::GetVersion | Func::Instantiate
+            ) {
+                continue; // no instance
+            }
+            let mut i = drive(state);
+            let snapshot = i.snapshot();
+            i.clear_log();
+            let status = call(&mut i, func, snapshot);
+            let log = i.log();
+            let illegal = format!(
+                "{}: Illegal call sequence (state {})",
+                rule.name,
+                state.name()
+            );
+            let ctx = format!(
+                "{} in {}: status {status:?}, log {log:#?}",
+                rule.name,
+                state.name()
+            );
+            if func.allowed_in(state) {
+                assert!(
+                    !log.iter()
+                        .any(|e| e.message.contains("Illegal call sequence")),
+                    "{ctx}"
+                );
+                let Some(status) = status else { continue }; // freed
+                assert!(matches!(status, OK | WARNING | DISCARD | ERROR), "{ctx}");
+                if status == ERROR || status == DISCARD {
+                    assert!(
+                        log.iter().any(|e| e.status == status
+                            && e.category == "logStatusError"
+                            && e.message.starts_with(rule.name)),
+                        "a failing call says why: {ctx}"
+                    );
+                }
+                let after = expected_after(state, func, status);
+                assert_eq!(i.probe(), expected_probe(after), "state after: {ctx}");
+            } else {
+                assert_eq!(status, Some(ERROR), "{ctx}");
+                assert!(
+                    log.iter().any(|e| e.status == ERROR
+                        && e.category == "logStatusError"
+                        && e.message == illegal),
+                    "{ctx}"
+                );
+                assert_eq!(i.probe(), expected_probe(state), "state unchanged: {ctx}");
+            }
+        }
+    }
+}
+
+#[test]
+fn reset_leaves_every_reachable_state_for_instantiated() {
+    for state in REACHABLE {
+        let i = drive(state);
+        // SAFETY: live instance.
+        assert_eq!(unsafe { (api().reset)(i.c) }, OK);
+        assert_eq!(i.probe(), expected_probe(State::Instantiated), "{state:?}");
+    }
+}
+
+fn instantiate_raw(
+    name: Option<&CStr>,
+    fmu_type: c_int,
+    guid: Option<&CStr>,
+    cb: Option<&Callbacks>,
+) -> Comp {
+    // SAFETY: NULL or valid pointers.
+    unsafe {
+        (api().instantiate)(
+            name.map_or(ptr::null(), CStr::as_ptr),
+            fmu_type,
+            guid.map_or(ptr::null(), CStr::as_ptr),
+            ptr::null(),
+            cb.map_or(ptr::null(), |c| c as *const Callbacks),
+            0,
+            0,
+        )
+    }
+}
+
+#[test]
+fn instantiate_refuses_what_it_cannot_serve() {
+    let guid = CString::new(MODEL.def().guid).expect("guid");
+    let cases: [(Option<&CStr>, c_int, Option<&CStr>, &str); 6] = [
+        (
+            Some(c"x"),
+            CO_SIMULATION,
+            Some(c"{00000000-0000-0000-0000-000000000000}"),
+            "unknown fmuGUID",
+        ),
+        (
+            Some(c"x"),
+            MODEL_EXCHANGE,
+            Some(&guid),
+            "Co-Simulation only",
+        ),
+        (Some(c"x"), 7, Some(&guid), "not an fmi2Type"),
+        (None, CO_SIMULATION, Some(&guid), "instanceName is NULL"),
+        (
+            Some(c""),
+            CO_SIMULATION,
+            Some(&guid),
+            "instanceName is empty",
+        ),
+        (Some(c"x"), CO_SIMULATION, None, "fmuGUID is NULL"),
+    ];
+    for (name, ty, g, why) in cases {
+        let capture = Capture::default();
+        let cb = callbacks(&capture);
+        assert!(instantiate_raw(name, ty, g, Some(&cb)).is_null(), "{why}");
+        let log = capture.entries.lock().expect("log").clone();
+        assert!(
+            log.iter().any(|e| e.status == ERROR
+                && e.category == "logStatusError"
+                && e.message.starts_with("fmi2Instantiate: ")
+                && e.message.contains(why)),
+            "{why}: {log:?}"
+        );
+    }
+    // NULL callbacks: NULL, and nothing to log with.
+    assert!(instantiate_raw(Some(c"x"), CO_SIMULATION, Some(&guid), None).is_null());
+}
+
+#[test]
+fn every_model_instantiates_and_resources_are_not_needed() {
+    for m in leadscrew_fmu::model::table::MODELS {
+        let capture = Capture::default();
+        let cb = callbacks(&capture);
+        let guid = CString::new(m.guid).expect("guid");
+        // NULL fmuResourceLocation, visible = true
+        // SAFETY: valid arguments.
+        let c = unsafe {
+            (api().instantiate)(
+                c"m".as_ptr(),
+                CO_SIMULATION,
+                guid.as_ptr(),
+                ptr::null(),
+                &cb,
+                1,
+                0,
+            )
+        };
+        assert!(!c.is_null(), "{}", m.identifier);
+        // SAFETY: live instance, freed once.
+        unsafe { (api().free_instance)(c) };
+    }
+}
+
+#[test]
+fn callbacks_are_copied_and_a_null_logger_is_fine() {
+    let a = api();
+    let capture = Box::<Capture>::default();
+    let guid = CString::new(MODEL.def().guid).expect("guid");
+    let c = {
+        let mut cb = Box::new(callbacks(&capture));
+        let c = instantiate_raw(Some(c"copy"), CO_SIMULATION, Some(&guid), Some(&cb));
+        // The master's struct changes and goes away: the FMU must not care.
+        cb.logger = None;
+        cb.component_environment = ptr::null_mut();
+        drop(cb);
+        c
+    };
+    assert!(!c.is_null());
+    // SAFETY: live instance.
+    unsafe {
+        assert_eq!((a.do_step)(c, 0.0, 1.0, 0), ERROR); // illegal: instantiated
+        (a.free_instance)(c);
+    }
+    let log = capture.entries.lock().expect("log").clone();
+    assert!(
+        log.iter()
+            .any(|e| e.message.contains("Illegal call sequence")),
+        "{log:?}"
+    );
+
+    let cb = Callbacks {
+        logger: None,
+        allocate_memory: None,
+        free_memory: None,
+        step_finished: None,
+        component_environment: ptr::null_mut(),
+    };
+    let c = instantiate_raw(Some(c"quiet"), CO_SIMULATION, Some(&guid), Some(&cb));
+    assert!(!c.is_null());
+    // SAFETY: live instance; arrays as given.
+    unsafe {
+        assert_eq!((a.set_debug_logging)(c, 1, 0, ptr::null()), OK);
+        assert_eq!((a.exit_initialization_mode)(c), ERROR);
+        assert_eq!(
+            (a.set_real)(c, [R_M].as_ptr(), 1, [f64::NAN].as_ptr()),
+            ERROR
+        );
+        assert_eq!((a.reset)(c), OK);
+        (a.free_instance)(c);
+    }
+    // bad GUID without logger: NULL, no crash
+    assert!(instantiate_raw(Some(c"quiet"), CO_SIMULATION, Some(c"nope"), Some(&cb)).is_null());
+}
+
+#[test]
+fn null_component_is_an_error_and_free_of_null_a_no_op() {
+    let a = api();
+    let c = ptr::null_mut();
+    let mut s: FmuState = ptr::null_mut();
+    let mut t = 0.0;
+    // SAFETY: NULL component on purpose.
+    unsafe {
+        (a.free_instance)(c);
+        assert_eq!((a.set_debug_logging)(c, 1, 0, ptr::null()), ERROR);
+        assert_eq!((a.setup_experiment)(c, 0, 0.0, 0.0, 0, 0.0), ERROR);
+        assert_eq!((a.enter_initialization_mode)(c), ERROR);
+        assert_eq!((a.reset)(c), ERROR);
+        assert_eq!((a.get_real)(c, ptr::null(), 0, ptr::null_mut()), ERROR);
+        assert_eq!((a.get_fmu_state)(c, &mut s), ERROR);
+        assert_eq!((a.do_step)(c, 0.0, 1.0, 0), ERROR);
+        assert_eq!((a.get_real_status)(c, LAST_SUCCESSFUL_TIME, &mut t), ERROR);
+    }
+}
+
+#[test]
+fn percent_signs_in_names_and_messages_break_nothing() {
+    let a = api();
+    let name = "in%s%n%d%%st";
+    let i = Inst::named(MODEL, name, true);
+    let bad = c"log%sCat%n";
+    // SAFETY: live instance; one category.
+    unsafe {
+        assert_eq!(
+            (a.set_debug_logging)(i.c, 1, 1, [bad.as_ptr()].as_ptr()),
+            ERROR
+        );
+    }
+    let log = i.log();
+    assert!(!log.is_empty());
+    for e in &log {
+        assert_eq!(e.name, name, "the instance name is passed as it was given");
+        assert!(is_escaped(&e.message), "unescaped '%' in {:?}", e.message);
+    }
+    assert!(
+        log.iter()
+            .any(|e| e.status == ERROR && e.message.contains("\"log%%sCat%%n\"")),
+        "{log:?}"
+    );
+    // A GUID with '%' in the log of a refused fmi2Instantiate.
+    let capture = Capture::default();
+    let cb = callbacks(&capture);
+    assert!(instantiate_raw(Some(c"%s"), CO_SIMULATION, Some(c"{%s%s%n}"), Some(&cb)).is_null());
+    let log = capture.entries.lock().expect("log").clone();
+    assert!(
+        log.iter()
+            .any(|e| e.message.contains("{%%s%%s%%n}") && e.name == "%s"),
+        "{log:?}"
+    );
+    assert!(log.iter().all(|e| is_escaped(&e.message)));
+}
+
+#[test]
+fn array_arguments_are_checked() {
+    let a = api();
+    let cases: [(&str, &str); 4] = [
+        ("fmi2GetReal", "vr[]"),
+        ("fmi2GetReal", "value[]"),
+        ("fmi2SetReal", "vr[]"),
+        ("fmi2SetReal", "value[]"),
+    ];
+    for (k, (func, arg)) in cases.iter().enumerate() {
+        let i = drive(State::InitializationMode);
+        let vr = [THETA];
+        let mut x = [0.0];
+        let (vp, xp) = if *arg == "vr[]" {
+            (ptr::null(), x.as_mut_ptr())
+        } else {
+            (vr.as_ptr(), ptr::null_mut())
+        };
+        // SAFETY: live instance; the NULL array is the point.
+        let status = unsafe {
+            if k < 2 {
+                (a.get_real)(i.c, vp, 1, xp)
+            } else {
+                (a.set_real)(i.c, vp, 1, xp)
+            }
+        };
+        assert_eq!(status, ERROR);
+        assert!(
+            i.has_error(func) && i.has_error(arg),
+            "{func} {arg}: {:?}",
+            i.errors()
+        );
+        assert_eq!(i.probe(), expected_probe(State::Error));
+    }
+    // nvr == 0 with NULL arrays is fine everywhere
+    let i = drive(State::StepComplete);
+    // SAFETY: live instance; empty arrays.
+    unsafe {
+        assert_eq!((a.get_integer)(i.c, ptr::null(), 0, ptr::null_mut()), OK);
+        assert_eq!((a.get_boolean)(i.c, ptr::null(), 0, ptr::null_mut()), OK);
+        assert_eq!((a.get_string)(i.c, ptr::null(), 0, ptr::null_mut()), OK);
+        assert_eq!(
+            (a.set_real_input_derivatives)(i.c, ptr::null(), 0, ptr::null(), ptr::null()),
+            OK
+        );
+        assert_eq!((a.set_debug_logging)(i.c, 0, 0, ptr::null()), OK);
+    }
+    // NULL order[] with nvr > 0
+    let i = drive(State::StepComplete);
+    // SAFETY: live instance; the NULL array is the point.
+    unsafe {
+        let st = (a.set_real_input_derivatives)(
+            i.c,
+            [THETA_IN].as_ptr(),
+            1,
+            ptr::null(),
+            [0.0].as_ptr(),
+        );
+        assert_eq!(st, ERROR);
+    }
+    assert!(
+        i.has_error("fmi2SetRealInputDerivatives") && i.has_error("order[]"),
+        "{:?}",
+        i.errors()
+    );
+}
+
+#[test]
+fn values_are_checked_by_the_instance() {
+    let a = api();
+    type Check = fn(&Inst) -> c_int;
+    let cases: [(&str, Check); 6] = [
+        ("unknown value reference 9999", |i| {
+            let mut x = [0.0];
+            // SAFETY: live instance; arrays of one element.
+            unsafe { (api().get_real)(i.c, [9999].as_ptr(), 1, x.as_mut_ptr()) }
+        }),
+        ("not Integer", |i| {
+            let mut x = [0];
+            // SAFETY: as above.
+            unsafe { (api().get_integer)(i.c, [R_M].as_ptr(), 1, x.as_mut_ptr()) }
+        }),
+        ("finite", |i| {
+            // SAFETY: as above.
+            unsafe { (api().set_real)(i.c, [R_M].as_ptr(), 1, [f64::NAN].as_ptr()) }
+        }),
+        ("value reference 1", |i| {
+            let mut s = [ptr::null()];
+            // SAFETY: as above.
+            unsafe { (api().get_string)(i.c, [R_M].as_ptr(), 1, s.as_mut_ptr()) }
+        }),
+        ("value reference 12345", |i| {
+            // SAFETY: as above.
+            unsafe { (api().set_string)(i.c, [12345].as_ptr(), 1, [c"x".as_ptr()].as_ptr()) }
+        }),
+        ("unknown value reference 9999", |i| {
+            // SAFETY: as above.
+            unsafe { (api().set_boolean)(i.c, [9999].as_ptr(), 1, [1].as_ptr()) }
+        }),
+    ];
+    for (why, f) in cases {
+        let i = drive(State::InitializationMode);
+        assert_eq!(f(&i), ERROR, "{why}");
+        assert!(i.has_error(why), "{why}: {:?}", i.errors());
+        assert_eq!(i.probe(), expected_probe(State::Error), "{why}");
+    }
+    // good values: set in initialization, read back
+    let i = drive(State::InitializationMode);
+    let mut x = [0.0];
+    let mut b = [7];
+    // SAFETY: live instance; arrays of one element.
+    unsafe {
+        assert_eq!((a.set_real)(i.c, [R_M].as_ptr(), 1, [0.007].as_ptr()), OK);
+        assert_eq!((a.get_real)(i.c, [R_M].as_ptr(), 1, x.as_mut_ptr()), OK);
+        assert_eq!(
+            (a.get_boolean)(i.c, [IN_CONTACT].as_ptr(), 1, b.as_mut_ptr()),
+            OK
+        );
+    }
+    assert_eq!(x[0], 0.007);
+    assert!(b[0] == 0 || b[0] == 1);
+}
+
+#[test]
+fn logging_follows_the_categories_and_errors_always_pass() {
+    let a = api();
+    let warnings = |i: &Inst| {
+        i.log()
+            .iter()
+            .filter(|e| e.category == "logStatusWarning" && e.status == WARNING)
+            .count()
+    };
+    let clamped = |i: &Inst| {
+        // SAFETY: live instance. Tolerance 1.0 is clamped: fmi2Warning.
+        unsafe { (api().setup_experiment)(i.c, 1, 1.0, 0.0, 0, 0.0) }
+    };
+    // off: the warning is returned but not logged
+    let i = Inst::new(MODEL);
+    assert_eq!(clamped(&i), WARNING);
+    assert_eq!(warnings(&i), 0);
+    // errors are logged anyway
+    // SAFETY: live instance.
+    assert_eq!(unsafe { (a.exit_initialization_mode)(i.c) }, ERROR);
+    assert!(i.has_error("Illegal call sequence"));
+
+    // all on
+    let i = Inst::new(MODEL);
+    // SAFETY: live instance.
+    assert_eq!(unsafe { (a.set_debug_logging)(i.c, 1, 0, ptr::null()) }, OK);
+    assert_eq!(clamped(&i), WARNING);
+    assert_eq!(warnings(&i), 1);
+    assert!(i
+        .log()
+        .iter()
+        .any(|e| e.category == "logCalls" && e.message.starts_with("fmi2SetupExperiment(")));
+
+    // only logStatusWarning
+    let i = Inst::new(MODEL);
+    // SAFETY: live instance; one category.
+    assert_eq!(
+        unsafe { (a.set_debug_logging)(i.c, 1, 1, [c"logStatusWarning".as_ptr()].as_ptr()) },
+        OK
+    );
+    i.clear_log();
+    assert_eq!(clamped(&i), WARNING);
+    assert_eq!(warnings(&i), 1);
+    assert!(!i.log().iter().any(|e| e.category == "logCalls"));
+
+    // loggingOn at instantiation: everything, then switched off
+    let i = Inst::named(MODEL, "loud", true);
+    assert!(i
+        .log()
+        .iter()
+        .any(|e| e.category == "logCalls" && e.message.starts_with("fmi2Instantiate(")));
+    // SAFETY: live instance.
+    assert_eq!(unsafe { (a.set_debug_logging)(i.c, 0, 0, ptr::null()) }, OK);
+    i.clear_log();
+    assert_eq!(clamped(&i), WARNING);
+    assert!(i.log().is_empty(), "{:?}", i.log());
+
+    // unknown category: error, named
+    let i = Inst::new(MODEL);
+    // SAFETY: live instance; one category.
+    assert_eq!(
+        unsafe { (a.set_debug_logging)(i.c, 1, 1, [c"logNothing".as_ptr()].as_ptr()) },
+        ERROR
+    );
+    assert!(i.has_error("logNothing"));
+    // NULL categories with nCategories > 0
+    let i = Inst::new(MODEL);
+    // SAFETY: live instance; NULL on purpose.
+    assert_eq!(
+        unsafe { (a.set_debug_logging)(i.c, 1, 2, ptr::null()) },
+        ERROR
+    );
+    assert!(i.has_error("categories[]"));
+}
+
+#[test]
+fn fmu_states_are_owned_and_checked() {
+    let a = api();
+    let i = drive(State::StepComplete);
+    let other = drive(State::StepComplete);
+    let mut s = i.snapshot();
+    let kept = s;
+    // SAFETY: live instances; state pointers are valid or deliberately foreign (never
+    // dereferenced by the FMU: it checks its list first).
+    unsafe {
+        // overwrite in place
+        assert_eq!((a.get_fmu_state)(i.c, &mut s), OK);
+        assert_eq!(s, kept);
+        // restore after reset: initialized snapshot → stepComplete
+        assert_eq!((a.reset)(i.c), OK);
+        assert_eq!((a.set_fmu_state)(i.c, s), OK);
+        assert_eq!(i.probe(), expected_probe(State::StepComplete));
+        // an uninitialized snapshot → instantiated
+        assert_eq!((a.reset)(i.c), OK);
+        let fresh = i.snapshot();
+        assert_eq!((a.exit_initialization_mode)(i.c), ERROR); // → error
+        assert_eq!((a.set_fmu_state)(i.c, fresh), OK); // allowed in error
+        assert_eq!(i.probe(), expected_probe(State::Instantiated));
+        i.clear_log();
+
+        // another instance's snapshot is refused
+        assert_eq!((a.set_fmu_state)(other.c, s), ERROR);
+        assert!(other.has_error("fmi2SetFMUstate") && other.has_error("was not returned"));
+        // a foreign pointer is refused (not dereferenced)
+        let mut junk = 0u64;
+        let mut foreign: FmuState = (&mut junk as *mut u64).cast();
+        assert_eq!((a.get_fmu_state)(i.c, &mut foreign), ERROR);
+        assert!(i.has_error("was not returned"));
+        assert_eq!((a.reset)(i.c), OK);
+        // free: NULLs the pointer; the stale value is refused afterwards
+        assert_eq!((a.free_fmu_state)(i.c, &mut s), OK);
+        assert!(s.is_null());
+        let mut stale = kept;
+        assert_eq!((a.free_fmu_state)(i.c, &mut stale), ERROR);
+        assert_eq!((a.reset)(i.c), OK);
+        // freeing NULL is ignored
+        assert_eq!((a.free_fmu_state)(i.c, &mut s), OK);
+        assert_eq!((a.free_fmu_state)(i.c, ptr::null_mut()), OK);
+        // NULL arguments
+        assert_eq!((a.get_fmu_state)(i.c, ptr::null_mut()), ERROR);
+        assert_eq!((a.reset)(i.c), OK);
+        assert_eq!((a.set_fmu_state)(i.c, ptr::null_mut()), ERROR);
+        assert_eq!((a.reset)(i.c), OK);
+    }
+}
+
+#[test]
+fn serialization_checks_sizes_and_pointers() {
+    let a = api();
+    let i = drive(State::StepComplete);
+    let s = i.snapshot();
+    let mut n = usize::MAX;
+    let mut out: FmuState = ptr::null_mut();
+    // SAFETY: live instance; buffers as sized.
+    unsafe {
+        assert_eq!((a.serialized_fmu_state_size)(i.c, s, &mut n), OK);
+        assert_ne!(n, usize::MAX);
+        let mut buf = vec![0 as c_char; n];
+        assert_eq!((a.serialize_fmu_state)(i.c, s, buf.as_mut_ptr(), n), OK);
+        if n > 0 {
+            assert_eq!(
+                (a.serialize_fmu_state)(i.c, s, buf.as_mut_ptr(), n - 1),
+                ERROR
+            );
+            assert!(i.has_error("fmi2SerializeFMUstate") && i.has_error("size"));
+            assert_eq!((a.reset)(i.c), OK);
+            assert_eq!((a.serialize_fmu_state)(i.c, s, ptr::null_mut(), n), ERROR);
+            assert_eq!((a.reset)(i.c), OK);
+        }
+        // the round trip, once the numerics provide it; either way a reason is logged on error
+        let st = (a.deserialize_fmu_state)(i.c, buf.as_ptr(), n, &mut out);
+        if st == OK {
+            assert!(!out.is_null());
+            assert_eq!((a.set_fmu_state)(i.c, out), OK);
+            assert_eq!(i.probe(), expected_probe(State::StepComplete));
+        } else {
+            assert_eq!(st, ERROR);
+            assert!(i.has_error("fmi2DeSerializeFMUstate"));
+            assert_eq!((a.reset)(i.c), OK);
+        }
+        // NULL data with size > 0, NULL FMUstate*, NULL size*
+        assert_eq!(
+            (a.deserialize_fmu_state)(i.c, ptr::null(), 16, &mut out),
+            ERROR
+        );
+        assert!(i.has_error("serializedState[]"));
+        assert_eq!((a.reset)(i.c), OK);
+        assert_eq!(
+            (a.deserialize_fmu_state)(i.c, buf.as_ptr(), n, ptr::null_mut()),
+            ERROR
+        );
+        assert_eq!((a.reset)(i.c), OK);
+        assert_eq!(
+            (a.serialized_fmu_state_size)(i.c, s, ptr::null_mut()),
+            ERROR
+        );
+    }
+}
+
+#[test]
+fn status_functions_and_the_unprovided_ones() {
+    let a = api();
+    let i = drive(State::InitializationMode);
+    // SAFETY: live instance.
+    unsafe {
+        assert_eq!((a.reset)(i.c), OK);
+        assert_eq!((a.setup_experiment)(i.c, 0, 0.0, 2.5, 0, 0.0), OK);
+        assert_eq!((a.enter_initialization_mode)(i.c), OK);
+        assert_eq!((a.exit_initialization_mode)(i.c), OK);
+        let mut t = 0.0;
+        assert_eq!((a.get_real_status)(i.c, LAST_SUCCESSFUL_TIME, &mut t), OK);
+        assert_eq!(t, 2.5);
+        let mut b = 7;
+        assert_eq!((a.get_boolean_status)(i.c, TERMINATED, &mut b), OK);
+        assert_eq!(b, 0);
+        let mut st = 7;
+        assert_eq!((a.get_status)(i.c, DO_STEP_STATUS, &mut st), DISCARD);
+        assert_eq!(
+            (a.get_integer_status)(i.c, DO_STEP_STATUS, &mut st),
+            DISCARD
+        );
+        let mut s = ptr::null();
+        assert_eq!((a.get_string_status)(i.c, PENDING_STATUS, &mut s), DISCARD);
+        assert_eq!((a.get_real_status)(i.c, TERMINATED, &mut t), DISCARD);
+        assert_eq!(
+            i.probe(),
+            expected_probe(State::StepComplete),
+            "a discard changes no state"
+        );
+        assert_eq!((a.cancel_step)(i.c), ERROR);
+        assert!(i.has_error("fmi2CancelStep: Illegal call sequence (state stepComplete)"));
+        assert_eq!((a.get_status)(i.c, 42, &mut st), ERROR);
+        assert!(i.has_error("not an fmi2StatusKind"));
+        assert_eq!((a.reset)(i.c), OK);
+        assert_eq!((a.enter_initialization_mode)(i.c), OK);
+        let mut d = [0.0];
+        let st = (a.get_directional_derivative)(
+            i.c,
+            [THETA].as_ptr(),
+            1,
+            [THETA_IN].as_ptr(),
+            1,
+            [1.0].as_ptr(),
+            d.as_mut_ptr(),
+        );
+        assert_eq!(st, ERROR);
+        assert!(i.has_error(
+            "fmi2GetDirectionalDerivative: not provided (providesDirectionalDerivative=false)"
+        ));
+    }
+}
+
+#[test]
+fn do_step_ends_in_the_state_its_status_says() {
+    let a = api();
+    let i = drive(State::StepComplete);
+    // SAFETY: live instance.
+    let st = unsafe { (a.do_step)(i.c, 0.0, 1e-3, 0) };
+    let after = match st {
+        OK | WARNING => State::StepComplete,
+        DISCARD => State::StepFailed,
+        ERROR => {
+            assert!(i.has_error("fmi2DoStep"), "{:?}", i.errors());
+            State::Error
+        }
+        s => panic!("fmi2DoStep returned {s}"),
+    };
+    assert_eq!(i.probe(), expected_probe(after));
+}
+
+#[test]
+fn instances_live_independently_on_threads() {
+    let threads: Vec<_> = (0..4)
+        .map(|k| {
+            std::thread::spawn(move || {
+                for n in 0..50 {
+                    let name = format!("thread{k}-{n}");
+                    let kind = leadscrew_fmu::model::table::MODELS[(k + n) % 7].kind;
+                    let i = Inst::named(kind, &name, n % 2 == 0);
+                    let a = api();
+                    let mut x = [0.0];
+                    // SAFETY: live instance; arrays of one element.
+                    unsafe {
+                        assert_eq!((a.setup_experiment)(i.c, 0, 0.0, k as f64, 0, 0.0), OK);
+                        assert_eq!((a.enter_initialization_mode)(i.c), OK);
+                        assert_eq!(
+                            (a.set_real)(i.c, [THETA_IN].as_ptr(), 1, [n as f64].as_ptr()),
+                            OK
+                        );
+                        assert_eq!(
+                            (a.get_real)(i.c, [THETA_IN].as_ptr(), 1, x.as_mut_ptr()),
+                            OK
+                        );
+                        // whether the model's defaults initialize is the numerics' business:
+                        // here only that a failure is an error with a reason, in this instance
+                        let st = (a.exit_initialization_mode)(i.c);
+                        assert!(
+                            st == OK || (st == ERROR && i.has_error("fmi2ExitInitializationMode"))
+                        );
+                        if st == OK {
+                            let st = (a.do_step)(i.c, 0.0, 1e-3, 0);
+                            assert_eq!(st == ERROR, i.has_error("fmi2DoStep"));
+                        }
+                        assert_eq!((a.reset)(i.c), OK);
+                    }
+                    assert_eq!(x[0], n as f64);
+                    assert!(i.log().iter().all(|e| e.name == name));
+                }
+            })
+        })
+        .collect();
+    for t in threads {
+        assert!(t.join().is_ok());
+    }
+}
