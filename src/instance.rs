@@ -10,6 +10,8 @@ use crate::model::{defs, vr, ModelKind};
 use crate::simulation::Simulation;
 use std::collections::VecDeque;
 
+mod serial;
+
 /// Why a call failed: the status to return and the text to log.
 #[derive(Clone, Debug, PartialEq)]
 pub enum FmuError {
@@ -582,18 +584,15 @@ impl Instance {
         Ok(v)
     }
 
-    /// Serialized FMU state: self-contained bytes (see `fmi2SerializeFMUstate`).
+    /// Serialized FMU state: self-contained bytes (see `serial`).
     pub fn to_bytes(&self) -> Vec<u8> {
-        Vec::new()
+        serial::to_bytes(self)
     }
 
     /// An instance from bytes of `to_bytes`; rejects anything else with `FmuError::Error`.
     pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, FmuError> {
-        let _ = bytes;
-        Err(FmuError::Error(format!(
-            "fmi2DeSerializeFMUstate: not implemented yet for {}",
-            kind.def().identifier
-        )))
+        serial::from_bytes(kind, bytes)
+            .map_err(|e| FmuError::Error(format!("fmi2DeSerializeFMUstate: {e}")))
     }
 }
 

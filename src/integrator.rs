@@ -59,7 +59,8 @@ pub enum Stop {
 pub struct Dopri5 {
     /// Step size to try next (0: choose one)
     pub h: f64,
-    err_old: f64,
+    /// Error norm of the last accepted step (PI controller memory)
+    pub err_old: f64,
     /// Counters
     pub stats: Stats,
 }

@@ -1107,6 +1107,12 @@ impl Kernel {
                 }
             }
         }
+        // Stuck groups that hold every degree of freedom: the drive is at rest, exactly.
+        if self.stuck_rank(&mode).0 == d {
+            for v in &mut y[d..2 * d] {
+                *v = 0.0;
+            }
+        }
         Ok(mode)
     }
 

@@ -1,0 +1,269 @@
+//! The serialized FMU state (`fmi2SerializeFMUstate`): self-contained little-endian bytes.
+//!
+//! Layout: magic `LSFMUST\0`, format version (u32), model identifier (u16 length + UTF-8),
+//! the payload (all variable values, experiment set-up, time, input derivatives, and, after
+//! initialization, the integrator state, the mode, the step-size memory and the counters), and
+//! an FNV-1a 64-bit checksum of everything before it. Deserialization checks all of it before
+//! it builds anything, reads nothing out of bounds, and re-validates the parameters.
+
+use super::{Instance, Values, NV};
+use crate::integrator::{Dopri5, Stats};
+use crate::kernel::data::NG;
+use crate::kernel::{Mode, NY};
+use crate::model::{defs, ModelKind};
+use crate::simulation::Simulation;
+
+const MAGIC: &[u8; 8] = b"LSFMUST\0";
+/// Format version; bump it whenever the layout changes.
+pub const VERSION: u32 = 1;
+
+fn fnv1a(data: &[u8]) -> u64 {
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    for b in data {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+struct W(Vec<u8>);
+
+impl W {
+    fn f(&mut self, x: f64) {
+        self.0.extend_from_slice(&x.to_le_bytes());
+    }
+    fn u64(&mut self, x: u64) {
+        self.0.extend_from_slice(&x.to_le_bytes());
+    }
+    fn i32(&mut self, x: i32) {
+        self.0.extend_from_slice(&x.to_le_bytes());
+    }
+    fn b(&mut self, x: bool) {
+        self.0.push(u8::from(x));
+    }
+    fn i8(&mut self, x: i8) {
+        self.0.push(x as u8);
+    }
+}
+
+struct R<'a> {
+    data: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> R<'a> {
+    fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
+        let end = self.pos.checked_add(n).filter(|&e| e <= self.data.len()).ok_or_else(|| {
+            format!("truncated data: needs {} bytes at offset {}, has {}", n, self.pos, self.data.len())
+        })?;
+        let s = &self.data[self.pos..end];
+        self.pos = end;
+        Ok(s)
+    }
+    fn arr<const N: usize>(&mut self) -> Result<[u8; N], String> {
+        let mut a = [0u8; N];
+        a.copy_from_slice(self.take(N)?);
+        Ok(a)
+    }
+    fn f(&mut self) -> Result<f64, String> {
+        Ok(f64::from_le_bytes(self.arr()?))
+    }
+    fn finite(&mut self, what: &str) -> Result<f64, String> {
+        let x = self.f()?;
+        if x.is_finite() {
+            Ok(x)
+        } else {
+            Err(format!("{what} = {x} is not finite"))
+        }
+    }
+    fn u64(&mut self) -> Result<u64, String> {
+        Ok(u64::from_le_bytes(self.arr()?))
+    }
+    fn u32(&mut self) -> Result<u32, String> {
+        Ok(u32::from_le_bytes(self.arr()?))
+    }
+    fn i32(&mut self) -> Result<i32, String> {
+        Ok(i32::from_le_bytes(self.arr()?))
+    }
+    fn b(&mut self) -> Result<bool, String> {
+        match self.arr::<1>()?[0] {
+            0 => Ok(false),
+            1 => Ok(true),
+            v => Err(format!("invalid boolean byte {v} at offset {}", self.pos - 1)),
+        }
+    }
+    fn sign(&mut self, what: &str) -> Result<i8, String> {
+        let v = self.arr::<1>()?[0] as i8;
+        if (-1..=1).contains(&v) {
+            Ok(v)
+        } else {
+            Err(format!("{what} = {v} is not -1, 0 or 1"))
+        }
+    }
+}
+
+/// Bytes of the instance.
+pub fn to_bytes(inst: &Instance) -> Vec<u8> {
+    let mut w = W(Vec::with_capacity(64 + NV * 13 + NY * 8 + 128));
+    w.0.extend_from_slice(MAGIC);
+    w.0.extend_from_slice(&VERSION.to_le_bytes());
+    let id = inst.kind.def().identifier.as_bytes();
+    w.0.extend_from_slice(&(id.len() as u16).to_le_bytes());
+    w.0.extend_from_slice(id);
+    for x in inst.values.real {
+        w.f(x);
+    }
+    for x in inst.values.int {
+        w.i32(x);
+    }
+    for x in inst.values.boolean {
+        w.b(x);
+    }
+    w.f(inst.tolerance);
+    w.f(inst.start_time);
+    w.b(inst.stop_time.is_some());
+    w.f(inst.stop_time.unwrap_or(0.0));
+    w.f(inst.time);
+    w.b(inst.initialized);
+    for x in inst.input_der {
+        w.f(x);
+    }
+    for x in inst.input_der_set {
+        w.b(x);
+    }
+    w.f(inst.theta_i);
+    w.b(inst.sim.is_some());
+    if let Some(sim) = &inst.sim {
+        for x in sim.y {
+            w.f(x);
+        }
+        let m = &sim.info.mode;
+        for x in m.slip {
+            w.i8(x);
+        }
+        w.i8(m.flank);
+        w.i8(m.side);
+        w.0.push(m.implied);
+        w.f(sim.integ.h);
+        w.f(sim.integ.err_old);
+        let s = sim.integ.stats;
+        for x in [s.rhs, s.steps, s.rejected, s.event_evals] {
+            w.u64(x);
+        }
+        w.f(sim.t);
+        w.u64(sim.events);
+        w.b(sim.fresh);
+    }
+    let sum = fnv1a(&w.0);
+    w.u64(sum);
+    w.0
+}
+
+/// The instance of `kind` from bytes; every problem is named in the error.
+pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
+    if bytes.len() < MAGIC.len() + 4 + 2 + 8 {
+        return Err(format!("{} bytes are too few for an FMU state", bytes.len()));
+    }
+    if &bytes[..8] != MAGIC {
+        return Err("not an FMU state of leadscrew-fmu (wrong magic number)".into());
+    }
+    let (body, tail) = bytes.split_at(bytes.len() - 8);
+    let mut r = R { data: body, pos: 8 };
+    let version = r.u32()?;
+    if version != VERSION {
+        return Err(format!("format version {version}, this FMU reads version {VERSION}"));
+    }
+    let n = u16::from_le_bytes(r.arr()?) as usize;
+    let id = r.take(n)?;
+    let want = kind.def().identifier;
+    if id != want.as_bytes() {
+        return Err(format!(
+            "the state is of model {:?}, this instance is {want}",
+            String::from_utf8_lossy(id)
+        ));
+    }
+    let mut sum = [0u8; 8];
+    sum.copy_from_slice(tail);
+    if u64::from_le_bytes(sum) != fnv1a(body) {
+        return Err("checksum mismatch: the data is corrupt".into());
+    }
+    let mut inst = Instance::new(kind);
+    let mut values = Values { real: [0.0; NV], int: [0; NV], boolean: [false; NV] };
+    for x in values.real.iter_mut() {
+        *x = r.f()?;
+    }
+    for x in values.int.iter_mut() {
+        *x = r.i32()?;
+    }
+    for x in values.boolean.iter_mut() {
+        *x = r.b()?;
+    }
+    for v in kind.variables() {
+        let x = values.real[v.vr as usize];
+        if !x.is_finite() {
+            return Err(format!("variable {} = {x} is not finite", v.name));
+        }
+    }
+    inst.values = values;
+    inst.tolerance = r.finite("tolerance")?;
+    if !(super::MIN_TOLERANCE..=super::MAX_TOLERANCE).contains(&inst.tolerance) {
+        return Err(format!("tolerance = {} is out of range", inst.tolerance));
+    }
+    inst.start_time = r.finite("startTime")?;
+    let has_stop = r.b()?;
+    let stop = r.f()?;
+    inst.stop_time = if has_stop { Some(stop) } else { None };
+    inst.time = r.finite("time")?;
+    inst.initialized = r.b()?;
+    for x in inst.input_der.iter_mut() {
+        *x = r.finite("input derivative")?;
+    }
+    for x in inst.input_der_set.iter_mut() {
+        *x = r.b()?;
+    }
+    inst.theta_i = r.finite("theta_i")?;
+    let has_sim = r.b()?;
+    if has_sim != inst.initialized {
+        return Err("inconsistent state: simulation present without initialization or vice versa".into());
+    }
+    if has_sim {
+        let mut y = [0.0; NY];
+        for x in y.iter_mut() {
+            *x = r.finite("integrator state")?;
+        }
+        let mut mode = Mode { slip: [0; NG], flank: 0, side: 0, implied: 0 };
+        for x in mode.slip.iter_mut() {
+            *x = r.sign("slip mode")?;
+        }
+        mode.flank = r.sign("flank")?;
+        mode.side = r.sign("contact side")?;
+        mode.implied = r.arr::<1>()?[0];
+        if mode.implied >= 1 << NG {
+            return Err(format!("implied-stick mask {} is out of range", mode.implied));
+        }
+        let mut integ = Dopri5 { h: r.finite("step size")?, err_old: r.finite("error norm")?, stats: Stats::default() };
+        if integ.h < 0.0 {
+            return Err(format!("step size {} is negative", integ.h));
+        }
+        integ.stats = Stats { rhs: r.u64()?, steps: r.u64()?, rejected: r.u64()?, event_evals: r.u64()? };
+        let t = r.finite("simulation time")?;
+        let events = r.u64()?;
+        let fresh = r.b()?;
+        let md = defs::build(kind, &inst.values)?;
+        for g in md.ng..NG {
+            if mode.slip[g] != 0 {
+                return Err(format!("slip mode of friction group {g}, which the model does not have"));
+            }
+        }
+        let exc = inst.excitation(t);
+        let mut sim = Simulation::restore(md, t, y, mode, integ, events, fresh, &exc);
+        if inst.event_logging {
+            sim.log = Some(Vec::new());
+        }
+        inst.sim = Some(sim);
+    }
+    if r.pos != body.len() {
+        return Err(format!("{} bytes left over after the state", body.len() - r.pos));
+    }
+    Ok(inst)
+}

@@ -1,0 +1,229 @@
+//! The basic model (5.3) against the closed-form checks 1–5 of MODELS.md, through the safe
+//! `Instance` API (the C ABI is covered by the FMI and Python tests).
+
+mod common;
+use common::*;
+use leadscrew_fmu::model::{vr, ModelKind};
+
+const B: ModelKind = ModelKind::Basic;
+
+/// ξ of (5.11).
+fn xi(mu_s: f64, tl: f64) -> f64 {
+    (mu_s - tl) / (1.0 + mu_s * tl)
+}
+
+/// Check 1: steady sliding at constant input speed against a constant load.
+/// k(θ_i − θ) = (c − r_m² tan λ ξ c_x) ω + r_m ξ (R − F0 s) + T0 s.
+#[test]
+fn check1_steady_sliding_torque() {
+    let (r_m, c, c_x, f0, t0) = (0.005, 1e-3, 10.0, 2.0, 0.005);
+    for (omega, load) in [(50.0, -50.0), (20.0, 30.0), (-40.0, -20.0)] {
+        let mut inst = instance(
+            B,
+            &[P::R(vr::OMEGA_IN, omega), P::R(vr::F_LOAD, load), P::R(vr::C, c)],
+            1e-10,
+        )
+        .expect("init");
+        run(&mut inst, 1e-3, 600, |_| {}).expect("steps");
+        let tl = lead_angle().tan();
+        let s: f64 = omega.signum();
+        let v_s = r_m * omega / lead_angle().cos();
+        let mu = mu_default(v_s);
+        // consistent flank: N has the sign of the numerator of N (A > 0 here)
+        let n = r(&inst, vr::N);
+        let mu_s = mu * (v_s * n).signum();
+        let x = xi(mu_s, tl);
+        let expected = (c - r_m * r_m * tl * x * c_x) * omega + r_m * x * (load - f0 * s) + t0 * s;
+        let got = r(&inst, vr::TAU_COUPLING);
+        assert!(
+            ((got - expected) / expected).abs() < 1e-6,
+            "omega {omega} load {load}: tau {got} vs closed form {expected}"
+        );
+        assert_eq!(i(&inst, vr::MODE), s as i32);
+        // the sign of N: the flank that carries R plus the friction forces
+        let expected_n = {
+            let i_ = 2e-6;
+            let m = 5.0;
+            let th = r(&inst, vr::THETA);
+            let th_i = omega * inst.time();
+            let k = 100.0;
+            let num = (load - f0 * s) * i_ - i_ * c_x * r_m * tl * omega
+                + m * r_m * tl * (k * (th - th_i) + c * omega + t0 * s);
+            let cl = lead_angle().cos();
+            let sl = lead_angle().sin();
+            num / ((cl + mu_s * sl) * (i_ - r_m * r_m * tl * x * m))
+        };
+        assert!(((n - expected_n) / expected_n).abs() < 1e-6, "N {n} vs (5.19 corrected) {expected_n}");
+    }
+}
+
+/// Check 2: frictionless and undamped, θ_i fixed, R constant: ½Iθ̇² + ½mẋ² + ½k(θ_i − θ)² − R x
+/// is conserved, nothing is dissipated.
+#[test]
+fn check2_energy_conserved_without_friction() {
+    let load = -20.0;
+    let zero = [vr::MU_COULOMB, vr::MU_STRIBECK, vr::MU_VISCOUS, vr::T0, vr::F0, vr::C, vr::C_X];
+    let mut set: Vec<P> = zero.iter().map(|&v| P::R(v, 0.0)).collect();
+    set.push(P::R(vr::F_LOAD, load));
+    set.push(P::R(vr::OMEGA, 3.0));
+    let mut inst = instance(B, &set, 1e-12).expect("init");
+    let e = |inst: &leadscrew_fmu::instance::Instance| {
+        energy_basic(inst, 2e-6, 5.0, 100.0, 0.0) - load * r(inst, vr::X)
+    };
+    let e0 = e(&inst);
+    let es0 = r(&inst, vr::E_STORED);
+    let mut worst = 0.0f64;
+    // the drive's period is 2π sqrt(I_eff / k) ≈ 1 ms: 1000 periods
+    run(&mut inst, 1e-3, 1000, |inst| worst = worst.max(((e(inst) - e0) / e0).abs())).expect("steps");
+    assert!(worst < 1e-7, "relative energy drift {worst}");
+    assert!(r(&inst, vr::E_DISSIPATED).abs() < 1e-15);
+    // and the FMU's own balance: W_input = ΔE_stored
+    let w = r(&inst, vr::W_INPUT);
+    let de = r(&inst, vr::E_STORED) - es0;
+    assert!((w - de).abs() < 1e-7 * e0.abs(), "W_input {w} vs dE {de}");
+}
+
+/// Check 3: efficiency of the threads at steady motion against a resisting load,
+/// η = tan λ (1 − μ tan λ)/(tan λ + μ). The supports get a little damping so that the start
+/// transient dies out; its torque c ω is taken off the input.
+#[test]
+fn check3_efficiency() {
+    let (omega, load, c) = (40.0, -50.0, 2e-3);
+    let mut set: Vec<P> = [vr::T0, vr::F0, vr::C_X].iter().map(|&v| P::R(v, 0.0)).collect();
+    set.extend([P::R(vr::C, c), P::R(vr::OMEGA_IN, omega), P::R(vr::F_LOAD, load)]);
+    let mut inst = instance(B, &set, 1e-10).expect("init");
+    run(&mut inst, 1e-3, 300, |_| {}).expect("steps");
+    let tl = lead_angle().tan();
+    let mu = mu_default(0.005 * omega / lead_angle().cos());
+    let eta = tl * (1.0 - mu * tl) / (tl + mu);
+    let w = r(&inst, vr::OMEGA);
+    let p_in = (r(&inst, vr::TAU_COUPLING) - c * w) * w;
+    let p_out = -load * r(&inst, vr::V);
+    assert!(((p_out / p_in - eta) / eta).abs() < 1e-6, "efficiency {} vs {eta}", p_out / p_in);
+}
+
+/// Check 4: self-locking. With the motor side free (k = 0), no support or bearing friction and
+/// an assisting load, the drive stays at rest when μ(0) > tan λ and back-drives when μ(0) < tan λ.
+#[test]
+fn check4_self_locking_both_sides() {
+    let tl = lead_angle().tan();
+    for (factor, locks) in [(1.01, true), (0.99, false)] {
+        let set = [
+            P::R(vr::K, 0.0),
+            P::R(vr::C, 0.0),
+            P::R(vr::C_X, 0.0),
+            P::R(vr::T0, 0.0),
+            P::R(vr::F0, 0.0),
+            P::R(vr::MU_STRIBECK, 0.0),
+            P::R(vr::MU_VISCOUS, 0.0),
+            P::R(vr::MU_COULOMB, factor * tl),
+            P::R(vr::F_LOAD, 50.0),
+        ];
+        let mut inst = instance(B, &set, 1e-10).expect("init");
+        run(&mut inst, 1e-3, 20, |_| {}).expect("steps");
+        let w = r(&inst, vr::OMEGA);
+        if locks {
+            assert_eq!(w, 0.0, "mu(0) = {factor} tan(lambda) must self-lock");
+            assert_eq!(i(&inst, vr::MODE), 0);
+        } else {
+            assert!(w > 0.0, "mu(0) = {factor} tan(lambda) must back-drive, omega = {w}");
+            assert_eq!(i(&inst, vr::MODE), 1);
+            // back-driving acceleration from (5.18) with k = c = c_x = T0 = F0 = 0:
+            // (I − r_m² tan λ ξ m) θ̈ = −r_m ξ R, N > 0 for an assisting load
+            let mu_s = factor * tl; // sgn(v_s N) = +1
+            let x = xi(mu_s, tl);
+            let acc = -0.005 * x * 50.0 / (2e-6 - 0.005f64.powi(2) * tl * x * 5.0);
+            let t = inst.time();
+            assert!(((w - acc * t) / (acc * t)).abs() < 1e-8, "omega {w} vs {}", acc * t);
+        }
+    }
+}
+
+/// Check 5 (configurations): 5.3.1–5.3.3 give identical trajectories for equal I and m.
+#[test]
+fn check5_configurations_identical() {
+    let run_cfg = |cfg: i32| {
+        let set = [
+            P::I(vr::CONFIGURATION, cfg),
+            P::R(vr::OMEGA_IN, 2.0),
+            P::R(vr::F_LOAD, -50.0),
+        ];
+        let mut inst = instance(B, &set, 1e-8).expect("init");
+        let mut out = Vec::new();
+        run(&mut inst, 1e-3, 30, |inst| {
+            out.push((r(inst, vr::THETA), r(inst, vr::OMEGA), r(inst, vr::N), i(inst, vr::EVENTS)))
+        })
+        .expect("steps");
+        out
+    };
+    let reference = run_cfg(configuration::STANDARD);
+    assert!(reference.last().is_some_and(|x| x.3 > 5), "the comparison must include stick-slip events");
+    for cfg in [configuration::INVERTED, configuration::FIXED_NUT, configuration::FIXED_SCREW] {
+        assert_eq!(run_cfg(cfg), reference, "configuration {cfg}");
+    }
+}
+
+/// The stick phases of the stick-slip demonstration: while mode == 0 the screw does not turn and
+/// the coupling torque stays below the breakaway torque (check 1 with μ(0), ω → 0).
+#[test]
+fn stick_slip_stick_phases_hold_below_breakaway() {
+    let load = -50.0;
+    let set = [P::R(vr::OMEGA_IN, 2.0), P::R(vr::F_LOAD, load)];
+    let mut inst = instance(B, &set, 1e-8).expect("init");
+    let tl = lead_angle().tan();
+    let x = xi(-0.2, tl); // forward breakaway, N < 0
+    let breakaway = 0.005 * x * (load - 2.0) + 0.005;
+    let mut stuck = 0;
+    run(&mut inst, 1e-4, 500, |inst| {
+        if i(inst, vr::MODE) == 0 {
+            stuck += 1;
+            assert_eq!(r(inst, vr::OMEGA), 0.0);
+            let tau = r(inst, vr::TAU_COUPLING);
+            assert!(tau <= breakaway * (1.0 + 1e-9), "stuck with tau {tau} > breakaway {breakaway}");
+        }
+    })
+    .expect("steps");
+    assert!(stuck > 20, "stick phases expected, found {stuck} stuck samples");
+    assert!(i(&inst, vr::EVENTS) > 10);
+}
+
+/// Energy balance with friction and damping on: W_input = ΔE_stored + E_dissipated, and the
+/// stored energy that the FMU reports equals the one computed here from its outputs.
+#[test]
+fn energy_balance_with_friction() {
+    let load = -50.0;
+    let set = [P::R(vr::OMEGA_IN, 2.0), P::R(vr::F_LOAD, load)];
+    let mut inst = instance(B, &set, 1e-10).expect("init");
+    run(&mut inst, 1e-3, 100, |inst| {
+        let th_i = 2.0 * inst.time();
+        let e = energy_basic(inst, 2e-6, 5.0, 100.0, th_i);
+        let es = r(inst, vr::E_STORED);
+        assert!((e - es).abs() <= 1e-12 + 1e-9 * e.abs(), "E_stored {es} vs {e}");
+        let w = r(inst, vr::W_INPUT);
+        let d = r(inst, vr::E_DISSIPATED);
+        assert!((w - e - d).abs() <= 1e-6 * w.abs(), "W {w} vs E + D = {}", e + d);
+    })
+    .expect("steps");
+}
+
+/// The Painlevé case: a heavy nut, an assisting load and forward drive make the effective inertia
+/// I − r_m² tan λ ξ m vanish; the step fails with the kinematic constraint instability.
+#[test]
+fn painleve_is_reported() {
+    let set = [P::R(vr::M, 20.0), P::R(vr::F_LOAD, 100.0), P::R(vr::OMEGA_IN, 5.0)];
+    let inst = instance(B, &set, 1e-8);
+    let msg = match inst {
+        Err(e) => e.message().to_string(),
+        Ok(mut inst) => match run(&mut inst, 1e-3, 100, |_| {}) {
+            Err(e) => e.message().to_string(),
+            Ok(()) => panic!("no instability reported"),
+        },
+    };
+    assert!(msg.contains("kinematic constraint instability"), "{msg}");
+    assert!(msg.contains("effective inertia"), "{msg}");
+    // the effective inertia at the breakaway coefficient for the positive flank (N > 0 with an
+    // assisting load, forward slip: μ_s = +μ): I − r_m² tan λ ξ m < 0
+    let tl = lead_angle().tan();
+    let x = xi(0.2, tl);
+    assert!(2e-6 - 0.005f64.powi(2) * tl * x * 20.0 < 0.0);
+}

@@ -1,0 +1,71 @@
+//! Helpers shared by the Rust integration tests: drive an `Instance` like a master does.
+#![allow(dead_code)]
+
+use leadscrew_fmu::instance::{FmuError, Instance, Phase};
+use leadscrew_fmu::model::{vr, ModelKind};
+
+/// A parameter or start value to set before initialization.
+pub enum P {
+    R(u32, f64),
+    I(u32, i32),
+    B(u32, bool),
+}
+
+/// An initialized instance with these settings and tolerance.
+pub fn instance(kind: ModelKind, set: &[P], tol: f64) -> Result<Instance, FmuError> {
+    let mut inst = Instance::new(kind);
+    inst.setup_experiment(Some(tol), 0.0, None)?;
+    for p in set {
+        match *p {
+            P::R(v, x) => inst.set_real(v, x, Phase::Instantiated)?,
+            P::I(v, x) => inst.set_integer(v, x, Phase::Instantiated)?,
+            P::B(v, x) => inst.set_boolean(v, x, Phase::Instantiated)?,
+        }
+    }
+    inst.enter_initialization()?;
+    inst.exit_initialization()?;
+    Ok(inst)
+}
+
+/// Steps `n` communication steps of `h`, calling `each` after every step.
+pub fn run(inst: &mut Instance, h: f64, n: usize, mut each: impl FnMut(&Instance)) -> Result<(), FmuError> {
+    let t0 = inst.time();
+    for i in 0..n {
+        let t = t0 + i as f64 * h;
+        inst.do_step(t, h)?;
+        each(inst);
+    }
+    Ok(())
+}
+
+/// Reads a Real output.
+pub fn r(inst: &Instance, v: u32) -> f64 {
+    inst.get_real(v).expect("known real")
+}
+
+/// Reads an Integer output.
+pub fn i(inst: &Instance, v: u32) -> i32 {
+    inst.get_integer(v).expect("known integer")
+}
+
+/// The default lead angle of the table (2 mm per turn on r_m = 5 mm).
+pub fn lead_angle() -> f64 {
+    (0.002f64 / (2.0 * std::f64::consts::PI * 0.005)).atan()
+}
+
+/// The Tustin law (5.1) with the defaults of the table, written out independently.
+pub fn mu_default(v_s: f64) -> f64 {
+    0.2 + 0.08 * ((-v_s.abs() / 0.005).exp() - 1.0) + 0.002 * v_s.abs()
+}
+
+/// Stored energy computed from the outputs, independently of the FMU's E_stored:
+/// kinetic + coupling spring (rigid models; compliant and 3-coordinate terms are added by the
+/// caller).
+pub fn energy_basic(inst: &Instance, inertia: f64, mass: f64, k: f64, theta_i: f64) -> f64 {
+    let w = r(inst, vr::OMEGA);
+    let v = r(inst, vr::V);
+    let th = r(inst, vr::THETA);
+    0.5 * inertia * w * w + 0.5 * mass * v * v + 0.5 * k * (theta_i - th).powi(2)
+}
+
+pub use leadscrew_fmu::model::table::{configuration, drive};
