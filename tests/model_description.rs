@@ -1,0 +1,739 @@
+//! Checks the packaged FMUs (`target/fmu/<identifier>.fmu`, written by
+//! `cargo run --release -p packaging`) against the variable table, independently of the code that
+//! renders them: the XML is parsed back with quick-xml and every attribute is compared with the
+//! table's row, the FMI 2.0 rules (model structure, value references, units) are re-derived here,
+//! and the shared library inside each zip must be the one cargo built.
+
+use leadscrew_fmu::model::table::{
+    Causality, Initial, ModelDef, Start, VarDef, VarType, Variability, ENUMERATIONS,
+    LOG_CATEGORIES, MODELS,
+};
+use leadscrew_fmu::model::ModelKind;
+use leadscrew_fmu::model_description::{render, render_documentation};
+use quick_xml::events::{BytesStart, Event};
+use quick_xml::Reader;
+use std::collections::{BTreeMap, BTreeSet};
+use std::io::Read as _;
+use std::path::PathBuf;
+
+// ------------------------------------------------------------------------------ a tiny DOM
+
+#[derive(Debug)]
+struct Elem {
+    name: String,
+    attrs: Vec<(String, String)>,
+    children: Vec<Elem>,
+}
+
+impl Elem {
+    fn attr(&self, key: &str) -> Option<&str> {
+        self.attrs
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v.as_str())
+    }
+
+    fn attr_names(&self) -> BTreeSet<&str> {
+        self.attrs.iter().map(|(k, _)| k.as_str()).collect()
+    }
+
+    fn child(&self, name: &str) -> Option<&Elem> {
+        self.children.iter().find(|c| c.name == name)
+    }
+
+    fn children_named<'a>(&'a self, name: &'a str) -> impl Iterator<Item = &'a Elem> + 'a {
+        self.children.iter().filter(move |c| c.name == name)
+    }
+}
+
+fn elem(e: &BytesStart) -> Elem {
+    let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
+    let mut attrs = Vec::new();
+    for a in e.attributes() {
+        let a = a.unwrap_or_else(|err| panic!("bad attribute in <{name}>: {err}"));
+        let key = String::from_utf8_lossy(a.key.as_ref()).into_owned();
+        let value = a
+            .unescape_value()
+            .unwrap_or_else(|err| panic!("bad value of {key} in <{name}>: {err}"))
+            .into_owned();
+        assert!(
+            !attrs.iter().any(|(k, _)| *k == key),
+            "attribute {key} twice in <{name}>"
+        );
+        attrs.push((key, value));
+    }
+    Elem {
+        name,
+        attrs,
+        children: Vec::new(),
+    }
+}
+
+fn parse(xml: &str) -> Elem {
+    let mut reader = Reader::from_str(xml);
+    reader.config_mut().trim_text(true);
+    let mut stack: Vec<Elem> = Vec::new();
+    let mut root = None;
+    loop {
+        match reader.read_event() {
+            Ok(Event::Start(e)) => stack.push(elem(&e)),
+            Ok(Event::Empty(e)) => {
+                let el = elem(&e);
+                match stack.last_mut() {
+                    Some(parent) => parent.children.push(el),
+                    None => root = Some(el),
+                }
+            }
+            Ok(Event::End(_)) => {
+                let el = stack.pop().expect("unbalanced end tag");
+                match stack.last_mut() {
+                    Some(parent) => parent.children.push(el),
+                    None => root = Some(el),
+                }
+            }
+            Ok(Event::Text(t)) => {
+                let t = t.unescape().expect("bad text");
+                assert!(t.trim().is_empty(), "unexpected text {t:?}");
+            }
+            Ok(Event::Eof) => break,
+            Ok(Event::Decl(_) | Event::Comment(_)) => {}
+            Ok(other) => panic!("unexpected XML event {other:?}"),
+            Err(e) => panic!("XML error at {}: {e}", reader.error_position()),
+        }
+    }
+    assert!(stack.is_empty(), "unclosed elements");
+    root.expect("no root element")
+}
+
+// ------------------------------------------------------------------------------ the FMU files
+
+fn root_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn target_dir() -> PathBuf {
+    match std::env::var_os("CARGO_TARGET_DIR") {
+        Some(d) if !d.is_empty() => {
+            let d = PathBuf::from(d);
+            if d.is_absolute() {
+                d
+            } else {
+                root_dir().join(d)
+            }
+        }
+        _ => root_dir().join("target"),
+    }
+}
+
+struct Fmu {
+    files: BTreeMap<String, Vec<u8>>,
+}
+
+impl Fmu {
+    fn open(m: &ModelDef) -> Fmu {
+        let path = target_dir()
+            .join("fmu")
+            .join(format!("{}.fmu", m.identifier));
+        let file = std::fs::File::open(&path).unwrap_or_else(|e| {
+            panic!(
+                "cannot open {}: {e}\nrun `cargo run --release -p packaging` first",
+                path.display()
+            )
+        });
+        let mut zip = zip::ZipArchive::new(file)
+            .unwrap_or_else(|e| panic!("{} is not a zip archive: {e}", path.display()));
+        let mut files = BTreeMap::new();
+        for i in 0..zip.len() {
+            let mut f = zip.by_index(i).expect("zip entry");
+            let mut bytes = Vec::new();
+            f.read_to_end(&mut bytes).expect("reading a zip entry");
+            assert!(
+                files.insert(f.name().to_string(), bytes).is_none(),
+                "{}: entry {} twice",
+                path.display(),
+                f.name()
+            );
+        }
+        Fmu { files }
+    }
+
+    fn text(&self, name: &str) -> &str {
+        let bytes = self
+            .files
+            .get(name)
+            .unwrap_or_else(|| panic!("no {name} in the FMU"));
+        std::str::from_utf8(bytes).unwrap_or_else(|e| panic!("{name} is not UTF-8: {e}"))
+    }
+}
+
+// ------------------------------------------------------------------------------ expectations
+// Written out here rather than taken from `model_description`, so that the test does not share
+// the renderer's mistakes.
+
+fn causality(c: Causality) -> &'static str {
+    match c {
+        Causality::Parameter => "parameter",
+        Causality::CalculatedParameter => "calculatedParameter",
+        Causality::Input => "input",
+        Causality::Output => "output",
+        Causality::Local => "local",
+        Causality::Independent => "independent",
+    }
+}
+
+fn variability(v: Variability) -> &'static str {
+    match v {
+        Variability::Constant => "constant",
+        Variability::Fixed => "fixed",
+        Variability::Tunable => "tunable",
+        Variability::Discrete => "discrete",
+        Variability::Continuous => "continuous",
+    }
+}
+
+fn initial(i: Initial) -> &'static str {
+    match i {
+        Initial::Exact => "exact",
+        Initial::Approx => "approx",
+        Initial::Calculated => "calculated",
+    }
+}
+
+fn type_element(t: VarType) -> &'static str {
+    match t {
+        VarType::Real => "Real",
+        VarType::Integer => "Integer",
+        VarType::Boolean => "Boolean",
+        VarType::Enumeration => "Enumeration",
+    }
+}
+
+/// SI exponents (kg, m, s, A, K, mol, cd, rad) of every unit the table may use.
+fn expected_base_unit(unit: &str) -> BTreeMap<&'static str, i32> {
+    let e: &[(&str, i32)] = match unit {
+        "1" => &[],
+        "m" => &[("m", 1)],
+        "rad" => &[("rad", 1)],
+        "kg" => &[("kg", 1)],
+        "kg.m2" => &[("kg", 1), ("m", 2)],
+        "N" => &[("kg", 1), ("m", 1), ("s", -2)],
+        "N.m" | "J" => &[("kg", 1), ("m", 2), ("s", -2)],
+        "N.m/rad" => &[("kg", 1), ("m", 2), ("s", -2), ("rad", -1)],
+        "N.m.s/rad" => &[("kg", 1), ("m", 2), ("s", -1), ("rad", -1)],
+        "N.s/m" => &[("kg", 1), ("s", -1)],
+        "N/m" => &[("kg", 1), ("s", -2)],
+        "s/m" => &[("m", -1), ("s", 1)],
+        "m/s" => &[("m", 1), ("s", -1)],
+        "rad/s" => &[("rad", 1), ("s", -1)],
+        other => panic!("unit {other} is new: add its SI exponents to this test"),
+    };
+    e.iter().copied().collect()
+}
+
+/// `initial` in force for the FMI 2.0 rules: given, or the default of the causality.
+fn initial_in_force(v: &VarDef) -> Option<Initial> {
+    match (v.initial, v.causality) {
+        (Some(i), _) => Some(i),
+        (None, Causality::Output | Causality::Local | Causality::CalculatedParameter) => {
+            Some(Initial::Calculated)
+        }
+        (None, Causality::Parameter) => Some(Initial::Exact),
+        (None, Causality::Input | Causality::Independent) => None,
+    }
+}
+
+fn parse_f64(s: &str, what: &str) -> f64 {
+    match s {
+        "INF" => f64::INFINITY,
+        "-INF" => f64::NEG_INFINITY,
+        _ => s
+            .parse()
+            .unwrap_or_else(|e| panic!("{what}: {s:?} is not an xs:double: {e}")),
+    }
+}
+
+// ------------------------------------------------------------------------------ the checks
+
+fn check_variable(id: &str, index: usize, sv: &Elem, v: &VarDef) {
+    let what = format!("{id}: variable {index} ({})", v.name);
+    assert_eq!(sv.name, "ScalarVariable", "{what}");
+    assert_eq!(sv.attr("name"), Some(v.name), "{what}: name");
+    assert_eq!(
+        sv.attr("valueReference"),
+        Some(v.vr.to_string().as_str()),
+        "{what}: valueReference"
+    );
+    assert_eq!(
+        sv.attr("description"),
+        Some(v.description),
+        "{what}: description"
+    );
+    assert_eq!(
+        sv.attr("causality"),
+        Some(causality(v.causality)),
+        "{what}: causality"
+    );
+    assert_eq!(
+        sv.attr("variability"),
+        Some(variability(v.variability)),
+        "{what}: variability"
+    );
+    assert_eq!(
+        sv.attr("initial"),
+        v.initial.map(initial),
+        "{what}: initial"
+    );
+    let mut allowed: BTreeSet<&str> = [
+        "name",
+        "valueReference",
+        "description",
+        "causality",
+        "variability",
+    ]
+    .into();
+    if v.initial.is_some() {
+        allowed.insert("initial");
+    }
+    assert_eq!(
+        sv.attr_names(),
+        allowed,
+        "{what}: attributes of <ScalarVariable>"
+    );
+
+    assert_eq!(sv.children.len(), 1, "{what}: exactly one type element");
+    let t = &sv.children[0];
+    assert_eq!(t.name, type_element(v.ty), "{what}: type");
+    assert!(
+        t.children.is_empty(),
+        "{what}: the type element has children"
+    );
+    assert_eq!(
+        t.attr("declaredType"),
+        v.declared_type,
+        "{what}: declaredType"
+    );
+    assert_eq!(t.attr("unit"), v.unit, "{what}: unit");
+    match (v.start, t.attr("start")) {
+        (None, None) => {}
+        (Some(Start::Real(x)), Some(s)) => {
+            let y = parse_f64(s, &what);
+            assert!(x.to_bits() == y.to_bits(), "{what}: start {s} is not {x:?}");
+        }
+        (Some(Start::Integer(i)), Some(s)) => {
+            assert_eq!(s.parse::<i64>().ok(), Some(i), "{what}: start {s}");
+        }
+        (Some(Start::Boolean(b)), Some(s)) => {
+            assert_eq!(s, if b { "true" } else { "false" }, "{what}: start");
+        }
+        (expected, got) => panic!("{what}: start {got:?}, table has {expected:?}"),
+    }
+    let mut allowed: BTreeSet<&str> = BTreeSet::new();
+    for (k, present) in [
+        ("declaredType", v.declared_type.is_some()),
+        ("unit", v.unit.is_some()),
+        ("start", v.start.is_some()),
+    ] {
+        if present {
+            allowed.insert(k);
+        }
+    }
+    assert_eq!(
+        t.attr_names(),
+        allowed,
+        "{what}: attributes of <{}>",
+        t.name
+    );
+
+    // The FMI 2.0 start-value rule: initial exact/approx and inputs need one, calculated none.
+    let needs_start = matches!(initial_in_force(v), Some(Initial::Exact | Initial::Approx))
+        || v.causality == Causality::Input;
+    assert_eq!(
+        v.start.is_some(),
+        needs_start,
+        "{what}: start value against initial"
+    );
+}
+
+fn unknown_indices(parent: Option<&Elem>, what: &str) -> Vec<usize> {
+    let Some(p) = parent else { return Vec::new() };
+    p.children
+        .iter()
+        .map(|u| {
+            assert_eq!(u.name, "Unknown", "{what}");
+            let i = u
+                .attr("index")
+                .unwrap_or_else(|| panic!("{what}: Unknown without index"));
+            i.parse()
+                .unwrap_or_else(|e| panic!("{what}: index {i}: {e}"))
+        })
+        .collect()
+}
+
+fn check_model(m: &ModelDef) {
+    let id = m.identifier;
+    let fmu = Fmu::open(m);
+    let so_name = format!("binaries/linux64/{id}.so");
+    let names: BTreeSet<&str> = fmu.files.keys().map(String::as_str).collect();
+    assert_eq!(
+        names,
+        BTreeSet::from([
+            "modelDescription.xml",
+            so_name.as_str(),
+            "documentation/index.html"
+        ]),
+        "{id}: entries of the zip"
+    );
+
+    let xml = fmu.text("modelDescription.xml");
+    assert!(
+        xml == render(m.kind),
+        "{id}: the packaged modelDescription.xml differs from render(): re-run `cargo run --release -p packaging`"
+    );
+    assert!(
+        fmu.text("documentation/index.html") == render_documentation(m.kind),
+        "{id}: the packaged documentation differs from render_documentation(): re-run packaging"
+    );
+
+    let lib_path = target_dir().join("release").join("libleadscrew_fmu.so");
+    let lib = std::fs::read(&lib_path).unwrap_or_else(|e| {
+        panic!(
+            "cannot read {}: {e}\nrun `cargo run --release -p packaging` first",
+            lib_path.display()
+        )
+    });
+    assert!(
+        fmu.files[&so_name] == lib,
+        "{id}: {so_name} is not byte-identical to {}: re-run `cargo run --release -p packaging`",
+        lib_path.display()
+    );
+
+    let root = parse(xml);
+    assert_eq!(root.name, "fmiModelDescription");
+    let expected_root: BTreeMap<&str, &str> = BTreeMap::from([
+        ("fmiVersion", "2.0"),
+        ("modelName", id),
+        ("guid", m.guid),
+        ("description", m.title),
+        ("version", env!("CARGO_PKG_VERSION")),
+        (
+            "generationTool",
+            concat!("leadscrew-fmu ", env!("CARGO_PKG_VERSION")),
+        ),
+        ("variableNamingConvention", "flat"),
+        ("numberOfEventIndicators", "0"),
+    ]);
+    let got_root: BTreeMap<&str, &str> = root
+        .attrs
+        .iter()
+        .map(|(k, v)| (k.as_str(), v.as_str()))
+        .collect();
+    assert_eq!(
+        got_root, expected_root,
+        "{id}: attributes of <fmiModelDescription>"
+    );
+    assert_eq!(
+        ModelKind::from_guid(m.guid),
+        Some(m.kind),
+        "{id}: GUID not unique"
+    );
+
+    let order: Vec<&str> = root.children.iter().map(|c| c.name.as_str()).collect();
+    let schema_order = [
+        "CoSimulation",
+        "UnitDefinitions",
+        "TypeDefinitions",
+        "LogCategories",
+        "DefaultExperiment",
+        "ModelVariables",
+        "ModelStructure",
+    ];
+    let positions: Vec<usize> = order
+        .iter()
+        .map(|n| {
+            schema_order
+                .iter()
+                .position(|s| s == n)
+                .unwrap_or_else(|| panic!("{id}: unexpected <{n}>"))
+        })
+        .collect();
+    assert!(
+        positions.windows(2).all(|w| w[0] < w[1]),
+        "{id}: element order {order:?}"
+    );
+    assert!(
+        root.child("ModelExchange").is_none(),
+        "{id}: no Model Exchange"
+    );
+
+    // <CoSimulation>
+    let cs = root
+        .child("CoSimulation")
+        .unwrap_or_else(|| panic!("{id}: no <CoSimulation>"));
+    let expected_cs: BTreeMap<&str, &str> = BTreeMap::from([
+        ("modelIdentifier", id),
+        ("needsExecutionTool", "false"),
+        ("canHandleVariableCommunicationStepSize", "true"),
+        ("canInterpolateInputs", "true"),
+        ("maxOutputDerivativeOrder", "1"),
+        ("canRunAsynchronuously", "false"),
+        ("canBeInstantiatedOnlyOncePerProcess", "false"),
+        ("canNotUseMemoryManagementFunctions", "true"),
+        ("canGetAndSetFMUstate", "true"),
+        ("canSerializeFMUstate", "true"),
+        ("providesDirectionalDerivative", "false"),
+    ]);
+    let got_cs: BTreeMap<&str, &str> = cs
+        .attrs
+        .iter()
+        .map(|(k, v)| (k.as_str(), v.as_str()))
+        .collect();
+    assert_eq!(got_cs, expected_cs, "{id}: attributes of <CoSimulation>");
+
+    // <DefaultExperiment>
+    let de = root
+        .child("DefaultExperiment")
+        .unwrap_or_else(|| panic!("{id}: no <DefaultExperiment>"));
+    for (k, x) in [
+        ("startTime", 0.0),
+        ("stopTime", 1.0),
+        ("tolerance", 1e-8),
+        ("stepSize", 1e-3),
+    ] {
+        let s = de
+            .attr(k)
+            .unwrap_or_else(|| panic!("{id}: DefaultExperiment has no {k}"));
+        assert_eq!(parse_f64(s, k), x, "{id}: DefaultExperiment {k}");
+    }
+    assert_eq!(de.attrs.len(), 4, "{id}: attributes of <DefaultExperiment>");
+
+    // <LogCategories>
+    let lc = root
+        .child("LogCategories")
+        .unwrap_or_else(|| panic!("{id}: no <LogCategories>"));
+    let got: Vec<(Option<&str>, Option<&str>)> = lc
+        .children_named("Category")
+        .map(|c| (c.attr("name"), c.attr("description")))
+        .collect();
+    let expected: Vec<(Option<&str>, Option<&str>)> = LOG_CATEGORIES
+        .iter()
+        .map(|(n, d)| (Some(*n), Some(*d)))
+        .collect();
+    assert_eq!(got, expected, "{id}: log categories");
+    assert_eq!(
+        lc.children.len(),
+        LOG_CATEGORIES.len(),
+        "{id}: log categories"
+    );
+
+    // <ModelVariables>: exactly the table's rows for this model, in table order.
+    let table: Vec<&VarDef> = m.kind.variables().collect();
+    let mv = root
+        .child("ModelVariables")
+        .unwrap_or_else(|| panic!("{id}: no <ModelVariables>"));
+    assert_eq!(mv.children.len(), table.len(), "{id}: number of variables");
+    for (i, (sv, v)) in mv.children.iter().zip(&table).enumerate() {
+        check_variable(id, i + 1, sv, v);
+    }
+    let mut names = BTreeSet::new();
+    let mut vrs: BTreeMap<&str, BTreeSet<u32>> = BTreeMap::new();
+    for v in &table {
+        assert!(names.insert(v.name), "{id}: variable name {} twice", v.name);
+        // Value references are per base type; Enumerations are read and written as Integers.
+        let base = match v.ty {
+            VarType::Real => "Real",
+            VarType::Integer | VarType::Enumeration => "Integer",
+            VarType::Boolean => "Boolean",
+        };
+        assert!(
+            vrs.entry(base).or_default().insert(v.vr),
+            "{id}: {base} value reference {} twice",
+            v.vr
+        );
+        assert!(
+            !(v.ty != VarType::Real && v.variability == Variability::Continuous),
+            "{id}: {} is not Real and cannot be continuous",
+            v.name
+        );
+    }
+
+    // <UnitDefinitions>: every unit used is declared, with the right SI exponents; none unused.
+    let used: BTreeSet<&str> = table.iter().filter_map(|v| v.unit).collect();
+    let ud = root.child("UnitDefinitions");
+    let mut declared = BTreeSet::new();
+    for u in ud.into_iter().flat_map(|ud| ud.children_named("Unit")) {
+        let name = u
+            .attr("name")
+            .unwrap_or_else(|| panic!("{id}: Unit without name"));
+        assert!(declared.insert(name), "{id}: unit {name} declared twice");
+        let b = u
+            .child("BaseUnit")
+            .unwrap_or_else(|| panic!("{id}: unit {name} has no BaseUnit"));
+        let got: BTreeMap<&str, i32> = b
+            .attrs
+            .iter()
+            .map(|(k, v)| {
+                (
+                    k.as_str(),
+                    v.parse()
+                        .unwrap_or_else(|e| panic!("{id}: {name} {k}={v}: {e}")),
+                )
+            })
+            .filter(|(_, e)| *e != 0)
+            .collect();
+        assert_eq!(got, expected_base_unit(name), "{id}: BaseUnit of {name}");
+    }
+    assert_eq!(
+        declared, used,
+        "{id}: declared units against the units used"
+    );
+
+    // <TypeDefinitions>: the enumerations used, as in the table.
+    let used_types: BTreeSet<&str> = table.iter().filter_map(|v| v.declared_type).collect();
+    let td = root.child("TypeDefinitions");
+    let mut declared_types = BTreeSet::new();
+    for st in td
+        .into_iter()
+        .flat_map(|td| td.children_named("SimpleType"))
+    {
+        let name = st
+            .attr("name")
+            .unwrap_or_else(|| panic!("{id}: SimpleType without name"));
+        assert!(
+            declared_types.insert(name),
+            "{id}: type {name} declared twice"
+        );
+        let def = ENUMERATIONS
+            .iter()
+            .find(|e| e.name == name)
+            .unwrap_or_else(|| panic!("{id}: type {name} is not in the table"));
+        assert_eq!(
+            st.attr("description"),
+            Some(def.description),
+            "{id}: description of {name}"
+        );
+        let en = st
+            .child("Enumeration")
+            .unwrap_or_else(|| panic!("{id}: {name} is no Enumeration"));
+        let items: Vec<(Option<&str>, Option<String>, Option<&str>)> = en
+            .children_named("Item")
+            .map(|it| {
+                (
+                    it.attr("name"),
+                    it.attr("value").map(str::to_string),
+                    it.attr("description"),
+                )
+            })
+            .collect();
+        let expected: Vec<(Option<&str>, Option<String>, Option<&str>)> = def
+            .items
+            .iter()
+            .map(|it| {
+                (
+                    Some(it.name),
+                    Some(it.value.to_string()),
+                    Some(it.description),
+                )
+            })
+            .collect();
+        assert_eq!(items, expected, "{id}: items of {name}");
+    }
+    assert_eq!(
+        declared_types, used_types,
+        "{id}: declared types against the types used"
+    );
+    for v in &table {
+        if let (Some(d), Some(Start::Integer(s))) = (v.declared_type, v.start) {
+            let def = ENUMERATIONS
+                .iter()
+                .find(|e| e.name == d)
+                .expect("declared type");
+            assert!(
+                def.items.iter().any(|it| i64::from(it.value) == s),
+                "{id}: start {s} of {} is no item of {d}",
+                v.name
+            );
+        }
+    }
+
+    // <ModelStructure>
+    let ms = root
+        .child("ModelStructure")
+        .unwrap_or_else(|| panic!("{id}: no <ModelStructure>"));
+    let outputs = unknown_indices(ms.child("Outputs"), "Outputs");
+    let expected_outputs: Vec<usize> = table
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.causality == Causality::Output)
+        .map(|(i, _)| i + 1)
+        .collect();
+    assert_eq!(outputs, expected_outputs, "{id}: ModelStructure/Outputs");
+    let initial_unknowns = unknown_indices(ms.child("InitialUnknowns"), "InitialUnknowns");
+    let expected_initial: Vec<usize> = table
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| {
+            (v.causality == Causality::Output
+                && matches!(
+                    initial_in_force(v),
+                    Some(Initial::Approx | Initial::Calculated)
+                ))
+                || v.causality == Causality::CalculatedParameter
+        })
+        .map(|(i, _)| i + 1)
+        .collect();
+    assert_eq!(
+        initial_unknowns, expected_initial,
+        "{id}: ModelStructure/InitialUnknowns"
+    );
+    assert!(
+        ms.child("Derivatives").is_none(),
+        "{id}: Derivatives are for Model Exchange"
+    );
+    for u in ms.children.iter().flat_map(|c| c.children.iter()) {
+        assert_eq!(
+            u.attr_names(),
+            BTreeSet::from(["index"]),
+            "{id}: attributes of <Unknown>"
+        );
+    }
+
+    // The documentation lists every variable.
+    let html = fmu.text("documentation/index.html");
+    for v in &table {
+        assert!(
+            html.contains(&format!("<code>{}</code>", v.name)),
+            "{id}: documentation lacks {}",
+            v.name
+        );
+    }
+    assert!(
+        html.contains(m.section),
+        "{id}: documentation lacks the book section"
+    );
+}
+
+#[test]
+fn packaged_fmus_match_the_table() {
+    assert_eq!(MODELS.len(), ModelKind::ALL.len());
+    for m in MODELS {
+        check_model(m);
+    }
+}
+
+#[test]
+fn guids_are_unique() {
+    let guids: BTreeSet<&str> = MODELS.iter().map(|m| m.guid).collect();
+    assert_eq!(guids.len(), MODELS.len());
+    let ids: BTreeSet<&str> = MODELS.iter().map(|m| m.identifier).collect();
+    assert_eq!(ids.len(), MODELS.len());
+}
+
+#[test]
+fn rendered_xml_parses_for_every_model() {
+    // Independent of the packaged files: catches a renderer that produces malformed XML even
+    // before packaging.
+    for &k in ModelKind::ALL {
+        let root = parse(&render(k));
+        assert_eq!(root.attr("guid"), Some(k.def().guid));
+    }
+}
