@@ -1,3 +1,6 @@
+// Numeric loops here index several parallel arrays at once; iterator chains would hide that.
+#![allow(clippy::needless_range_loop)]
+
 //! Build script: turns `modelDescription/models.toml`, the one source of truth for the FMUs'
 //! interfaces, into Rust (`$OUT_DIR/model_table.rs`, included by `src/model/table.rs`), and sets
 //! the link arguments of the shared library.
@@ -114,7 +117,8 @@ fn main() {
     let table: Table = toml::from_str(&text).unwrap_or_else(|e| fail(format!("{e}")));
 
     let kinds: Vec<&str> = table.model.iter().map(|m| m.kind.as_str()).collect();
-    let kind_index: BTreeMap<&str, usize> = kinds.iter().enumerate().map(|(i, k)| (*k, i)).collect();
+    let kind_index: BTreeMap<&str, usize> =
+        kinds.iter().enumerate().map(|(i, k)| (*k, i)).collect();
     let enum_names: BTreeSet<&str> = table.enumeration.iter().map(|e| e.name.as_str()).collect();
 
     // Checks that the XML schema and the FMI rules cannot express but the Rust side relies on.
@@ -124,7 +128,10 @@ fn main() {
     for v in &table.variable {
         let mask: u32 = match &v.models {
             Models::All(s) if s == "all" => (1u32 << kinds.len()) - 1,
-            Models::All(s) => fail(format!("variable {}: models = \"{s}\" (use \"all\" or a list)", v.name)),
+            Models::All(s) => fail(format!(
+                "variable {}: models = \"{s}\" (use \"all\" or a list)",
+                v.name
+            )),
             Models::List(l) => l.iter().fold(0, |acc, k| {
                 let i = kind_index
                     .get(k.as_str())
@@ -134,18 +141,27 @@ fn main() {
         };
         if let Some((vr, ty)) = by_name.insert(&v.name, (v.vr, &v.ty)) {
             if vr != v.vr || ty != v.ty {
-                fail(format!("variable {} appears with two value references or types", v.name));
+                fail(format!(
+                    "variable {} appears with two value references or types",
+                    v.name
+                ));
             }
         }
         for i in 0..kinds.len() {
             if mask & (1 << i) != 0 && !per_model_names.insert((i, &v.name)) {
-                fail(format!("variable {} appears twice in model {}", v.name, kinds[i]));
+                fail(format!(
+                    "variable {} appears twice in model {}",
+                    v.name, kinds[i]
+                ));
             }
         }
         if v.ty == "Enumeration" {
             match &v.declared_type {
                 Some(d) if enum_names.contains(d.as_str()) => {}
-                _ => fail(format!("variable {}: Enumeration needs a known declared_type", v.name)),
+                _ => fail(format!(
+                    "variable {}: Enumeration needs a known declared_type",
+                    v.name
+                )),
             }
         }
         masks.push(mask);
@@ -162,9 +178,15 @@ fn main() {
 
     // Model kinds.
     out.push_str("/// The models of the table, in table order.\n");
-    out.push_str("#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]\n#[repr(u8)]\npub enum ModelKind {\n");
+    out.push_str(
+        "#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]\n#[repr(u8)]\npub enum ModelKind {\n",
+    );
     for m in &table.model {
-        let _ = writeln!(out, "    /// {} (book {})\n    {},", m.title, m.section, m.kind);
+        let _ = writeln!(
+            out,
+            "    /// {} (book {})\n    {},",
+            m.title, m.section, m.kind
+        );
     }
     out.push_str("}\n\n");
     out.push_str("impl ModelKind {\n    /// Every model, in table order.\n    pub const ALL: &'static [ModelKind] = &[");
@@ -174,29 +196,57 @@ fn main() {
     out.push_str("];\n}\n\n");
 
     // Value references.
-    out.push_str("/// Value references, one per variable name, shared by every model that has it.\n");
+    out.push_str(
+        "/// Value references, one per variable name, shared by every model that has it.\n",
+    );
     out.push_str("pub mod vr {\n");
     for (name, (vr, _)) in &by_name {
-        let _ = writeln!(out, "    /// `{name}`\n    pub const {}: u32 = {vr};", name.to_uppercase());
+        let _ = writeln!(
+            out,
+            "    /// `{name}`\n    pub const {}: u32 = {vr};",
+            name.to_uppercase()
+        );
     }
     out.push_str("}\n\n");
     let max_vr = vrs.keys().max().copied().unwrap_or(0);
-    let _ = writeln!(out, "/// The largest value reference in the table.\npub const MAX_VR: u32 = {max_vr};\n");
+    let _ = writeln!(
+        out,
+        "/// The largest value reference in the table.\npub const MAX_VR: u32 = {max_vr};\n"
+    );
 
     // Enumerations.
     out.push_str("/// The enumeration types of `<TypeDefinitions>`.\npub static ENUMERATIONS: &[EnumDef] = &[\n");
     for e in &table.enumeration {
-        let _ = write!(out, "    EnumDef {{ name: {:?}, description: {:?}, items: &[", e.name, e.description);
+        let _ = write!(
+            out,
+            "    EnumDef {{ name: {:?}, description: {:?}, items: &[",
+            e.name, e.description
+        );
         for it in &e.items {
-            let _ = write!(out, "EnumItem {{ name: {:?}, value: {}, description: {:?} }}, ", it.name, it.value, it.description);
+            let _ = write!(
+                out,
+                "EnumItem {{ name: {:?}, value: {}, description: {:?} }}, ",
+                it.name, it.value, it.description
+            );
         }
         out.push_str("] },\n");
     }
     out.push_str("];\n\n");
     for e in &table.enumeration {
-        let _ = writeln!(out, "/// Values of the enumeration `{}`.\n#[allow(non_upper_case_globals)]\npub mod {} {{", e.name, e.name.to_lowercase());
+        let _ = writeln!(
+            out,
+            "/// Values of the enumeration `{}`.\n#[allow(non_upper_case_globals)]\npub mod {} {{",
+            e.name,
+            e.name.to_lowercase()
+        );
         for it in &e.items {
-            let _ = writeln!(out, "    /// {}\n    pub const {}: i32 = {};", it.description, it.name.to_uppercase(), it.value);
+            let _ = writeln!(
+                out,
+                "    /// {}\n    pub const {}: i32 = {};",
+                it.description,
+                it.name.to_uppercase(),
+                it.value
+            );
         }
         out.push_str("}\n\n");
     }
@@ -212,9 +262,14 @@ fn main() {
             (None, _) => "None".to_string(),
             (Some(StartValue::Real(x)), "Real") => format!("Some(Start::Real({x:?}))"),
             (Some(StartValue::Int(x)), "Real") => format!("Some(Start::Real({:?}))", *x as f64),
-            (Some(StartValue::Int(x)), "Integer" | "Enumeration") => format!("Some(Start::Integer({x}))"),
+            (Some(StartValue::Int(x)), "Integer" | "Enumeration") => {
+                format!("Some(Start::Integer({x}))")
+            }
             (Some(StartValue::Bool(b)), "Boolean") => format!("Some(Start::Boolean({b}))"),
-            _ => fail(format!("variable {}: start value does not match type {}", v.name, v.ty)),
+            _ => fail(format!(
+                "variable {}: start value does not match type {}",
+                v.name, v.ty
+            )),
         };
         let initial = match v.initial.as_deref() {
             None => "None".to_string(),
@@ -222,7 +277,12 @@ fn main() {
             Some(s) => fail(format!("variable {}: initial = {s}", v.name)),
         };
         let causality = match v.causality.as_str() {
-            s @ ("parameter" | "calculatedParameter" | "input" | "output" | "local" | "independent") => {
+            s @ ("parameter"
+            | "calculatedParameter"
+            | "input"
+            | "output"
+            | "local"
+            | "independent") => {
                 let mut c = camel(s);
                 c.replace_range(0..1, &c[0..1].to_uppercase());
                 c
@@ -242,7 +302,9 @@ fn main() {
     out.push_str("];\n\n");
 
     // Models, with their GUIDs.
-    out.push_str("/// The models, in table order, with their GUIDs.\npub static MODELS: &[ModelDef] = &[\n");
+    out.push_str(
+        "/// The models, in table order, with their GUIDs.\npub static MODELS: &[ModelDef] = &[\n",
+    );
     for (i, m) in table.model.iter().enumerate() {
         let mut fingerprint = format!("{}|{}|", m.identifier, m.section);
         for (v, mask) in table.variable.iter().zip(&masks) {
@@ -278,7 +340,8 @@ fn main() {
     }
     out.push_str("];\n");
 
-    let dest = PathBuf::from(std::env::var("OUT_DIR").unwrap_or_else(|e| fail(format!("OUT_DIR: {e}"))))
-        .join("model_table.rs");
+    let dest =
+        PathBuf::from(std::env::var("OUT_DIR").unwrap_or_else(|e| fail(format!("OUT_DIR: {e}"))))
+            .join("model_table.rs");
     std::fs::write(&dest, out).unwrap_or_else(|e| fail(format!("writing {}: {e}", dest.display())));
 }

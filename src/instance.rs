@@ -67,7 +67,11 @@ pub struct Values {
 impl Values {
     /// The start values of `kind`'s variables (zero where none is given).
     pub fn start(kind: ModelKind) -> Values {
-        let mut v = Values { real: [0.0; NV], int: [0; NV], boolean: [false; NV] };
+        let mut v = Values {
+            real: [0.0; NV],
+            int: [0; NV],
+            boolean: [false; NV],
+        };
         for d in kind.variables() {
             let i = d.vr as usize;
             match d.start {
@@ -218,7 +222,8 @@ impl Instance {
             }
             Phase::Stepping => {
                 d.causality == Causality::Input
-                    || (d.causality == Causality::Parameter && d.variability == Variability::Tunable)
+                    || (d.causality == Causality::Parameter
+                        && d.variability == Variability::Tunable)
             }
         };
         if ok {
@@ -226,7 +231,9 @@ impl Instance {
         } else {
             let rule = match phase {
                 Phase::Stepping => "after initialization only inputs may be set",
-                _ => "only variables with a start value (initial exact/approx) and inputs may be set",
+                _ => {
+                    "only variables with a start value (initial exact/approx) and inputs may be set"
+                }
             };
             Err(FmuError::Error(format!(
                 "{what}: variable {} (causality {:?}, variability {:?}) cannot be set now: {rule}",
@@ -401,10 +408,18 @@ impl Instance {
         let theta = if self.values.int[vr::DRIVE as usize] == drive::SPEED {
             [self.theta_i, om, 0.5 * self.input_der[1]]
         } else {
-            let slope = if self.input_der_set[0] { self.input_der[0] } else { om };
+            let slope = if self.input_der_set[0] {
+                self.input_der[0]
+            } else {
+                om
+            };
             [v[vr::THETA_IN as usize], slope, 0.0]
         };
-        Excitation { t0, theta, load: [v[vr::F_LOAD as usize], self.input_der[2]] }
+        Excitation {
+            t0,
+            theta,
+            load: [v[vr::F_LOAD as usize], self.input_der[2]],
+        }
     }
 
     fn write_outputs(&mut self, sim: &Simulation, exc: &Excitation) {
@@ -435,7 +450,9 @@ impl Instance {
         let role_mode = |role: ElementRole| -> i32 {
             (0..md.ne)
                 .find(|&j| md.elements[j].role == role)
-                .map_or(0, |j| (md.alpha[j].signum() as i32) * i32::from(mode.slip[md.group_of[j]]))
+                .map_or(0, |j| {
+                    (md.alpha[j].signum() as i32) * i32::from(mode.slip[md.group_of[j]])
+                })
         };
         self.values.int[vr::MODE as usize] = role_mode(ElementRole::Thread);
         self.values.int[vr::MODE_SUPPORT as usize] = role_mode(ElementRole::Support);
@@ -469,7 +486,9 @@ impl Instance {
         let exc = self.excitation(t);
         let rtol = self.tolerance;
         let Some(sim) = self.sim.as_mut() else {
-            return Err(FmuError::Error("fmi2DoStep: the instance is not initialized".into()));
+            return Err(FmuError::Error(
+                "fmi2DoStep: the instance is not initialized".into(),
+            ));
         };
         sim.t = t;
         let result = sim.advance(t_end, rtol, &exc);
@@ -501,11 +520,19 @@ impl Instance {
     }
 
     /// `fmi2SetRealInputDerivatives` for one input; only order 1 is supported.
-    pub fn set_input_derivative(&mut self, vref: u32, order: i32, value: f64) -> Result<(), FmuError> {
+    pub fn set_input_derivative(
+        &mut self,
+        vref: u32,
+        order: i32,
+        value: f64,
+    ) -> Result<(), FmuError> {
         let what = "fmi2SetRealInputDerivatives";
         let d = self.lookup(vref, VarType::Real, what)?;
         let Some(k) = INPUTS.iter().position(|&v| v == vref) else {
-            return Err(FmuError::Error(format!("{what}: variable {} is not an input", d.name)));
+            return Err(FmuError::Error(format!(
+                "{what}: variable {} is not an input",
+                d.name
+            )));
         };
         if order != 1 {
             return Err(FmuError::Error(format!(
@@ -531,7 +558,10 @@ impl Instance {
         let what = "fmi2GetRealOutputDerivatives";
         let d = self.lookup(vref, VarType::Real, what)?;
         if d.causality != Causality::Output {
-            return Err(FmuError::Error(format!("{what}: variable {} is not an output", d.name)));
+            return Err(FmuError::Error(format!(
+                "{what}: variable {} is not an output",
+                d.name
+            )));
         }
         if order != 1 {
             return Err(FmuError::Error(format!(
@@ -540,7 +570,9 @@ impl Instance {
             )));
         }
         let Some(sim) = &self.sim else {
-            return Err(FmuError::Error(format!("{what}: the instance is not initialized")));
+            return Err(FmuError::Error(format!(
+                "{what}: the instance is not initialized"
+            )));
         };
         let exc = self.excitation(self.time);
         let eps = 1e-7;
@@ -561,7 +593,11 @@ impl Instance {
             vr::THETA => sim.y[dd],
             vr::OMEGA => dy[dd],
             vr::X | vr::V if dd < md.n => {
-                let (a, b) = if vref == vr::X { (p.q[1], m.q[1]) } else { (p.qd[1], m.qd[1]) };
+                let (a, b) = if vref == vr::X {
+                    (p.q[1], m.q[1])
+                } else {
+                    (p.qd[1], m.qd[1])
+                };
                 diff(a, b)
             }
             vr::X => sim.y[dd + 1],
@@ -578,7 +614,10 @@ impl Instance {
             vr::E_STORED => diff(p.e_stored, m.e_stored),
             vr::DELTA => diff(p.delta, m.delta),
             _ => {
-                return Err(FmuError::Error(format!("{what}: variable {} has no derivative", d.name)))
+                return Err(FmuError::Error(format!(
+                    "{what}: variable {} has no derivative",
+                    d.name
+                )))
             }
         };
         Ok(v)

@@ -144,7 +144,15 @@ impl Dopri5 {
     }
 
     /// Initial step size (Hairer's `hinit`): two extra right-hand-side evaluations.
-    fn initial_step<O: Ode>(&mut self, ode: &mut O, t: f64, y: &[f64; NY], k1: &[f64; NY], rtol: f64, hmax: f64) -> f64 {
+    fn initial_step<O: Ode>(
+        &mut self,
+        ode: &mut O,
+        t: f64,
+        y: &[f64; NY],
+        k1: &[f64; NY],
+        rtol: f64,
+        hmax: f64,
+    ) -> f64 {
         let n = ode.dim();
         let mut dnf = 0.0;
         let mut dny = 0.0;
@@ -153,7 +161,11 @@ impl Dopri5 {
             dnf += (k1[i] / sc).powi(2);
             dny += (y[i] / sc).powi(2);
         }
-        let mut h = if dnf <= 1e-10 || dny <= 1e-10 { 1e-6 } else { (dny / dnf).sqrt() * 0.01 };
+        let mut h = if dnf <= 1e-10 || dny <= 1e-10 {
+            1e-6
+        } else {
+            (dny / dnf).sqrt() * 0.01
+        };
         h = h.min(hmax);
         let mut y1 = [0.0; NY];
         for i in 0..n {
@@ -169,7 +181,11 @@ impl Dopri5 {
         }
         let der2 = der2.sqrt() / h;
         let der12 = der2.max(dnf.sqrt());
-        let h1 = if der12 <= 1e-15 { (h * 1e-3).max(1e-6) } else { (0.01 / der12).powf(0.2) };
+        let h1 = if der12 <= 1e-15 {
+            (h * 1e-3).max(1e-6)
+        } else {
+            (0.01 / der12).powf(0.2)
+        };
         (100.0 * h).min(h1).min(hmax)
     }
 
@@ -204,8 +220,9 @@ impl Dopri5 {
             self.h = self.initial_step(ode, *t, y, &k1, rtol, span.max(0.0));
             self.err_old = 1e-4;
         }
-        let (mut k2, mut k3, mut k4, mut k5, mut k6, mut k7) =
-            ([0.0; NY], [0.0; NY], [0.0; NY], [0.0; NY], [0.0; NY], [0.0; NY]);
+        let (mut k2, mut k3, mut k4, mut k5, mut k6, mut k7) = (
+            [0.0; NY], [0.0; NY], [0.0; NY], [0.0; NY], [0.0; NY], [0.0; NY],
+        );
         let mut yt = [0.0; NY];
         let mut y1 = [0.0; NY];
         let mut e = [0.0; NY];
@@ -243,31 +260,43 @@ impl Dopri5 {
             }
             ode.rhs(t0 + C5 * h, &yt, &mut k5);
             for i in 0..n {
-                yt[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
+                yt[i] = y[i]
+                    + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
             }
             let t1 = if last { t_end } else { t0 + h };
             ode.rhs(t1, &yt, &mut k6);
             for i in 0..n {
-                y1[i] = y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
+                y1[i] = y[i]
+                    + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
             }
             ode.rhs(t1, &y1, &mut k7);
             self.stats.rhs += 6;
             for i in 0..n {
-                e[i] = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+                e[i] = h
+                    * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
             }
             let err = Self::norm(ode, rtol, y, &y1, &e);
             // Step size control: Hairer's PI controller of dopri5 (beta = 0.04).
             let fac11 = err.powf(0.2 - 0.04 * 0.75);
-            if !(err <= 1.0) {
+            if err.is_nan() || err > 1.0 {
                 // rejected (also when err is NaN: halve)
                 self.stats.rejected += 1;
-                let fac = if err.is_finite() { (fac11 / 0.9).min(5.0) } else { 2.0 };
+                let fac = if err.is_finite() {
+                    (fac11 / 0.9).min(5.0)
+                } else {
+                    2.0
+                };
                 self.h = h / fac;
                 reject = true;
                 continue;
             }
             // Accepted: look for events.
-            let mut dense = Dense { t0, h, n, r: [[0.0; NY]; 5] };
+            let mut dense = Dense {
+                t0,
+                h,
+                n,
+                r: [[0.0; NY]; 5],
+            };
             let mut first: Option<(usize, f64, f64)> = None;
             if nev > 0 {
                 ode.events(t1, &y1, &mut g_new);
@@ -284,7 +313,12 @@ impl Dopri5 {
                                 dense.r[2][k] = bspl;
                                 dense.r[3][k] = ydiff - h * k7[k] - bspl;
                                 dense.r[4][k] = h
-                                    * (D1 * k1[k] + D3 * k3[k] + D4 * k4[k] + D5 * k5[k] + D6 * k6[k] + D7 * k7[k]);
+                                    * (D1 * k1[k]
+                                        + D3 * k3[k]
+                                        + D4 * k4[k]
+                                        + D5 * k5[k]
+                                        + D6 * k6[k]
+                                        + D7 * k7[k]);
                             }
                         }
                         let (a, b) = self.locate(ode, &dense, i, t0, t1, g_old[i], g_new[i]);
@@ -328,7 +362,16 @@ impl Dopri5 {
     /// Illinois on event function `i` along the interpolant, between t0 (g ≥ 0) and t1 (g < 0).
     /// Returns the final bracket (a, b) with g(a) ≥ 0 > g(b) and b − a ≤ `event_tolerance`.
     #[allow(clippy::too_many_arguments)]
-    fn locate<O: Ode>(&mut self, ode: &mut O, dense: &Dense, i: usize, t0: f64, t1: f64, g0: f64, g1: f64) -> (f64, f64) {
+    fn locate<O: Ode>(
+        &mut self,
+        ode: &mut O,
+        dense: &Dense,
+        i: usize,
+        t0: f64,
+        t1: f64,
+        g0: f64,
+        g1: f64,
+    ) -> (f64, f64) {
         let (mut a, mut b) = (t0, t1);
         let (mut fa, mut fb) = (g0, g1);
         let tol = event_tolerance(t1);
@@ -339,7 +382,11 @@ impl Dopri5 {
             if b - a <= tol {
                 break;
             }
-            let mut c = if fa - fb != 0.0 { b - fb * (b - a) / (fb - fa) } else { 0.5 * (a + b) };
+            let mut c = if fa - fb != 0.0 {
+                b - fb * (b - a) / (fb - fa)
+            } else {
+                0.5 * (a + b)
+            };
             // keep c strictly inside and away from the ends by a fraction of the tolerance
             if !(c > a && c < b) {
                 c = 0.5 * (a + b);

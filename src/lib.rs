@@ -10,8 +10,12 @@
 //!
 //! [`model_description`] renders `modelDescription.xml` from the table, for the packaging step.
 
-pub mod model;
+// The numerics index several parallel fixed-size arrays in one loop (q, q̇, M, g_j, stages);
+// iterator chains would hide which index runs over what.
+#![allow(clippy::needless_range_loop)]
+
 pub mod instance;
+pub mod model;
 pub mod model_description;
 
 mod fmi2;

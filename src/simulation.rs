@@ -84,20 +84,46 @@ impl std::fmt::Display for StepError {
 impl Simulation {
     /// Starts at time t with the independent coordinates and velocities `p`, `pd`, deciding the
     /// initial mode with the excitation of the first step.
-    pub fn start(md: ModelData, t: f64, p: &[f64], pd: &[f64], exc: &Excitation) -> Result<Simulation, StepError> {
+    pub fn start(
+        md: ModelData,
+        t: f64,
+        p: &[f64],
+        pd: &[f64],
+        exc: &Excitation,
+    ) -> Result<Simulation, StepError> {
         let kernel = Kernel::new(md);
         let d = kernel.md.d;
         let mut y = [0.0; NY];
         y[..d].copy_from_slice(&p[..d]);
         y[d..2 * d].copy_from_slice(&pd[..d]);
-        let mode = kernel.decide(t, &mut y, None, None, exc).map_err(StepError::Kernel)?;
-        Ok(Simulation::restore(kernel.md, t, y, mode, Dopri5::default(), 0, true, exc))
+        let mode = kernel
+            .decide(t, &mut y, None, None, exc)
+            .map_err(StepError::Kernel)?;
+        Ok(Simulation::restore(
+            kernel.md,
+            t,
+            y,
+            mode,
+            Dopri5::default(),
+            0,
+            true,
+            exc,
+        ))
     }
 
     /// A simulation from its parts (also a deserialized FMU state): everything else (event
     /// functions, scales) is derived from them.
     #[allow(clippy::too_many_arguments)]
-    pub fn restore(md: ModelData, t: f64, y: [f64; NY], mode: Mode, integ: Dopri5, events: u64, fresh: bool, exc: &Excitation) -> Simulation {
+    pub fn restore(
+        md: ModelData,
+        t: f64,
+        y: [f64; NY],
+        mode: Mode,
+        integ: Dopri5,
+        events: u64,
+        fresh: bool,
+        exc: &Excitation,
+    ) -> Simulation {
         let kernel = Kernel::new(md);
         let d = kernel.md.d;
         // Absolute error scales: those of the independent coordinates, 1e-6 J for the energies.
@@ -112,7 +138,17 @@ impl Simulation {
             k += 1;
         }
         let info = kernel.mode_info(t, &y, mode, exc);
-        Simulation { kernel, y, info, integ, t, events, fresh, scale, log: None }
+        Simulation {
+            kernel,
+            y,
+            info,
+            integ,
+            t,
+            events,
+            fresh,
+            scale,
+            log: None,
+        }
     }
 
     /// Integrator counters.
@@ -126,8 +162,14 @@ impl Simulation {
         let mut last_event_t = f64::NAN;
         loop {
             let stop = {
-                let mut ode = InMode { kernel: &self.kernel, info: &self.info, exc, scale: self.scale };
-                self.integ.advance(&mut ode, &mut self.t, &mut self.y, t_end, rtol, self.fresh)
+                let mut ode = InMode {
+                    kernel: &self.kernel,
+                    info: &self.info,
+                    exc,
+                    scale: self.scale,
+                };
+                self.integ
+                    .advance(&mut ode, &mut self.t, &mut self.y, t_end, rtol, self.fresh)
             };
             self.fresh = false;
             match stop {
@@ -141,7 +183,9 @@ impl Simulation {
                 Stop::Event { index } => {
                     let kind = self.info.events[index];
                     self.events += 1;
-                    if (self.t - last_event_t).abs() <= 2.0 * crate::integrator::event_tolerance(self.t) {
+                    if (self.t - last_event_t).abs()
+                        <= 2.0 * crate::integrator::event_tolerance(self.t)
+                    {
                         same_time += 1;
                         if same_time > ZENO_LIMIT {
                             return Err(StepError::Numerics(format!(
@@ -181,7 +225,9 @@ impl Simulation {
             _ => {}
         }
         let prev = self.info.mode;
-        let mode = k.decide(self.t, &mut self.y, Some(&prev), Some(kind), exc).map_err(StepError::Kernel)?;
+        let mode = k
+            .decide(self.t, &mut self.y, Some(&prev), Some(kind), exc)
+            .map_err(StepError::Kernel)?;
         self.info = k.mode_info(self.t, &self.y, mode, exc);
         self.fresh = true;
         if let Some(log) = &mut self.log {
@@ -201,7 +247,8 @@ impl Simulation {
     /// The state derivative at the current state (for output derivatives).
     pub fn derivative(&self, exc: &Excitation) -> [f64; NY] {
         let mut dy = [0.0; NY];
-        self.kernel.rhs(self.t, &self.y, &self.info.mode, exc, &mut dy);
+        self.kernel
+            .rhs(self.t, &self.y, &self.info.mode, exc, &mut dy);
         dy
     }
 

@@ -20,7 +20,11 @@ fn check1_steady_sliding_torque() {
     for (omega, load) in [(50.0, -50.0), (20.0, 30.0), (-40.0, -20.0)] {
         let mut inst = instance(
             B,
-            &[P::R(vr::OMEGA_IN, omega), P::R(vr::F_LOAD, load), P::R(vr::C, c)],
+            &[
+                P::R(vr::OMEGA_IN, omega),
+                P::R(vr::F_LOAD, load),
+                P::R(vr::C, c),
+            ],
             1e-10,
         )
         .expect("init");
@@ -53,7 +57,10 @@ fn check1_steady_sliding_torque() {
             let sl = lead_angle().sin();
             num / ((cl + mu_s * sl) * (i_ - r_m * r_m * tl * x * m))
         };
-        assert!(((n - expected_n) / expected_n).abs() < 1e-6, "N {n} vs (5.19 corrected) {expected_n}");
+        assert!(
+            ((n - expected_n) / expected_n).abs() < 1e-6,
+            "N {n} vs (5.19 corrected) {expected_n}"
+        );
     }
 }
 
@@ -62,7 +69,15 @@ fn check1_steady_sliding_torque() {
 #[test]
 fn check2_energy_conserved_without_friction() {
     let load = -20.0;
-    let zero = [vr::MU_COULOMB, vr::MU_STRIBECK, vr::MU_VISCOUS, vr::T0, vr::F0, vr::C, vr::C_X];
+    let zero = [
+        vr::MU_COULOMB,
+        vr::MU_STRIBECK,
+        vr::MU_VISCOUS,
+        vr::T0,
+        vr::F0,
+        vr::C,
+        vr::C_X,
+    ];
     let mut set: Vec<P> = zero.iter().map(|&v| P::R(v, 0.0)).collect();
     set.push(P::R(vr::F_LOAD, load));
     set.push(P::R(vr::OMEGA, 3.0));
@@ -74,7 +89,10 @@ fn check2_energy_conserved_without_friction() {
     let es0 = r(&inst, vr::E_STORED);
     let mut worst = 0.0f64;
     // the drive's period is 2π sqrt(I_eff / k) ≈ 1 ms: 1000 periods
-    run(&mut inst, 1e-3, 1000, |inst| worst = worst.max(((e(inst) - e0) / e0).abs())).expect("steps");
+    run(&mut inst, 1e-3, 1000, |inst| {
+        worst = worst.max(((e(inst) - e0) / e0).abs())
+    })
+    .expect("steps");
     assert!(worst < 1e-7, "relative energy drift {worst}");
     assert!(r(&inst, vr::E_DISSIPATED).abs() < 1e-15);
     // and the FMU's own balance: W_input = ΔE_stored
@@ -89,8 +107,15 @@ fn check2_energy_conserved_without_friction() {
 #[test]
 fn check3_efficiency() {
     let (omega, load, c) = (40.0, -50.0, 2e-3);
-    let mut set: Vec<P> = [vr::T0, vr::F0, vr::C_X].iter().map(|&v| P::R(v, 0.0)).collect();
-    set.extend([P::R(vr::C, c), P::R(vr::OMEGA_IN, omega), P::R(vr::F_LOAD, load)]);
+    let mut set: Vec<P> = [vr::T0, vr::F0, vr::C_X]
+        .iter()
+        .map(|&v| P::R(v, 0.0))
+        .collect();
+    set.extend([
+        P::R(vr::C, c),
+        P::R(vr::OMEGA_IN, omega),
+        P::R(vr::F_LOAD, load),
+    ]);
     let mut inst = instance(B, &set, 1e-10).expect("init");
     run(&mut inst, 1e-3, 300, |_| {}).expect("steps");
     let tl = lead_angle().tan();
@@ -99,7 +124,11 @@ fn check3_efficiency() {
     let w = r(&inst, vr::OMEGA);
     let p_in = (r(&inst, vr::TAU_COUPLING) - c * w) * w;
     let p_out = -load * r(&inst, vr::V);
-    assert!(((p_out / p_in - eta) / eta).abs() < 1e-6, "efficiency {} vs {eta}", p_out / p_in);
+    assert!(
+        ((p_out / p_in - eta) / eta).abs() < 1e-6,
+        "efficiency {} vs {eta}",
+        p_out / p_in
+    );
 }
 
 /// Check 4: self-locking. With the motor side free (k = 0), no support or bearing friction and
@@ -126,7 +155,10 @@ fn check4_self_locking_both_sides() {
             assert_eq!(w, 0.0, "mu(0) = {factor} tan(lambda) must self-lock");
             assert_eq!(i(&inst, vr::MODE), 0);
         } else {
-            assert!(w > 0.0, "mu(0) = {factor} tan(lambda) must back-drive, omega = {w}");
+            assert!(
+                w > 0.0,
+                "mu(0) = {factor} tan(lambda) must back-drive, omega = {w}"
+            );
             assert_eq!(i(&inst, vr::MODE), 1);
             // back-driving acceleration from (5.18) with k = c = c_x = T0 = F0 = 0:
             // (I − r_m² tan λ ξ m) θ̈ = −r_m ξ R, N > 0 for an assisting load
@@ -134,7 +166,11 @@ fn check4_self_locking_both_sides() {
             let x = xi(mu_s, tl);
             let acc = -0.005 * x * 50.0 / (2e-6 - 0.005f64.powi(2) * tl * x * 5.0);
             let t = inst.time();
-            assert!(((w - acc * t) / (acc * t)).abs() < 1e-8, "omega {w} vs {}", acc * t);
+            assert!(
+                ((w - acc * t) / (acc * t)).abs() < 1e-8,
+                "omega {w} vs {}",
+                acc * t
+            );
         }
     }
 }
@@ -151,14 +187,26 @@ fn check5_configurations_identical() {
         let mut inst = instance(B, &set, 1e-8).expect("init");
         let mut out = Vec::new();
         run(&mut inst, 1e-3, 30, |inst| {
-            out.push((r(inst, vr::THETA), r(inst, vr::OMEGA), r(inst, vr::N), i(inst, vr::EVENTS)))
+            out.push((
+                r(inst, vr::THETA),
+                r(inst, vr::OMEGA),
+                r(inst, vr::N),
+                i(inst, vr::EVENTS),
+            ))
         })
         .expect("steps");
         out
     };
     let reference = run_cfg(configuration::STANDARD);
-    assert!(reference.last().is_some_and(|x| x.3 > 5), "the comparison must include stick-slip events");
-    for cfg in [configuration::INVERTED, configuration::FIXED_NUT, configuration::FIXED_SCREW] {
+    assert!(
+        reference.last().is_some_and(|x| x.3 > 5),
+        "the comparison must include stick-slip events"
+    );
+    for cfg in [
+        configuration::INVERTED,
+        configuration::FIXED_NUT,
+        configuration::FIXED_SCREW,
+    ] {
         assert_eq!(run_cfg(cfg), reference, "configuration {cfg}");
     }
 }
@@ -179,11 +227,17 @@ fn stick_slip_stick_phases_hold_below_breakaway() {
             stuck += 1;
             assert_eq!(r(inst, vr::OMEGA), 0.0);
             let tau = r(inst, vr::TAU_COUPLING);
-            assert!(tau <= breakaway * (1.0 + 1e-9), "stuck with tau {tau} > breakaway {breakaway}");
+            assert!(
+                tau <= breakaway * (1.0 + 1e-9),
+                "stuck with tau {tau} > breakaway {breakaway}"
+            );
         }
     })
     .expect("steps");
-    assert!(stuck > 20, "stick phases expected, found {stuck} stuck samples");
+    assert!(
+        stuck > 20,
+        "stick phases expected, found {stuck} stuck samples"
+    );
     assert!(i(&inst, vr::EVENTS) > 10);
 }
 
@@ -198,10 +252,17 @@ fn energy_balance_with_friction() {
         let th_i = 2.0 * inst.time();
         let e = energy_basic(inst, 2e-6, 5.0, 100.0, th_i);
         let es = r(inst, vr::E_STORED);
-        assert!((e - es).abs() <= 1e-12 + 1e-9 * e.abs(), "E_stored {es} vs {e}");
+        assert!(
+            (e - es).abs() <= 1e-12 + 1e-9 * e.abs(),
+            "E_stored {es} vs {e}"
+        );
         let w = r(inst, vr::W_INPUT);
         let d = r(inst, vr::E_DISSIPATED);
-        assert!((w - e - d).abs() <= 1e-6 * w.abs(), "W {w} vs E + D = {}", e + d);
+        assert!(
+            (w - e - d).abs() <= 1e-6 * w.abs(),
+            "W {w} vs E + D = {}",
+            e + d
+        );
     })
     .expect("steps");
 }
@@ -210,7 +271,11 @@ fn energy_balance_with_friction() {
 /// I − r_m² tan λ ξ m vanish; the step fails with the kinematic constraint instability.
 #[test]
 fn painleve_is_reported() {
-    let set = [P::R(vr::M, 20.0), P::R(vr::F_LOAD, 100.0), P::R(vr::OMEGA_IN, 5.0)];
+    let set = [
+        P::R(vr::M, 20.0),
+        P::R(vr::F_LOAD, 100.0),
+        P::R(vr::OMEGA_IN, 5.0),
+    ];
     let inst = instance(B, &set, 1e-8);
     let msg = match inst {
         Err(e) => e.message().to_string(),

@@ -488,7 +488,7 @@ fn check_array(
         )));
     }
     if n.checked_mul(size)
-        .map_or(true, |bytes| bytes > isize::MAX as usize)
+        .is_none_or(|bytes| bytes > isize::MAX as usize)
     {
         return Err(FmuError::Error(format!(
             "{}: argument {arg}: {n} elements is too many",

@@ -53,9 +53,18 @@ struct R<'a> {
 
 impl<'a> R<'a> {
     fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
-        let end = self.pos.checked_add(n).filter(|&e| e <= self.data.len()).ok_or_else(|| {
-            format!("truncated data: needs {} bytes at offset {}, has {}", n, self.pos, self.data.len())
-        })?;
+        let end = self
+            .pos
+            .checked_add(n)
+            .filter(|&e| e <= self.data.len())
+            .ok_or_else(|| {
+                format!(
+                    "truncated data: needs {} bytes at offset {}, has {}",
+                    n,
+                    self.pos,
+                    self.data.len()
+                )
+            })?;
         let s = &self.data[self.pos..end];
         self.pos = end;
         Ok(s)
@@ -89,7 +98,10 @@ impl<'a> R<'a> {
         match self.arr::<1>()?[0] {
             0 => Ok(false),
             1 => Ok(true),
-            v => Err(format!("invalid boolean byte {v} at offset {}", self.pos - 1)),
+            v => Err(format!(
+                "invalid boolean byte {v} at offset {}",
+                self.pos - 1
+            )),
         }
     }
     fn sign(&mut self, what: &str) -> Result<i8, String> {
@@ -162,7 +174,10 @@ pub fn to_bytes(inst: &Instance) -> Vec<u8> {
 /// The instance of `kind` from bytes; every problem is named in the error.
 pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
     if bytes.len() < MAGIC.len() + 4 + 2 + 8 {
-        return Err(format!("{} bytes are too few for an FMU state", bytes.len()));
+        return Err(format!(
+            "{} bytes are too few for an FMU state",
+            bytes.len()
+        ));
     }
     if &bytes[..8] != MAGIC {
         return Err("not an FMU state of leadscrew-fmu (wrong magic number)".into());
@@ -171,7 +186,9 @@ pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
     let mut r = R { data: body, pos: 8 };
     let version = r.u32()?;
     if version != VERSION {
-        return Err(format!("format version {version}, this FMU reads version {VERSION}"));
+        return Err(format!(
+            "format version {version}, this FMU reads version {VERSION}"
+        ));
     }
     let n = u16::from_le_bytes(r.arr()?) as usize;
     let id = r.take(n)?;
@@ -188,7 +205,11 @@ pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
         return Err("checksum mismatch: the data is corrupt".into());
     }
     let mut inst = Instance::new(kind);
-    let mut values = Values { real: [0.0; NV], int: [0; NV], boolean: [false; NV] };
+    let mut values = Values {
+        real: [0.0; NV],
+        int: [0; NV],
+        boolean: [false; NV],
+    };
     for x in values.real.iter_mut() {
         *x = r.f()?;
     }
@@ -224,14 +245,21 @@ pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
     inst.theta_i = r.finite("theta_i")?;
     let has_sim = r.b()?;
     if has_sim != inst.initialized {
-        return Err("inconsistent state: simulation present without initialization or vice versa".into());
+        return Err(
+            "inconsistent state: simulation present without initialization or vice versa".into(),
+        );
     }
     if has_sim {
         let mut y = [0.0; NY];
         for x in y.iter_mut() {
             *x = r.finite("integrator state")?;
         }
-        let mut mode = Mode { slip: [0; NG], flank: 0, side: 0, implied: 0 };
+        let mut mode = Mode {
+            slip: [0; NG],
+            flank: 0,
+            side: 0,
+            implied: 0,
+        };
         for x in mode.slip.iter_mut() {
             *x = r.sign("slip mode")?;
         }
@@ -239,20 +267,34 @@ pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
         mode.side = r.sign("contact side")?;
         mode.implied = r.arr::<1>()?[0];
         if mode.implied >= 1 << NG {
-            return Err(format!("implied-stick mask {} is out of range", mode.implied));
+            return Err(format!(
+                "implied-stick mask {} is out of range",
+                mode.implied
+            ));
         }
-        let mut integ = Dopri5 { h: r.finite("step size")?, err_old: r.finite("error norm")?, stats: Stats::default() };
+        let mut integ = Dopri5 {
+            h: r.finite("step size")?,
+            err_old: r.finite("error norm")?,
+            stats: Stats::default(),
+        };
         if integ.h < 0.0 {
             return Err(format!("step size {} is negative", integ.h));
         }
-        integ.stats = Stats { rhs: r.u64()?, steps: r.u64()?, rejected: r.u64()?, event_evals: r.u64()? };
+        integ.stats = Stats {
+            rhs: r.u64()?,
+            steps: r.u64()?,
+            rejected: r.u64()?,
+            event_evals: r.u64()?,
+        };
         let t = r.finite("simulation time")?;
         let events = r.u64()?;
         let fresh = r.b()?;
         let md = defs::build(kind, &inst.values)?;
         for g in md.ng..NG {
             if mode.slip[g] != 0 {
-                return Err(format!("slip mode of friction group {g}, which the model does not have"));
+                return Err(format!(
+                    "slip mode of friction group {g}, which the model does not have"
+                ));
             }
         }
         let exc = inst.excitation(t);
@@ -263,7 +305,10 @@ pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
         inst.sim = Some(sim);
     }
     if r.pos != body.len() {
-        return Err(format!("{} bytes left over after the state", body.len() - r.pos));
+        return Err(format!(
+            "{} bytes left over after the state",
+            body.len() - r.pos
+        ));
     }
     Ok(inst)
 }

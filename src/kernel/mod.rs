@@ -254,14 +254,24 @@ impl Kernel {
         match self.md.law {
             ContactLaw::Rigid { .. } => (0.0, 0.0),
             ContactLaw::Linear { kc, cc } => (kc * delta + cc * ddelta, kc * delta),
-            ContactLaw::Backlash { kc, cc, half_gap, exponent, .. } => {
+            ContactLaw::Backlash {
+                kc,
+                cc,
+                half_gap,
+                exponent,
+                ..
+            } => {
                 if mode.side == 0 || mode.flank == 0 {
                     return (0.0, 0.0);
                 }
                 let s = sgn(mode.side);
                 // g = |δ| − δ_b/2 with the side held by the mode: s δ − δ_b/2.
                 let g = s * delta - half_gap;
-                let gn = if exponent == 0.0 { 1.0 } else { g.max(0.0).powf(exponent) };
+                let gn = if exponent == 0.0 {
+                    1.0
+                } else {
+                    g.max(0.0).powf(exponent)
+                };
                 let el = kc * (delta - s * half_gap) * gn;
                 (el + cc * ddelta * gn, el)
             }
@@ -274,9 +284,9 @@ impl Kernel {
         match self.md.law {
             ContactLaw::Rigid { .. } => 0.0,
             ContactLaw::Linear { kc, cc } => kc * delta + cc * ddelta,
-            ContactLaw::Backlash { kc, cc, half_gap, .. } => {
-                kc * (delta - sgn(side) * half_gap) + cc * ddelta
-            }
+            ContactLaw::Backlash {
+                kc, cc, half_gap, ..
+            } => kc * (delta - sgn(side) * half_gap) + cc * ddelta,
         }
     }
 
@@ -290,7 +300,14 @@ impl Kernel {
     /// κ ∈ [−1, 1] times their breakaway capacities (κ = ±1: the breakaway trials of MODELS.md,
     /// u̇₊ and u̇₋; in between: a stick whose friction forces are the same fraction of their
     /// capacities).
-    pub fn solve_with(&self, t: f64, y: &[f64; NY], mode: &Mode, exc: &Excitation, frac: Option<(usize, f64)>) -> Solution {
+    pub fn solve_with(
+        &self,
+        t: f64,
+        y: &[f64; NY],
+        mode: &Mode,
+        exc: &Excitation,
+        frac: Option<(usize, f64)>,
+    ) -> Solution {
         let md = &self.md;
         // Friction direction factor of each group: the held slip sign, or κ.
         let mut sig = [0.0; NG];
@@ -326,7 +343,11 @@ impl Kernel {
         let gt = md.group_of[md.thread];
         let s_t = md.alpha[md.thread].signum() * sig[gt];
         // with κ the group is at rest (v_s = 0): μ(0) whatever κ is
-        let mu = if free[gt] { md.tustin.mu_rest } else { md.tustin.mu(s_t * v_s) };
+        let mu = if free[gt] {
+            md.tustin.mu_rest
+        } else {
+            md.tustin.mu(s_t * v_s)
+        };
 
         // Contact.
         let rigid = self.is_rigid();
@@ -419,7 +440,15 @@ impl Kernel {
             sys.a[n + k][..d].copy_from_slice(&md.group_dir[g][..d]);
         }
         let det = sys.solve();
-        let mut sol = Solution { det, v_s, mu, p_diss, p_in, n2, ..Default::default() };
+        let mut sol = Solution {
+            det,
+            v_s,
+            mu,
+            p_diss,
+            p_in,
+            n2,
+            ..Default::default()
+        };
         if det == 0.0 {
             return sol;
         }
@@ -445,10 +474,8 @@ impl Kernel {
     pub fn rhs(&self, t: f64, y: &[f64; NY], mode: &Mode, exc: &Excitation, dy: &mut [f64; NY]) {
         let d = self.md.d;
         let s = self.solve(t, y, mode, exc);
-        for k in 0..d {
-            dy[k] = y[d + k];
-            dy[d + k] = s.pdd[k];
-        }
+        dy[..d].copy_from_slice(&y[d..2 * d]);
+        dy[d..2 * d].copy_from_slice(&s.pdd[..d]);
         dy[2 * d] = s.p_diss;
         dy[2 * d + 1] = s.p_in;
     }
@@ -460,7 +487,15 @@ impl Kernel {
     /// consistent for it (MODELS.md: N is found by trying both signs); at N = 0 both give the
     /// same solution, so the trial acceleration is continuous across the switch. The
     /// antibacklash nut has only its main flank.
-    fn trial(&self, t: f64, y: &[f64; NY], mode: &Mode, g: usize, dir: i8, exc: &Excitation) -> (f64, Solution) {
+    fn trial(
+        &self,
+        t: f64,
+        y: &[f64; NY],
+        mode: &Mode,
+        g: usize,
+        dir: i8,
+        exc: &Excitation,
+    ) -> (f64, Solution) {
         let md = &self.md;
         let mut m = *mode;
         m.implied = 0;
@@ -506,13 +541,16 @@ impl Kernel {
             } else if mode.implied == 0 {
                 push(EventKind::Breakaway(g, 1));
                 push(EventKind::Breakaway(g, -1));
-
             }
         }
         match md.law {
             ContactLaw::Rigid { .. } => {
                 if mode.slip[gt] != 0 {
-                    push(if md.preload > 0.0 { EventKind::LiftOff } else { EventKind::Flank });
+                    push(if md.preload > 0.0 {
+                        EventKind::LiftOff
+                    } else {
+                        EventKind::Flank
+                    });
                     push(EventKind::Painleve);
                 } else if md.preload > 0.0 {
                     push(EventKind::LiftOff);
@@ -539,24 +577,40 @@ impl Kernel {
         let mut det0 = 1.0;
         if rigid && mode.slip[gt] != 0 {
             let mut k0 = self.clone();
-            k0.md.tustin = data::Tustin { mu_rest: 0.0, mu_drop: 0.0, mu_visc: 0.0, v0: 1.0 };
+            k0.md.tustin = data::Tustin {
+                mu_rest: 0.0,
+                mu_drop: 0.0,
+                mu_visc: 0.0,
+                v0: 1.0,
+            };
             det0 = k0.solve(t, y, &mode, exc).det;
             if det0 == 0.0 {
                 det0 = 1.0;
             }
         }
-        ModeInfo { mode, events: ev, nev: k, det0 }
+        ModeInfo {
+            mode,
+            events: ev,
+            nev: k,
+            det0,
+        }
     }
 
     /// Values of the mode's event functions at (t, y); each is > 0 inside the mode's domain.
-    pub fn events(&self, t: f64, y: &[f64; NY], info: &ModeInfo, exc: &Excitation, out: &mut [f64; NEV]) {
+    pub fn events(
+        &self,
+        t: f64,
+        y: &[f64; NY],
+        info: &ModeInfo,
+        exc: &Excitation,
+        out: &mut [f64; NEV],
+    ) {
         let md = &self.md;
         let d = md.d;
         let mode = &info.mode;
         let mut main: Option<Solution> = None;
-        let mut get_main = |k: &Kernel| -> Solution {
-            *main.get_or_insert_with(|| k.solve(t, y, mode, exc))
-        };
+        let mut get_main =
+            |k: &Kernel| -> Solution { *main.get_or_insert_with(|| k.solve(t, y, mode, exc)) };
         let mut q = [0.0; NQ];
         let mut qd = [0.0; NQ];
         md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
@@ -589,7 +643,9 @@ impl Kernel {
                     }
                     _ => 1.0,
                 },
-                EventKind::Unclamp => -sgn(mode.side) * self.contact_factor(delta, ddelta, mode.side),
+                EventKind::Unclamp => {
+                    -sgn(mode.side) * self.contact_factor(delta, ddelta, mode.side)
+                }
                 EventKind::Indeterminate => self.indeterminate_margin(t, y, mode, exc).0,
             };
         }
@@ -600,7 +656,13 @@ impl Kernel {
     /// element of the group is at the same fraction κ of its breakaway capacity, κ found by
     /// Illinois on the group acceleration u̇(κ) (u̇(−1) ≥ 0 ≥ u̇(+1) while stuck). It satisfies
     /// the equations of motion and every friction capacity.
-    fn stick_normal(&self, t: f64, y: &[f64; NY], mode: &Mode, exc: &Excitation) -> (f64, f64, f64) {
+    fn stick_normal(
+        &self,
+        t: f64,
+        y: &[f64; NY],
+        mode: &Mode,
+        exc: &Excitation,
+    ) -> (f64, f64, f64) {
         let md = &self.md;
         let gt = md.group_of[md.thread];
         let mut m = *mode;
@@ -625,7 +687,11 @@ impl Kernel {
                 if b - a < 1e-13 {
                     break;
                 }
-                let mut c = if fa != fb { b - fb * (b - a) / (fb - fa) } else { 0.5 * (a + b) };
+                let mut c = if fa != fb {
+                    b - fb * (b - a) / (fb - fa)
+                } else {
+                    0.5 * (a + b)
+                };
                 if !(c > a && c < b) {
                     c = 0.5 * (a + b);
                 }
@@ -658,7 +724,13 @@ impl Kernel {
     /// than degrees of freedom): the reactions λ = λ0 + t z satisfy the force balance for every
     /// t; the stick holds while some t keeps every |λ_j| within its capacity. Returns the width
     /// of that admissible interval (negative: empty) and the thread reaction at its midpoint.
-    fn indeterminate_margin(&self, t: f64, y: &[f64; NY], mode: &Mode, exc: &Excitation) -> (f64, f64) {
+    fn indeterminate_margin(
+        &self,
+        t: f64,
+        y: &[f64; NY],
+        mode: &Mode,
+        exc: &Excitation,
+    ) -> (f64, f64) {
         let md = &self.md;
         let d = md.d;
         // Applied forces with all groups held (no friction element slipping).
@@ -690,7 +762,9 @@ impl Kernel {
         let det2 = |a: [f64; NQ], b: [f64; NQ]| a[0] * b[1] - a[1] * b[0];
         let z = [det2(g(1), g(2)), -det2(g(0), g(2)), det2(g(0), g(1))];
         // particular solution with λ_k = 0 for the k of largest |z_k|
-        let kz = (0..3).max_by(|&a, &b| z[a].abs().total_cmp(&z[b].abs())).unwrap_or(0);
+        let kz = (0..3)
+            .max_by(|&a, &b| z[a].abs().total_cmp(&z[b].abs()))
+            .unwrap_or(0);
         let (a, b) = match kz {
             0 => (1, 2),
             1 => (0, 2),
@@ -777,7 +851,12 @@ impl Kernel {
         e += match md.law {
             ContactLaw::Rigid { .. } => 0.0,
             ContactLaw::Linear { kc, .. } => 0.5 * kc * delta * delta,
-            ContactLaw::Backlash { kc, half_gap, exponent, .. } => {
+            ContactLaw::Backlash {
+                kc,
+                half_gap,
+                exponent,
+                ..
+            } => {
                 let g = delta.abs() - half_gap;
                 if g > 0.0 {
                     kc * g.powf(exponent + 2.0) / (exponent + 2.0)
@@ -805,7 +884,10 @@ impl Kernel {
         // rank by elimination with a relative threshold
         let mut rank = 0;
         let mut used = [false; NG];
-        let scale = rows[..nr].iter().flat_map(|r| r.iter()).fold(0.0f64, |a, b| a.max(b.abs()));
+        let scale = rows[..nr]
+            .iter()
+            .flat_map(|r| r.iter())
+            .fold(0.0f64, |a, b| a.max(b.abs()));
         for col in 0..md.d {
             let mut piv = None;
             let mut best = 1e-12 * scale;
@@ -835,7 +917,14 @@ impl Kernel {
     /// Consistency of a candidate mode at an accepted state (MODELS.md "Stick and breakaway",
     /// "Kinematic constraint instability"). `at_zero[g]`: group g is at zero slip velocity.
     /// Returns None when inconsistent, else |N| (for the flank tie-break).
-    fn consistent(&self, t: f64, y: &[f64; NY], mode: &mut Mode, at_zero: &[bool; NG], exc: &Excitation) -> Option<f64> {
+    fn consistent(
+        &self,
+        t: f64,
+        y: &[f64; NY],
+        mode: &mut Mode,
+        at_zero: &[bool; NG],
+        exc: &Excitation,
+    ) -> Option<f64> {
         let md = &self.md;
         let d = md.d;
         let rigid = self.is_rigid();
@@ -932,7 +1021,9 @@ impl Kernel {
                     _ => 1,
                 };
             }
-            ContactLaw::Backlash { half_gap, clamp, .. } => {
+            ContactLaw::Backlash {
+                half_gap, clamp, ..
+            } => {
                 side = match (fired, prev) {
                     (Some(EventKind::Contact(s)), Some(p)) => {
                         if p.side == 0 {
@@ -953,7 +1044,9 @@ impl Kernel {
                 } else {
                     let h = self.contact_factor(delta, ddelta, side);
                     flank = match (fired, prev) {
-                        (Some(EventKind::Flank), Some(p)) if p.side == side && p.flank != 0 => -p.flank,
+                        (Some(EventKind::Flank), Some(p)) if p.side == side && p.flank != 0 => {
+                            -p.flank
+                        }
                         (Some(EventKind::Unclamp), _) => side,
                         _ if h > 0.0 => 1,
                         _ if h < 0.0 => -1,
@@ -1001,7 +1094,12 @@ impl Kernel {
         let mut tie: Option<Mode> = None;
         let total = 3usize.pow(ng as u32);
         for code in 0..total {
-            let mut m = Mode { slip: [0; NG], flank, side, implied: 0 };
+            let mut m = Mode {
+                slip: [0; NG],
+                flank,
+                side,
+                implied: 0,
+            };
             let mut c = code;
             let mut ok = true;
             for g in 0..ng {
@@ -1028,7 +1126,9 @@ impl Kernel {
             for &fl in flanks.iter().take(if once { 1 } else { flanks.len() }) {
                 m.flank = fl;
                 let mut mm = m;
-                let Some(nabs) = self.consistent(t, y, &mut mm, &at_zero, exc) else { continue };
+                let Some(nabs) = self.consistent(t, y, &mut mm, &at_zero, exc) else {
+                    continue;
+                };
                 match &best {
                     None => best = Some((nstuck, mm, nabs)),
                     Some((bs, bm, bn)) => {
@@ -1040,7 +1140,13 @@ impl Kernel {
                             if bm.slip == mm.slip && bm.flank != mm.flank {
                                 // two consistent N: Painlevé, unless both are zero (no load)
                                 if nabs > tiny_n && *bn > tiny_n {
-                                    return Err(self.painleve(t, y, &mm, exc, "two consistent values"));
+                                    return Err(self.painleve(
+                                        t,
+                                        y,
+                                        &mm,
+                                        exc,
+                                        "two consistent values",
+                                    ));
                                 }
                                 let keep = prev.map_or(1, |p| p.flank);
                                 if mm.flank == keep {
@@ -1057,14 +1163,41 @@ impl Kernel {
         let Some((_, mode, _)) = best else {
             if rigid {
                 // a consistent slip assignment fails only through N: report what fails
-                let mut m = Mode { slip: fixed, flank: 1, side: 0, implied: 0 };
+                let mut m = Mode {
+                    slip: fixed,
+                    flank: 1,
+                    side: 0,
+                    implied: 0,
+                };
                 for g in 0..ng {
                     if at_zero[g] {
-                        m.slip[g] = if let Some((fg, fd)) = forced { if fg == g { fd } else { 0 } } else { 0 };
+                        m.slip[g] = if let Some((fg, fd)) = forced {
+                            if fg == g {
+                                fd
+                            } else {
+                                0
+                            }
+                        } else {
+                            0
+                        };
                     }
                 }
                 if m.slip[gt] == 0 {
                     m.slip[gt] = prev.map_or(1, |p| if p.slip[gt] != 0 { p.slip[gt] } else { 1 });
+                }
+                if md.preload > 0.0 {
+                    // the main half would need N1 < 0: it lifts off
+                    return Err(KernelError::LiftOff {
+                        t,
+                        load: exc.load(t),
+                        preload: md.preload,
+                    });
+                }
+                // report the flank whose effective inertia is not positive
+                let mut mm = m;
+                mm.flank = -1;
+                if self.effective_inertia(t, y, &mm, exc) < self.effective_inertia(t, y, &m, exc) {
+                    m = mm;
                 }
                 return Err(self.painleve(t, y, &m, exc, "no consistent value"));
             }
@@ -1117,15 +1250,29 @@ impl Kernel {
     }
 
     /// The Painlevé error with the effective inertia of `mode`'s flank sign.
-    pub fn painleve(&self, t: f64, y: &[f64; NY], mode: &Mode, exc: &Excitation, what: &'static str) -> KernelError {
-        KernelError::Painleve { t, flank: mode.flank, inertia: self.effective_inertia(t, y, mode, exc), what }
+    pub fn painleve(
+        &self,
+        t: f64,
+        y: &[f64; NY],
+        mode: &Mode,
+        exc: &Excitation,
+        what: &'static str,
+    ) -> KernelError {
+        KernelError::Painleve {
+            t,
+            flank: mode.flank,
+            inertia: self.effective_inertia(t, y, mode, exc),
+            what,
+        }
     }
 
     /// I − r_m² tan λ ξ m of (5.18), generalised: A · I m / (cos λ + μ_s sin λ) with
     /// A = w · M⁻¹ (v_n − μ_s v_t) (MODELS.md, Painlevé).
     pub fn effective_inertia(&self, t: f64, y: &[f64; NY], mode: &Mode, exc: &Excitation) -> f64 {
         let md = &self.md;
-        let ContactLaw::Rigid { w } = md.law else { return f64::NAN };
+        let ContactLaw::Rigid { w } = md.law else {
+            return f64::NAN;
+        };
         let s = self.solve(t, y, mode, exc);
         let gt = md.group_of[md.thread];
         let s_t = md.alpha[md.thread].signum() * sgn(mode.slip[gt]);

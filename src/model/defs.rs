@@ -36,7 +36,9 @@ pub fn build(kind: ModelKind, v: &Values) -> Result<ModelData, String> {
     let r_m = p("r_m", vr::R_M, Positive)?;
     let lambda = p("lead_angle", vr::LEAD_ANGLE, Positive)?;
     if lambda >= std::f64::consts::FRAC_PI_2 {
-        return Err(format!("parameter lead_angle = {lambda}: must be in (0, pi/2)"));
+        return Err(format!(
+            "parameter lead_angle = {lambda}: must be in (0, pi/2)"
+        ));
     }
     let inertia = p("I", vr::I, Positive)?;
     let mass = p("m", vr::M, Positive)?;
@@ -56,7 +58,9 @@ pub fn build(kind: ModelKind, v: &Values) -> Result<ModelData, String> {
     }
     let dr = v.int[vr::DRIVE as usize];
     if dr != drive::ANGLE && dr != drive::SPEED {
-        return Err(format!("parameter drive = {dr}: must be 1 (angle) or 2 (speed)"));
+        return Err(format!(
+            "parameter drive = {dr}: must be 1 (angle) or 2 (speed)"
+        ));
     }
     if kind == ModelKind::Basic {
         let cf = v.int[vr::CONFIGURATION as usize];
@@ -66,7 +70,11 @@ pub fn build(kind: ModelKind, v: &Values) -> Result<ModelData, String> {
             ));
         }
     }
-    for (name, vref) in [("theta_in", vr::THETA_IN), ("omega_in", vr::OMEGA_IN), ("F_load", vr::F_LOAD)] {
+    for (name, vref) in [
+        ("theta_in", vr::THETA_IN),
+        ("omega_in", vr::OMEGA_IN),
+        ("F_load", vr::F_LOAD),
+    ] {
         let x = v.real[vref as usize];
         if !x.is_finite() {
             return Err(format!("input {name} = {x}: must be finite"));
@@ -76,13 +84,22 @@ pub fn build(kind: ModelKind, v: &Values) -> Result<ModelData, String> {
     let (sl, cl) = lambda.sin_cos();
     let tl = lambda.tan();
     let lead_per_rad = r_m * tl;
-    let tustin = Tustin { mu_rest: mu1, mu_drop: mu2, mu_visc: mu3, v0 };
+    let tustin = Tustin {
+        mu_rest: mu1,
+        mu_drop: mu2,
+        mu_visc: mu3,
+        v0,
+    };
     let e = |i: usize| {
         let mut g = [0.0; NQ];
         g[i] = 1.0;
         g
     };
-    let unused = Element { g: [0.0; NQ], law: ElementLaw::Coulomb(0.0), role: ElementRole::Nut };
+    let unused = Element {
+        g: [0.0; NQ],
+        law: ElementLaw::Coulomb(0.0),
+        role: ElementRole::Nut,
+    };
     let mut elements = [unused; NE];
 
     // The basic model's vectors (Sect. 5.3); the 3-coordinate models extend them.
@@ -94,7 +111,9 @@ pub fn build(kind: ModelKind, v: &Values) -> Result<ModelData, String> {
         k_coupling: k,
         v_n: [r_m * sl, -cl, 0.0],
         v_t: [r_m * cl, sl, 0.0],
-        law: ContactLaw::Rigid { w: [lead_per_rad, -1.0, 0.0] },
+        law: ContactLaw::Rigid {
+            w: [lead_per_rad, -1.0, 0.0],
+        },
         tustin,
         elements,
         ne: 3,
@@ -156,7 +175,9 @@ pub fn build(kind: ModelKind, v: &Values) -> Result<ModelData, String> {
             data.v_t[2] = -sl;
             data.scale[2] = compliant_scale;
             if kind == ModelKind::SupportCompliance {
-                data.law = ContactLaw::Rigid { w: [lead_per_rad, -1.0, 1.0] };
+                data.law = ContactLaw::Rigid {
+                    w: [lead_per_rad, -1.0, 1.0],
+                };
             } else {
                 data.law = linear(v)?;
                 data.scale[1] = compliant_scale;
@@ -173,13 +194,27 @@ pub fn build(kind: ModelKind, v: &Values) -> Result<ModelData, String> {
             data.v_n[2] = -r_m * sl;
             data.v_t[2] = -r_m * cl;
             data.scale[2] = compliant_scale;
-            data.law = ContactLaw::Rigid { w: [lead_per_rad, -1.0, -lead_per_rad] };
+            data.law = ContactLaw::Rigid {
+                w: [lead_per_rad, -1.0, -lead_per_rad],
+            };
         }
     }
     // Friction elements: threads (g = v_t), screw supports (g = e_θ, T0), nut bearing (g = e_x, F0).
-    elements[0] = Element { g: data.v_t, law: ElementLaw::Thread, role: ElementRole::Thread };
-    elements[1] = Element { g: e(0), law: ElementLaw::Coulomb(t0), role: ElementRole::Support };
-    elements[2] = Element { g: e(1), law: ElementLaw::Coulomb(f0), role: ElementRole::Nut };
+    elements[0] = Element {
+        g: data.v_t,
+        law: ElementLaw::Thread,
+        role: ElementRole::Thread,
+    };
+    elements[1] = Element {
+        g: e(0),
+        law: ElementLaw::Coulomb(t0),
+        role: ElementRole::Support,
+    };
+    elements[2] = Element {
+        g: e(1),
+        law: ElementLaw::Coulomb(f0),
+        role: ElementRole::Nut,
+    };
     data.elements = elements;
     data.derive()
 }

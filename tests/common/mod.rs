@@ -28,7 +28,12 @@ pub fn instance(kind: ModelKind, set: &[P], tol: f64) -> Result<Instance, FmuErr
 }
 
 /// Steps `n` communication steps of `h`, calling `each` after every step.
-pub fn run(inst: &mut Instance, h: f64, n: usize, mut each: impl FnMut(&Instance)) -> Result<(), FmuError> {
+pub fn run(
+    inst: &mut Instance,
+    h: f64,
+    n: usize,
+    mut each: impl FnMut(&Instance),
+) -> Result<(), FmuError> {
     let t0 = inst.time();
     for i in 0..n {
         let t = t0 + i as f64 * h;
@@ -68,4 +73,5 @@ pub fn energy_basic(inst: &Instance, inertia: f64, mass: f64, k: f64, theta_i: f
     0.5 * inertia * w * w + 0.5 * mass * v * v + 0.5 * k * (theta_i - th).powi(2)
 }
 
+#[allow(unused_imports)]
 pub use leadscrew_fmu::model::table::{configuration, drive};
