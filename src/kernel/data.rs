@@ -274,7 +274,9 @@ impl ModelData {
 
     /// The group of the element with this role, if the model has one.
     pub fn group_with_role(&self, role: ElementRole) -> Option<usize> {
-        (0..self.ne).find(|&j| self.elements[j].role == role).map(|j| self.group_of[j])
+        (0..self.ne)
+            .find(|&j| self.elements[j].role == role)
+            .map(|j| self.group_of[j])
     }
 
     /// Thread deflection δ = −v_n · q and its rate.

@@ -23,7 +23,11 @@ pub struct System {
 impl System {
     /// A zero system of size `n`.
     pub fn new(n: usize) -> System {
-        System { n, a: [[0.0; MAXN]; MAXN], b: [0.0; MAXN] }
+        System {
+            n,
+            a: [[0.0; MAXN]; MAXN],
+            b: [0.0; MAXN],
+        }
     }
 
     /// Solves in place by Gaussian elimination with partial pivoting; `b` becomes the solution.

@@ -138,10 +138,22 @@ include!(concat!(env!("OUT_DIR"), "/model_table.rs"));
 /// The log categories of every FMU (`<LogCategories>`), name and description. Errors are logged
 /// whatever `fmi2SetDebugLogging` says; the others only when enabled.
 pub const LOG_CATEGORIES: &[(&str, &str)] = &[
-    ("logStatusError", "Calls that return fmi2Error or fmi2Discard, with the reason"),
-    ("logStatusWarning", "Calls that return fmi2Warning, e.g. a clamped tolerance"),
-    ("logEvents", "Every event located inside fmi2DoStep: time, kind and the new mode"),
-    ("logCalls", "Every call of an fmi2 function, with its arguments"),
+    (
+        "logStatusError",
+        "Calls that return fmi2Error or fmi2Discard, with the reason",
+    ),
+    (
+        "logStatusWarning",
+        "Calls that return fmi2Warning, e.g. a clamped tolerance",
+    ),
+    (
+        "logEvents",
+        "Every event located inside fmi2DoStep: time, kind and the new mode",
+    ),
+    (
+        "logCalls",
+        "Every call of an fmi2 function, with its arguments",
+    ),
 ];
 
 impl ModelKind {
