@@ -12,13 +12,14 @@ from fmuhelp import FMU_DIR, MODELS, fmu_path
 
 @pytest.fixture(scope="session", autouse=True)
 def packaged_fmus():
-    """{identifier: path} of the packaged FMUs; fails the whole session clearly if any is missing."""
+    """{identifier: path} of the packaged FMUs. If any is missing, the session stops at the first
+    test with one message that says which and how to build them (exit status 1)."""
     missing = [str(fmu_path(m)) for m in MODELS if not fmu_path(m).is_file()]
     if missing:
-        pytest.fail(
+        pytest.exit(
             "packaged FMUs missing (build them with `cargo run --release -p packaging`, "
-            "or run `bash tests/run`, which builds first):\n  " + "\n  ".join(missing),
-            pytrace=False,
+            "or run `bash tests/run`, which builds first): " + ", ".join(missing),
+            returncode=1,
         )
     return {m: fmu_path(m) for m in MODELS}
 
