@@ -126,9 +126,12 @@ impl Dense {
     }
 }
 
-/// Time resolution of event location: 1e-12 s, or a few ulps of t where that is coarser.
+/// Time resolution of event location: a few ulps of t (1e-15 s near t = 0). Illinois converges
+/// superlinearly, so resolving to round-off costs only a couple of iterations more than 1e-12 s,
+/// and two models that differ only in which event functions they watch then still agree to
+/// round-off (e.g. backlash with δ_b = 0 and thread compliance).
 pub fn event_tolerance(t: f64) -> f64 {
-    1e-12f64.max(8.0 * f64::EPSILON * t.abs())
+    1e-15f64.max(8.0 * f64::EPSILON * t.abs())
 }
 
 impl Dopri5 {
@@ -186,7 +189,9 @@ impl Dopri5 {
         } else {
             (0.01 / der12).powf(0.2)
         };
-        (100.0 * h).min(h1).min(hmax)
+        // Hairer bounds the guess by 100 h; where the state is ~0 (a start from rest, right
+        // after an event at t = 0) h itself is ~0, so that bound gets a floor of 1e-9 s.
+        (100.0 * h).max(1e-9).min(h1).min(hmax)
     }
 
     /// Integrates from (t, y) towards `t_end`, stopping at the first event. `fresh`: the

@@ -923,6 +923,7 @@ impl Kernel {
         y: &[f64; NY],
         mode: &mut Mode,
         at_zero: &[bool; NG],
+        forced: Option<(usize, i8)>,
         exc: &Excitation,
     ) -> Option<f64> {
         let md = &self.md;
@@ -961,8 +962,17 @@ impl Kernel {
         }
         for g in 0..md.ng {
             if mode.slip[g] != 0 && at_zero[g] {
-                let ud = md.group_velocity(g, &s.pdd);
-                if sgn(mode.slip[g]) * ud <= 0.0 {
+                let ud = sgn(mode.slip[g]) * md.group_velocity(g, &s.pdd);
+                // The group whose breakaway was just located has u̇ = 0 to round-off there;
+                // accept it down to round-off of the accelerations (the spread between the two
+                // breakaway trials is their scale). Everywhere else the sign must be strict.
+                let slack = if forced == Some((g, mode.slip[g])) {
+                    let (um, _) = self.trial(t, y, mode, g, -mode.slip[g], exc);
+                    1e-9 * (ud.abs() + um.abs())
+                } else {
+                    0.0
+                };
+                if ud <= -slack || (slack == 0.0 && ud == 0.0) {
                     return None;
                 }
             }
@@ -997,6 +1007,49 @@ impl Kernel {
         prev: Option<&Mode>,
         fired: Option<EventKind>,
         exc: &Excitation,
+    ) -> Result<Mode, KernelError> {
+        let first = self.decide_with(t, y, prev, fired, exc, None)?;
+        // A compliant contact that starts exactly unloaded (δ = δ̇ = 0, as from rest at t = 0)
+        // has no flank yet: take the one the deflection moves to, δ̈ in the first decision.
+        if prev.is_none() && !self.is_rigid() {
+            let md = &self.md;
+            let d = md.d;
+            let mut q = [0.0; NQ];
+            let mut qd = [0.0; NQ];
+            md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
+            let (delta, ddelta) = md.deflection(&q, &qd);
+            let half_gap = match md.law {
+                ContactLaw::Backlash { half_gap, .. } => half_gap,
+                _ => 0.0,
+            };
+            if delta == 0.0 && ddelta == 0.0 && half_gap == 0.0 {
+                let s = self.solve(t, y, &first, exc);
+                let mut qdd = [0.0; NQ];
+                let mut zero = [0.0; NQ];
+                md.expand(&s.pdd, &[0.0; ND], &mut qdd, &mut zero);
+                let (dd, _) = md.deflection(&qdd, &zero);
+                if dd != 0.0 {
+                    let sign = if dd > 0.0 { 1 } else { -1 };
+                    let side = if matches!(md.law, ContactLaw::Backlash { .. }) {
+                        sign
+                    } else {
+                        0
+                    };
+                    return self.decide_with(t, y, prev, fired, exc, Some((side, sign)));
+                }
+            }
+        }
+        Ok(first)
+    }
+
+    fn decide_with(
+        &self,
+        t: f64,
+        y: &mut [f64; NY],
+        prev: Option<&Mode>,
+        fired: Option<EventKind>,
+        exc: &Excitation,
+        contact: Option<(i8, i8)>,
     ) -> Result<Mode, KernelError> {
         let md = &self.md;
         let d = md.d;
@@ -1057,6 +1110,11 @@ impl Kernel {
                     }
                 }
             }
+        }
+
+        if let Some((sd, fl)) = contact {
+            side = sd;
+            flank = fl;
         }
 
         // Which groups are at zero velocity and so have a choice.
@@ -1126,7 +1184,7 @@ impl Kernel {
             for &fl in flanks.iter().take(if once { 1 } else { flanks.len() }) {
                 m.flank = fl;
                 let mut mm = m;
-                let Some(nabs) = self.consistent(t, y, &mut mm, &at_zero, exc) else {
+                let Some(nabs) = self.consistent(t, y, &mut mm, &at_zero, forced, exc) else {
                     continue;
                 };
                 match &best {
@@ -1148,7 +1206,13 @@ impl Kernel {
                                         "two consistent values",
                                     ));
                                 }
-                                let keep = prev.map_or(1, |p| p.flank);
+                                // N ≈ 0 on both flanks: keep the flank, unless its change is the
+                                // event that brought us here (then the crossing has happened)
+                                let keep = match (prev, fired) {
+                                    (Some(p), Some(EventKind::Flank)) => -p.flank,
+                                    (Some(p), _) => p.flank,
+                                    (None, _) => 1,
+                                };
                                 if mm.flank == keep {
                                     best = Some((nstuck, mm, nabs));
                                 }
