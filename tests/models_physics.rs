@@ -529,3 +529,78 @@ fn painleve_in_nut_compliance() {
         assert!(!msg.contains("kinematic constraint instability"), "{msg}");
     }
 }
+
+/// 5.5.1 with a contact exponent n > 0 (here n = 1, k_c in N/m²): the contact force
+/// k_c (δ ∓ δ_b/2) g^n is conservative, so without friction and damping the energy with the
+/// potential k_c g^(n+2)/(n+2) is conserved through the impacts.
+#[test]
+fn backlash_with_exponent_conserves_energy() {
+    let (kc, n, gap, load) = (1e14, 1.0, 1e-5, -30.0);
+    let mut set = frictionless();
+    set.extend([
+        P::R(vr::C_C, 0.0),
+        P::R(vr::K_C, kc),
+        P::R(vr::CONTACT_EXPONENT, n),
+        P::R(vr::BACKLASH, gap),
+        P::R(vr::F_LOAD, load),
+        P::R(vr::OMEGA, 3.0),
+    ]);
+    let kind = ModelKind::Backlash;
+    let p = Par {
+        k_c: kc,
+        n,
+        gap,
+        ..DEF
+    };
+    let mut inst = instance(kind, &set, 1e-12).expect("init");
+    let e = |inst: &Instance| stored(kind, inst, &p, 0.0) - load * r(inst, vr::X);
+    let e0 = e(&inst);
+    let mut worst = 0.0f64;
+    let mut contacts = 0;
+    let mut last = false;
+    run(&mut inst, 1e-4, 2000, |inst| {
+        worst = worst.max(((e(inst) - e0) / e0).abs());
+        let c = inst.get_boolean(vr::IN_CONTACT).expect("bool");
+        if c != last {
+            contacts += 1;
+            last = c;
+        }
+    })
+    .expect("steps");
+    assert!(
+        contacts >= 2,
+        "the run must include contact changes ({contacts})"
+    );
+    assert!(worst < 1e-7, "relative energy drift {worst}");
+}
+
+/// 5.5.1 with `clamp_pull`: in contact, N never has the sign opposite to the flank in contact
+/// (the damping term of (5.27) would pull while the flanks separate quickly); without the clamp
+/// the book's law does pull in the same run.
+#[test]
+fn backlash_clamp_pull() {
+    let run_pull = |clamp: bool| {
+        let set = [
+            P::R(vr::OMEGA_IN, 20.0),
+            P::R(vr::F_LOAD, 0.0),
+            P::R(vr::C_C, 2e4),
+            P::B(vr::CLAMP_PULL, clamp),
+        ];
+        let mut inst = instance(ModelKind::Backlash, &set, 1e-10).expect("init");
+        let mut pulls = 0;
+        run(&mut inst, 1e-5, 3000, |inst| {
+            let d = r(inst, vr::DELTA);
+            let nf = r(inst, vr::N);
+            if inst.get_boolean(vr::IN_CONTACT).expect("bool") && nf * d < 0.0 {
+                pulls += 1;
+            }
+        })
+        .expect("steps");
+        pulls
+    };
+    assert_eq!(run_pull(true), 0, "clamped contact must never pull");
+    assert!(
+        run_pull(false) > 0,
+        "the unclamped law pulls in this run (else the test shows nothing)"
+    );
+}
