@@ -175,10 +175,28 @@ impl Simulation {
             match stop {
                 Stop::Reached => return Ok(()),
                 Stop::StepTooSmall => {
+                    // Approaching A = 0 the normal force grows like 1/A and the accelerations
+                    // with it: the step size collapses before the Painlevé function reaches
+                    // zero. That is the kinematic constraint instability, not a numerical failure.
+                    let mut g = [0.0; NEV];
+                    self.kernel.events(self.t, &self.y, &self.info, exc, &mut g);
+                    let near_singular = self.info.events[..self.info.nev]
+                        .iter()
+                        .zip(&g)
+                        .any(|(e, v)| *e == EventKind::Painleve && v.abs() < 0.05);
+                    if near_singular {
+                        return Err(StepError::Kernel(self.kernel.painleve(
+                            self.t,
+                            &self.y,
+                            &self.info.mode,
+                            exc,
+                            "the effective inertia vanishes and N grows without bound, so there is no bounded value",
+                        )));
+                    }
                     return Err(StepError::Numerics(format!(
                         "step size fell below round-off at t = {:.15} s (mode {:?})",
                         self.t, self.info.mode
-                    )))
+                    )));
                 }
                 Stop::Event { index } => {
                     let kind = self.info.events[index];

@@ -291,4 +291,23 @@ fn painleve_is_reported() {
     let tl = lead_angle().tan();
     let x = xi(0.2, tl);
     assert!(2e-6 - 0.005f64.powi(2) * tl * x * 20.0 < 0.0);
+    // self-locked at rest, it stays stuck until the forward breakaway torque is reached, and the
+    // instability comes after that, where the named effective inertia is <= 0 or vanishing
+    let t_break = (0.005 * x * (100.0 - 2.0) + 0.005) / (100.0 * 5.0);
+    let num = |key: &str| -> f64 {
+        let i = msg.find(key).expect("key in message") + key.len();
+        let rest = msg[i..].trim_start();
+        let end = rest.find(|c: char| c == ' ').unwrap_or(rest.len());
+        rest[..end].parse().expect("a number")
+    };
+    let t = num("at t = ");
+    assert!(
+        t > t_break,
+        "reported at {t} s, before the breakaway at {t_break} s: {msg}"
+    );
+    let ieff = num("xi m = ");
+    assert!(
+        ieff <= 1e-3 * 2e-6,
+        "effective inertia {ieff} is not <= 0 or vanishing: {msg}"
+    );
 }

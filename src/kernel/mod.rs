@@ -166,7 +166,7 @@ impl std::fmt::Display for KernelError {
         match self {
             KernelError::Painleve { t, flank, inertia, what } => write!(
                 f,
-                "kinematic constraint instability at t = {t:.15} s: {what} for the thread normal force (flank sign {flank:+}); effective inertia I - r_m^2 tan(lambda) xi m = {inertia:.6e} kg.m2 is not positive for that sign"
+                "kinematic constraint instability at t = {t:.15} s: {what} for the thread normal force (flank sign {flank:+}); effective inertia I - r_m^2 tan(lambda) xi m = {inertia:.6e} kg.m2 for that sign (rigid thread contact needs it > 0)"
             ),
             KernelError::LiftOff { t, load, preload } => write!(
                 f,
@@ -519,6 +519,31 @@ impl Kernel {
         (md.group_velocity(g, &s.pdd), s)
     }
 
+    /// The breakaway function of stuck group `g` in direction `dir`: the trial acceleration u̇±
+    /// times det(κ = ±1)/det(κ = 0), i.e. the Cramer numerator of u̇±: the net force that would
+    /// set the group slipping, normalised. It has the sign of u̇± wherever the effective inertia
+    /// is positive, and unlike u̇± it has no pole where that inertia vanishes: a drive that
+    /// could only slip with a negative effective inertia (Painlevé) stays stuck until this force
+    /// says it must break away, and is reported then.
+    fn breakaway(
+        &self,
+        t: f64,
+        y: &[f64; NY],
+        mode: &Mode,
+        g: usize,
+        dir: i8,
+        exc: &Excitation,
+    ) -> f64 {
+        let (ud, s) = self.trial(t, y, mode, g, dir, exc);
+        let mut m = *mode;
+        m.implied = 0;
+        let d0 = self.solve_with(t, y, &m, exc, Some((g, 0.0))).det;
+        if d0 == 0.0 || s.det == 0.0 {
+            return ud;
+        }
+        ud * s.det / d0
+    }
+
     /// The event functions of a mode, and the determinant normaliser.
     pub fn mode_info(&self, t: f64, y: &[f64; NY], mode: Mode, exc: &Excitation) -> ModeInfo {
         let mut ev = [EventKind::Flank; NEV];
@@ -618,7 +643,7 @@ impl Kernel {
         for (i, e) in info.events[..info.nev].iter().enumerate() {
             out[i] = match *e {
                 EventKind::SlipStop(g) => sgn(mode.slip[g]) * md.group_velocity(g, &y[d..2 * d]),
-                EventKind::Breakaway(g, dir) => -sgn(dir) * self.trial(t, y, mode, g, dir, exc).0,
+                EventKind::Breakaway(g, dir) => -sgn(dir) * self.breakaway(t, y, mode, g, dir, exc),
                 EventKind::Flank => match md.law {
                     ContactLaw::Rigid { .. } => sgn(mode.flank) * get_main(self).normal,
                     _ => sgn(mode.flank) * self.contact_factor(delta, ddelta, mode.side),
@@ -977,8 +1002,8 @@ impl Kernel {
                 }
             }
             if mode.slip[g] == 0 {
-                let (up, _) = self.trial(t, y, mode, g, 1, exc);
-                let (um, _) = self.trial(t, y, mode, g, -1, exc);
+                let up = self.breakaway(t, y, mode, g, 1, exc);
+                let um = self.breakaway(t, y, mode, g, -1, exc);
                 if up > 0.0 || um < 0.0 {
                     return None;
                 }
@@ -1138,9 +1163,14 @@ impl Kernel {
         };
 
         let choices: &[i8] = &[0, 1, -1];
+        // With rigid contact N changed sign at a flank event: the old flank is no longer a
+        // candidate (if the new one is inconsistent too, there is no consistent N: Painlevé).
+        let new_flank = [-prev.map_or(1, |p| p.flank)];
         let flanks: &[i8] = if rigid {
             if md.preload > 0.0 {
                 &[1]
+            } else if matches!(fired, Some(EventKind::Flank)) && prev.is_some() {
+                &new_flank
             } else {
                 &[1, -1]
             }

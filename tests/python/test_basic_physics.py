@@ -166,8 +166,12 @@ def test_tolerance_1e8_agrees_with_1e12():
 
 # ---------------------------------------------------------------------------- (f) Painlevé
 def test_painleve_is_reported():
-    """m = 20 kg, assisting load F_load = +100 N, forward drive: on the flank N > 0, forward
-    slip has mu_s = +mu and the effective inertia I - r_m^2 tan(l) xi m is negative."""
+    """m = 20 kg, assisting load F_load = +100 N, forward drive. At rest the drive is self-locked
+    (mu(0) > tan(lambda)) and stays stuck until the coupling torque k*omega_in*t reaches the
+    forward breakaway torque r_m xi(+mu_coulomb)(R - F0) + T0 of the flank N > 0, whose effective
+    inertia I - r_m^2 tan(l) xi m is negative there: no slip on that flank is consistent. The FMU
+    must report the kinematic constraint instability after that instant, at a state where the
+    effective inertia it names is <= 0 (or vanishing, as the normal force grows without bound)."""
     stop = 0.05
     log = LogCapture()
     with pytest.raises(FMICallException) as info:
@@ -179,15 +183,15 @@ def test_painleve_is_reported():
     assert "effective inertia" in msg, msg
     t = re.search(r"\bt\s*=\s*([-+0-9.eE]+)\s*s\b", msg)
     assert t, f"the time is not in the message: {msg}"
-    assert 0.0 <= float(t.group(1)) <= stop, msg
+    x = xi(+P["mu_coulomb"], TAN_L)
+    assert I - R_M**2 * TAN_L * x * 20.0 < 0, "the scenario must be in the Painleve regime"
+    breakaway = R_M * x * (100.0 - P["F0"]) + P["T0"]
+    t_breakaway = breakaway / (P["k"] * 5.0)
+    assert t_breakaway < float(t.group(1)) <= stop, f"{msg} (breakaway at {t_breakaway} s)"
     value = re.search(r"effective inertia[^=]*=\s*([-+0-9.eE]+)", msg)
     assert value, f"the value of the effective inertia is not in the message: {msg}"
-    # expectation: at the breakaway (v_s = 0) of the flank N > 0, mu_s = +mu(0) = +mu_coulomb
-    x = xi(+P["mu_coulomb"], TAN_L)
-    i_eff = I - R_M**2 * TAN_L * x * 20.0
-    assert i_eff < 0
     got = float(value.group(1))
-    assert abs(got - i_eff) <= 1e-5 * abs(i_eff), f"effective inertia {got!r}, expected {i_eff!r}"
+    assert got <= 1e-3 * I, f"effective inertia {got!r} reported, not <= 0 or vanishing"
 
 
 # ---------------------------------------------------------------------------- (i) energy
