@@ -1,0 +1,68 @@
+//! The packaged `LeadScrewBasic.fmu` imported with the `fmi` crate (an FMI 2.0 importer written
+//! elsewhere): it unzips the FMU, parses our modelDescription.xml with its own schema, loads the
+//! shared library and calls it through the C ABI. The run is checked against closed-form check 1
+//! of MODELS.md (steady sliding torque), computed here.
+//!
+//! Needs `cargo run --release -p packaging` first (tests/run does it).
+
+use fmi::fmi2::import::Fmi2Import;
+use fmi::fmi2::instance::{CoSimulation, Common};
+use fmi::traits::FmiImport;
+
+fn fmu_path() -> std::path::PathBuf {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/fmu/LeadScrewBasic.fmu");
+    assert!(
+        p.exists(),
+        "{} is missing: run `cargo run --release -p packaging` first",
+        p.display()
+    );
+    p
+}
+
+#[test]
+fn basic_fmu_through_the_fmi_crate_reproduces_check_1() {
+    let import: Fmi2Import =
+        fmi::import::from_path(fmu_path()).expect("the fmi crate reads the FMU");
+    let md = import.model_description();
+    let vr = |name: &str| {
+        md.model_variables
+            .variables
+            .iter()
+            .find(|v| v.name == name)
+            .unwrap_or_else(|| panic!("variable {name} in the modelDescription"))
+            .value_reference
+    };
+    let mut inst = import
+        .instantiate_cs("check1", false, true)
+        .expect("instantiate");
+    let (omega, load, c) = (50.0, -50.0, 1e-3);
+    inst.setup_experiment(Some(1e-10), 0.0, None)
+        .expect("setup");
+    inst.set_real(&[vr("omega_in"), vr("F_load"), vr("c")], &[omega, load, c])
+        .expect("set");
+    inst.enter_initialization_mode().expect("enter init");
+    inst.exit_initialization_mode().expect("exit init");
+    let h = 1e-3;
+    for i in 0..600 {
+        inst.do_step(i as f64 * h, h, true).expect("step");
+    }
+    let mut out = [0.0; 2];
+    inst.get_real(&[vr("tau_coupling"), vr("N")], &mut out)
+        .expect("get");
+    let (tau, n) = (out[0], out[1]);
+
+    // check 1: k(θ_i − θ) = (c − r_m² tan λ ξ c_x) ω + r_m ξ (R − F0 s) + T0 s
+    let (r_m, c_x, f0, t0) = (0.005, 10.0, 2.0, 0.005);
+    let lambda = (0.002f64 / (2.0 * std::f64::consts::PI * r_m)).atan();
+    let tl = lambda.tan();
+    let v_s = r_m * omega / lambda.cos();
+    let mu = 0.2 + 0.08 * ((-v_s / 0.005).exp() - 1.0) + 0.002 * v_s;
+    let mu_s = mu * (v_s * n).signum();
+    let xi = (mu_s - tl) / (1.0 + mu_s * tl);
+    let expected = (c - r_m * r_m * tl * xi * c_x) * omega + r_m * xi * (load - f0) + t0;
+    assert!(
+        ((tau - expected) / expected).abs() < 1e-6,
+        "tau {tau} vs closed form {expected}"
+    );
+    assert!(n < 0.0, "a resisting load is carried by the negative flank");
+}
