@@ -610,8 +610,9 @@ impl Instance {
             vr::N2 => diff(p.n2, m.n2),
             vr::F_FRICTION => diff(p.f_thread, m.f_thread),
             vr::V_SLIP => diff(p.v_s, m.v_s),
-            vr::TAU_COUPLING => diff(p.tau, m.tau),
-            vr::E_STORED => diff(p.e_stored, m.e_stored),
+            // exact: k (θ̇_i − θ̇), and dE/dt = input power − dissipated power
+            vr::TAU_COUPLING => md.k_coupling * (exc.theta_i(self.time).1 - sim.y[dd]),
+            vr::E_STORED => dy[2 * dd + 1] - dy[2 * dd],
             vr::DELTA => diff(p.delta, m.delta),
             _ => {
                 return Err(FmuError::Error(format!(

@@ -311,3 +311,50 @@ fn painleve_is_reported() {
         "effective inertia {ieff} is not <= 0 or vanishing: {msg}"
     );
 }
+
+/// `fmi2GetRealOutputDerivatives` (maxOutputDerivativeOrder = 1): θ' = ω exactly; while stuck
+/// the coupling torque rises at k ω_in and ω' = 0; at steady sliding τ' = 0. Order 2 is refused.
+#[test]
+fn output_derivatives() {
+    let set = [P::R(vr::OMEGA_IN, 2.0), P::R(vr::F_LOAD, -50.0)];
+    let mut inst = instance(B, &set, 1e-10).expect("init");
+    let mut seen_stuck = false;
+    run(&mut inst, 1e-4, 100, |inst| {
+        let d = |v| inst.output_derivative(v, 1).expect("derivative");
+        assert_eq!(d(vr::THETA), r(inst, vr::OMEGA));
+        if i(inst, vr::MODE) == 0 {
+            seen_stuck = true;
+            assert_eq!(d(vr::OMEGA), 0.0);
+            let dt = d(vr::TAU_COUPLING);
+            assert!(
+                (dt - 100.0 * 2.0).abs() < 1e-6 * 200.0,
+                "stuck: dtau/dt {dt} vs k omega_in = 200"
+            );
+        }
+    })
+    .expect("steps");
+    assert!(seen_stuck);
+    assert!(inst.output_derivative(vr::THETA, 2).is_err());
+
+    let set = [
+        P::R(vr::OMEGA_IN, 50.0),
+        P::R(vr::F_LOAD, -50.0),
+        P::R(vr::C, 1e-3),
+    ];
+    let mut inst = instance(B, &set, 1e-10).expect("init");
+    run(&mut inst, 1e-3, 600, |_| {}).expect("steps");
+    let dt = inst
+        .output_derivative(vr::TAU_COUPLING, 1)
+        .expect("derivative");
+    let expected = 100.0 * (50.0 - r(&inst, vr::OMEGA));
+    assert!(
+        (dt - expected).abs() < 1e-9,
+        "dtau/dt {dt} vs k (omega_in - omega) = {expected}"
+    );
+    assert!(dt.abs() < 1e-3, "steady sliding: dtau/dt = {dt}");
+    let dx = inst.output_derivative(vr::X, 1).expect("derivative");
+    assert!(
+        (dx - r(&inst, vr::V)).abs() <= 1e-9 * dx.abs(),
+        "dx/dt {dx} vs v"
+    );
+}
