@@ -27,7 +27,7 @@ impl Ode for InMode<'_> {
     }
     #[inline]
     fn rhs(&mut self, t: f64, y: &[f64; NY], dy: &mut [f64; NY]) {
-        self.kernel.rhs(t, y, &self.info.mode, self.exc, dy);
+        self.kernel.rhs(t, y, self.info, self.exc, dy);
     }
     fn nev(&self) -> usize {
         self.info.nev
@@ -266,7 +266,7 @@ impl Simulation {
     pub fn derivative(&self, exc: &Excitation) -> [f64; NY] {
         let mut dy = [0.0; NY];
         self.kernel
-            .rhs(self.t, &self.y, &self.info.mode, exc, &mut dy);
+            .rhs(self.t, &self.y, &self.info, exc, &mut dy);
         dy
     }
 

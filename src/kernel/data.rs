@@ -156,6 +156,9 @@ pub struct ModelData {
     pub group_reaction: [[f64; NQ]; NG],
     /// Index of the thread element
     pub thread: usize,
+    /// (Bᵀ M B)⁻¹, the inverse reduced mass matrix (for the closed-form solve without stuck
+    /// groups)
+    pub mhat_inv: [[f64; ND]; ND],
 }
 
 fn dot(a: &[f64; NQ], b: &[f64; NQ], n: usize) -> f64 {
@@ -198,6 +201,27 @@ impl ModelData {
         for i in 0..n {
             for k in 0..d {
                 self.mb[i][k] = self.mass[i] * self.basis[k][i];
+            }
+        }
+        // (Bᵀ M B)⁻¹ by solving for the columns of the identity
+        let mut mhat = [[0.0; ND]; ND];
+        for a in 0..d {
+            for b in 0..d {
+                mhat[a][b] = (0..n).map(|i| self.basis[a][i] * self.mb[i][b]).sum();
+            }
+        }
+        self.mhat_inv = [[0.0; ND]; ND];
+        for col in 0..d {
+            let mut sys = super::linalg::System::new(d);
+            for a in 0..d {
+                sys.a[a][..d].copy_from_slice(&mhat[a][..d]);
+            }
+            sys.b[col] = 1.0;
+            if sys.solve() == 0.0 {
+                return Err("singular reduced mass matrix".into());
+            }
+            for a in 0..d {
+                self.mhat_inv[a][col] = sys.b[a];
             }
         }
         // Friction groups: elements whose reduced directions B^T g_j are parallel slip together

@@ -67,6 +67,8 @@ pub struct ModeInfo {
     pub nev: usize,
     /// Determinant of the mode's system with μ = 0 (normalises the Painlevé event function)
     pub det0: f64,
+    /// The stuck groups hold every degree of freedom: the drive is at rest, p̈ = 0.
+    pub frozen: bool,
 }
 
 /// Prescribed motor angle θ_i(t) = a0 + a1 τ + a2 τ² and load R(t) = r0 + r1 τ, τ = t − t0,
@@ -424,6 +426,45 @@ impl Kernel {
                 ns -= 1;
             }
         }
+        if ns == 0 {
+            // No stuck group: closed form. Rigid contact: w · q̈ = 0 with q̈ = B p̈ gives
+            // N = −(w · M⁻¹ F)/A, A = w · M⁻¹ a_N (MODELS.md, Painlevé), and then
+            // p̈ = (Bᵀ M B)⁻¹ Bᵀ (F + a_N N). "det" is A here: it is only ever compared with a
+            // det0 from this same branch (the Painlevé function det/det0 = A/A(μ = 0)).
+            let mut det = 1.0;
+            if let ContactLaw::Rigid { w } = md.law {
+                let mut a = 0.0;
+                let mut wf = 0.0;
+                for i in 0..n {
+                    let wi = w[i] / md.mass[i];
+                    a += wi * a_n[i];
+                    wf += wi * f[i];
+                }
+                det = a;
+                if a == 0.0 || !a.is_finite() {
+                    return Solution { det: 0.0, v_s, mu, p_diss, p_in, n2, ..Default::default() };
+                }
+                normal = -wf / a;
+                for i in 0..n {
+                    f[i] += a_n[i] * normal;
+                }
+            }
+            let mut bf = [0.0; ND];
+            for k in 0..d {
+                bf[k] = (0..n).map(|i| md.basis[k][i] * f[i]).sum();
+            }
+            let mut sol = Solution { det, v_s, mu, p_diss, p_in, n2, normal, ..Default::default() };
+            for k in 0..d {
+                sol.pdd[k] = (0..d).map(|j| md.mhat_inv[k][j] * bf[j]).sum();
+            }
+            if rigid && sig[gt] != 0.0 {
+                f_thread = mu * sgn(mode.flank) * normal * s_t;
+                let u_t: f64 = (0..n).map(|i| md.v_t[i] * qd[i]).sum();
+                sol.p_diss += f_thread * u_t;
+            }
+            sol.f_thread = f_thread;
+            return sol;
+        }
         let r = usize::from(rigid);
         let mut sys = System::new(d + r + ns);
         for i in 0..n {
@@ -471,9 +512,20 @@ impl Kernel {
 
     /// Derivative of the integrator state in `mode`.
     #[inline]
-    pub fn rhs(&self, t: f64, y: &[f64; NY], mode: &Mode, exc: &Excitation, dy: &mut [f64; NY]) {
+    pub fn rhs(&self, t: f64, y: &[f64; NY], info: &ModeInfo, exc: &Excitation, dy: &mut [f64; NY]) {
         let d = self.md.d;
-        let s = self.solve(t, y, mode, exc);
+        if info.frozen {
+            // at rest (velocities exactly zero): nothing moves, nothing dissipates, and the
+            // input power is the coupling torque times θ̇_i (the nut does not move: R ẋ = 0)
+            let (th_i, om_i) = exc.theta_i(t);
+            let mut q = [0.0; NQ];
+            let mut qd = [0.0; NQ];
+            self.md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
+            dy[..2 * d + 1].fill(0.0);
+            dy[2 * d + 1] = self.md.k_coupling * (th_i - q[THETA]) * om_i;
+            return;
+        }
+        let s = self.solve(t, y, &info.mode, exc);
         dy[..d].copy_from_slice(&y[d..2 * d]);
         dy[d..2 * d].copy_from_slice(&s.pdd[..d]);
         dy[2 * d] = s.p_diss;
@@ -500,14 +552,16 @@ impl Kernel {
         let mut m = *mode;
         m.implied = 0;
         let s = if self.is_rigid() && g == md.group_of[md.thread] {
-            m.flank = 1;
+            // the mode's flank first: it is the consistent one almost always
+            let first = if md.preload > 0.0 || mode.flank >= 0 { 1 } else { -1 };
+            m.flank = first;
             let sp = self.solve_with(t, y, &m, exc, Some((g, f64::from(dir))));
-            if sp.normal >= 0.0 || md.preload > 0.0 {
+            if sgn(first) * sp.normal >= 0.0 || md.preload > 0.0 {
                 sp
             } else {
-                m.flank = -1;
+                m.flank = -first;
                 let sm = self.solve_with(t, y, &m, exc, Some((g, f64::from(dir))));
-                if sm.normal <= 0.0 {
+                if sgn(-first) * sm.normal >= 0.0 {
                     sm
                 } else {
                     sp // neither flank consistent: the Painlevé regime, decided elsewhere
@@ -613,11 +667,13 @@ impl Kernel {
                 det0 = 1.0;
             }
         }
+        let frozen = self.stuck_rank(&mode).0 == self.md.d;
         ModeInfo {
             mode,
             events: ev,
             nev: k,
             det0,
+            frozen,
         }
     }
 

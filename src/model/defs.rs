@@ -130,6 +130,7 @@ pub fn build(kind: ModelKind, v: &Values) -> Result<ModelData, String> {
         group_dir: Default::default(),
         group_reaction: Default::default(),
         thread: 0,
+        mhat_inv: Default::default(),
     };
     let compliant_scale = 1e-6;
     let linear = |v: &Values| -> Result<ContactLaw, String> {
