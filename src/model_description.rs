@@ -25,6 +25,9 @@ use crate::model::ModelKind;
 use std::collections::BTreeSet;
 use std::fmt::Write as _;
 
+mod schematic;
+pub use schematic::schematic;
+
 /// The `generationTool` attribute: the crate name and version.
 pub const GENERATION_TOOL: &str = concat!("leadscrew-fmu ", env!("CARGO_PKG_VERSION"));
 
@@ -937,6 +940,12 @@ pub fn render_documentation(kind: ModelKind) -> String {
     );
 
     h.push_str("<h2>The model</h2>\n");
+    h.push_str("<figure>\n");
+    h.push_str(&schematic(kind));
+    h.push_str(
+        "\n<figcaption>Schematic (not to scale): the motor turns the coupling end θ<sub>i</sub>; \
+         springs are zig-zags, dampers pistons, hatching is the frame.</figcaption>\n</figure>\n",
+    );
     h.push_str(doc.overview);
     h.push('\n');
 
