@@ -442,7 +442,15 @@ impl Kernel {
                 }
                 det = a;
                 if a == 0.0 || !a.is_finite() {
-                    return Solution { det: 0.0, v_s, mu, p_diss, p_in, n2, ..Default::default() };
+                    return Solution {
+                        det: 0.0,
+                        v_s,
+                        mu,
+                        p_diss,
+                        p_in,
+                        n2,
+                        ..Default::default()
+                    };
                 }
                 normal = -wf / a;
                 for i in 0..n {
@@ -453,7 +461,16 @@ impl Kernel {
             for k in 0..d {
                 bf[k] = (0..n).map(|i| md.basis[k][i] * f[i]).sum();
             }
-            let mut sol = Solution { det, v_s, mu, p_diss, p_in, n2, normal, ..Default::default() };
+            let mut sol = Solution {
+                det,
+                v_s,
+                mu,
+                p_diss,
+                p_in,
+                n2,
+                normal,
+                ..Default::default()
+            };
             for k in 0..d {
                 sol.pdd[k] = (0..d).map(|j| md.mhat_inv[k][j] * bf[j]).sum();
             }
@@ -512,7 +529,14 @@ impl Kernel {
 
     /// Derivative of the integrator state in `mode`.
     #[inline]
-    pub fn rhs(&self, t: f64, y: &[f64; NY], info: &ModeInfo, exc: &Excitation, dy: &mut [f64; NY]) {
+    pub fn rhs(
+        &self,
+        t: f64,
+        y: &[f64; NY],
+        info: &ModeInfo,
+        exc: &Excitation,
+        dy: &mut [f64; NY],
+    ) {
         let d = self.md.d;
         if info.frozen {
             // at rest (velocities exactly zero): nothing moves, nothing dissipates, and the
@@ -553,7 +577,11 @@ impl Kernel {
         m.implied = 0;
         let s = if self.is_rigid() && g == md.group_of[md.thread] {
             // the mode's flank first: it is the consistent one almost always
-            let first = if md.preload > 0.0 || mode.flank >= 0 { 1 } else { -1 };
+            let first = if md.preload > 0.0 || mode.flank >= 0 {
+                1
+            } else {
+                -1
+            };
             m.flank = first;
             let sp = self.solve_with(t, y, &m, exc, Some((g, f64::from(dir))));
             if sgn(first) * sp.normal >= 0.0 || md.preload > 0.0 {
@@ -636,7 +664,7 @@ impl Kernel {
                 }
             }
             ContactLaw::Linear { .. } => push(EventKind::Flank),
-            ContactLaw::Backlash { half_gap, .. } => {
+            ContactLaw::Backlash { .. } => {
                 if mode.side == 0 {
                     push(EventKind::Contact(1));
                     push(EventKind::Contact(-1));
@@ -648,7 +676,6 @@ impl Kernel {
                         push(EventKind::Unclamp);
                     }
                 }
-                let _ = half_gap;
             }
         }
         // det0: the same system with the thread friction coefficient set to zero, so that the
@@ -815,10 +842,6 @@ impl Kernel {
         let md = &self.md;
         let d = md.d;
         // Applied forces with all groups held (no friction element slipping).
-        let mut m0 = *mode;
-        for g in 0..md.ng {
-            m0.slip[g] = 0;
-        }
         let mut q = [0.0; NQ];
         let mut qd = [0.0; NQ];
         md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
@@ -859,16 +882,11 @@ impl Kernel {
         let mut hi = f64::INFINITY;
         let mut fixed_margin = f64::INFINITY;
         let zn = z.iter().map(|x| x * x).sum::<f64>().sqrt();
-        let mut thread_cap = 0.0;
         for j in 0..3 {
             let el = (0..md.ne).find(|&e| md.group_of[e] == j);
             let cap = match el.map(|e| md.elements[e].law) {
                 Some(ElementLaw::Coulomb(c)) => c,
-                Some(ElementLaw::Thread) => {
-                    let c = md.tustin.mu_rest * nf.abs();
-                    thread_cap = c;
-                    c
-                }
+                Some(ElementLaw::Thread) => md.tustin.mu_rest * nf.abs(),
                 None => 0.0,
             };
             if z[j].abs() <= 1e-14 * zn {
@@ -880,7 +898,6 @@ impl Kernel {
                 hi = hi.min(t1.max(t2));
             }
         }
-        let _ = thread_cap;
         let width = (hi - lo) * zn;
         let margin = width.min(fixed_margin);
         let tm = 0.5 * (lo + hi);
@@ -914,7 +931,7 @@ impl Kernel {
         }
         let (th_i, _) = exc.theta_i(t);
         o.tau = md.k_coupling * (th_i - o.q[THETA]);
-        let (delta, ddelta) = md.deflection(&o.q, &o.qd);
+        let (delta, _) = md.deflection(&o.q, &o.qd);
         o.delta = delta;
         o.in_contact = match md.law {
             ContactLaw::Backlash { .. } => mode.side != 0,
@@ -946,7 +963,6 @@ impl Kernel {
                 }
             }
         };
-        let _ = ddelta;
         o.e_stored = e;
         o
     }
