@@ -69,6 +69,12 @@ pub struct ModeInfo {
     pub det0: f64,
     /// The stuck groups hold every degree of freedom: the drive is at rest, p̈ = 0.
     pub frozen: bool,
+    /// No group is stuck: the right-hand side takes the streamlined path `rhs_slipping`.
+    pub slipping: bool,
+    /// Σ −g_j F_j^max s_j over the slipping Coulomb elements (constant in the mode)
+    pub f_coulomb: [f64; NQ],
+    /// Sign of the thread slip velocity held by the mode (0: threads stuck)
+    pub s_thread: f64,
 }
 
 /// Prescribed motor angle θ_i(t) = a0 + a1 τ + a2 τ² and load R(t) = r0 + r1 τ, τ = t − t0,
@@ -549,11 +555,103 @@ impl Kernel {
             dy[2 * d + 1] = self.md.k_coupling * (th_i - q[THETA]) * om_i;
             return;
         }
+        if info.slipping {
+            self.rhs_slipping(t, y, info, exc, dy);
+            return;
+        }
         let s = self.solve(t, y, &info.mode, exc);
         dy[..d].copy_from_slice(&y[d..2 * d]);
         dy[d..2 * d].copy_from_slice(&s.pdd[..d]);
         dy[2 * d] = s.p_diss;
         dy[2 * d + 1] = s.p_in;
+    }
+
+    /// The right-hand side when every group slips: the same equations as `solve_with` (and a
+    /// unit test holds the two together), without its generality: the Coulomb forces come
+    /// precomputed with the mode, and N has its closed form. This is the path of nearly every
+    /// integrator stage, so it is kept short.
+    #[inline]
+    fn rhs_slipping(
+        &self,
+        t: f64,
+        y: &[f64; NY],
+        info: &ModeInfo,
+        exc: &Excitation,
+        dy: &mut [f64; NY],
+    ) {
+        let md = &self.md;
+        let (n, d) = (md.n, md.d);
+        let mut q = [0.0; NQ];
+        let mut qd = [0.0; NQ];
+        md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
+        let (th_i, om_i) = exc.theta_i(t);
+        let load = exc.load(t);
+        let mut f = info.f_coulomb;
+        let mut p_diss = 0.0;
+        let mut v_s = 0.0;
+        for i in 0..n {
+            f[i] -= md.stiffness[i] * q[i] + md.damping[i] * qd[i];
+            p_diss += (md.damping[i] * qd[i] - info.f_coulomb[i]) * qd[i];
+            v_s += md.v_t[i] * qd[i];
+        }
+        f[THETA] += md.k_coupling * th_i;
+        f[X] += load;
+        let p_in = md.k_coupling * (th_i - q[THETA]) * om_i + load * qd[X];
+        let s_t = info.s_thread;
+        let mu = md.tustin.mu(s_t * v_s);
+        // thread friction F_t = μ flank N s_t along −v_t
+        let coef = mu * sgn(info.mode.flank) * s_t;
+        match md.law {
+            ContactLaw::Rigid { w } => {
+                if md.preload > 0.0 {
+                    let ms = mu * s_t;
+                    let xi2 = (ms + md.tan_l) / (1.0 - ms * md.tan_l);
+                    let ft = -md.r_m * xi2 * md.preload;
+                    f[THETA] += ft;
+                    f[X] += md.preload;
+                    p_diss -= ft * qd[THETA] + md.preload * qd[X];
+                }
+                let mut a = 0.0;
+                let mut wf = 0.0;
+                let mut a_n = [0.0; NQ];
+                for i in 0..n {
+                    a_n[i] = md.v_n[i] - md.v_t[i] * coef;
+                    let wi = w[i] / md.mass[i];
+                    a += wi * a_n[i];
+                    wf += wi * f[i];
+                }
+                let normal = -wf / a;
+                for i in 0..n {
+                    f[i] += a_n[i] * normal;
+                }
+                p_diss += coef * normal * v_s;
+            }
+            _ => {
+                let (delta, ddelta) = md.deflection(&q, &qd);
+                let (nf, nel) = self.contact_force(delta, ddelta, &info.mode);
+                let ft = coef * nf;
+                for i in 0..n {
+                    f[i] += md.v_n[i] * nf - md.v_t[i] * ft;
+                }
+                p_diss += ddelta * (nf - nel) + ft * v_s;
+            }
+        }
+        let mut bf = [0.0; ND];
+        for k in 0..d {
+            for i in 0..n {
+                bf[k] += md.basis[k][i] * f[i];
+            }
+        }
+        dy[..d].copy_from_slice(&y[d..2 * d]);
+        for k in 0..d {
+            let mut acc = 0.0;
+            for j in 0..d {
+                acc += md.mhat_inv[k][j] * bf[j];
+            }
+            dy[d + k] = acc;
+        }
+        dy[2 * d] = p_diss;
+        dy[2 * d + 1] = p_in;
     }
 
     /// Acceleration of group `g` if it slipped in direction `dir` from rest, the other groups as
@@ -694,13 +792,30 @@ impl Kernel {
                 det0 = 1.0;
             }
         }
-        let frozen = self.stuck_rank(&mode).0 == self.md.d;
+        let md = &self.md;
+        let frozen = self.stuck_rank(&mode).0 == md.d;
+        let slipping = (0..md.ng).all(|g| mode.slip[g] != 0);
+        let mut f_coulomb = [0.0; NQ];
+        for j in 0..md.ne {
+            let e = &md.elements[j];
+            let sg = mode.slip[md.group_of[j]];
+            if let (ElementLaw::Coulomb(cap), true) = (e.law, sg != 0) {
+                let s_j = md.alpha[j].signum() * sgn(sg);
+                for i in 0..md.n {
+                    f_coulomb[i] -= e.g[i] * cap * s_j;
+                }
+            }
+        }
+        let s_thread = md.alpha[md.thread].signum() * sgn(mode.slip[md.group_of[md.thread]]);
         ModeInfo {
             mode,
             events: ev,
             nev: k,
             det0,
             frozen,
+            slipping,
+            f_coulomb,
+            s_thread,
         }
     }
 
@@ -1450,5 +1565,75 @@ impl Kernel {
         let cl = 1.0 / (1.0 + md.tan_l * md.tan_l).sqrt();
         let sl = md.tan_l * cl;
         a * md.mass[THETA] * md.mass[X] / (cl + mu_s * sl)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::instance::Values;
+    use crate::model::{defs, ModelKind};
+
+    /// The streamlined right-hand side of slipping modes equals the general solve, for every
+    /// model, every slip-direction combination and both flanks, at pseudo-random states.
+    #[test]
+    fn rhs_slipping_equals_general_solve() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for &kind in ModelKind::ALL {
+            let mut v = Values::start(kind);
+            v.real[crate::model::vr::DELTA_N as usize] = 1e-2;
+            let k = Kernel::new(defs::build(kind, &v).expect("defaults are valid"));
+            let ng = k.md.ng;
+            for code in 0..(1usize << ng) {
+                for flank in [1i8, -1] {
+                    for side in [1i8, -1] {
+                        let mut mode = Mode {
+                            slip: [0; NG],
+                            flank,
+                            side,
+                            implied: 0,
+                        };
+                        for g in 0..ng {
+                            mode.slip[g] = if code & (1 << g) != 0 { 1 } else { -1 };
+                        }
+                        let mut y = [0.0; NY];
+                        for x in y.iter_mut() {
+                            *x = rnd() * 1e-3;
+                        }
+                        let exc = Excitation {
+                            t0: 0.0,
+                            theta: [rnd(), rnd() * 10.0, rnd()],
+                            load: [rnd() * 100.0, rnd()],
+                        };
+                        let info = k.mode_info(0.3, &y, mode, &exc);
+                        assert!(info.slipping);
+                        let mut fast = [0.0; NY];
+                        k.rhs(0.3, &y, &info, &exc, &mut fast);
+                        let s = k.solve(0.3, &y, &mode, &exc);
+                        let d = k.md.d;
+                        let mut general = [0.0; NY];
+                        general[..d].copy_from_slice(&y[d..2 * d]);
+                        general[d..2 * d].copy_from_slice(&s.pdd[..d]);
+                        general[2 * d] = s.p_diss;
+                        general[2 * d + 1] = s.p_in;
+                        for i in 0..2 * d + 2 {
+                            let tol = 1e-12 * general[i].abs().max(1e-9);
+                            assert!(
+                                (fast[i] - general[i]).abs() <= tol,
+                                "{kind:?} {mode:?} component {i}: {} vs {}",
+                                fast[i],
+                                general[i]
+                            );
+                        }
+                    }
+                }
+            }
+        }
     }
 }
