@@ -297,7 +297,7 @@ fn painleve_is_reported() {
     let num = |key: &str| -> f64 {
         let i = msg.find(key).expect("key in message") + key.len();
         let rest = msg[i..].trim_start();
-        let end = rest.find(|c: char| c == ' ').unwrap_or(rest.len());
+        let end = rest.find(' ').unwrap_or(rest.len());
         rest[..end].parse().expect("a number")
     };
     let t = num("at t = ");
