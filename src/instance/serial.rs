@@ -233,6 +233,12 @@ pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
     inst.start_time = r.finite("startTime")?;
     let has_stop = r.b()?;
     let stop = r.f()?;
+    if has_stop && !(stop.is_finite() && stop >= inst.start_time) {
+        return Err(format!(
+            "stopTime = {stop} is not finite or before startTime = {}",
+            inst.start_time
+        ));
+    }
     inst.stop_time = if has_stop { Some(stop) } else { None };
     inst.time = r.finite("time")?;
     inst.initialized = r.b()?;
@@ -279,6 +285,10 @@ pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
         };
         if integ.h < 0.0 {
             return Err(format!("step size {} is negative", integ.h));
+        }
+        // The controller takes err_old^0.04: a negative one is NaN, and a NaN step never ends.
+        if integ.err_old < 0.0 {
+            return Err(format!("error norm {} is negative", integ.err_old));
         }
         integ.stats = Stats {
             rhs: r.u64()?,
