@@ -10,6 +10,7 @@ use std::any::Any;
 use std::ffi::{c_void, CStr, CString};
 use std::fmt;
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::ptr;
 
 use super::states::{Func, State};
 use super::types::{fmi2CallbackFunctions, fmi2Component, fmi2FMUstate, fmi2Status};
@@ -216,13 +217,19 @@ impl Component {
         (comp.magic == COMPONENT_MAGIC).then_some(comp)
     }
 
-    /// Frees the component and every snapshot it still owns.
+    /// Frees the component and every snapshot it still owns. The magic is wiped first (a
+    /// volatile write, which the compiler cannot drop as a dead store): a master that calls
+    /// again with the freed pointer — `fmi2FreeInstance` twice is a classic — then gets the
+    /// "not a component" answer instead of a double free, as long as the allocator has not
+    /// handed the memory out again (best effort, like the magic itself).
     ///
     /// # Safety
     /// `c` was returned by `fmi2Instantiate` (`Box::into_raw`) and is not used afterwards.
     pub(crate) unsafe fn free(c: *mut Component) {
         // SAFETY: by the contract, `c` came from Box::into_raw and is freed exactly once.
         let mut comp = unsafe { Box::from_raw(c) };
+        // SAFETY: `comp.magic` is a valid, aligned u64 of the live box.
+        unsafe { ptr::write_volatile(&mut comp.magic, 0) };
         for addr in std::mem::take(&mut comp.snapshots) {
             // SAFETY: every address in `snapshots` came from Box::into_raw of a Snapshot and is
             // removed from the list when that snapshot is freed, so each is freed once here.
