@@ -1,0 +1,44 @@
+//! The committed fuzz seeds (`tests/fuzz/seeds/`): valid serialized FMU states of every model
+//! (fresh, initialized, after some steps) and call-sequence programs. The test
+//! `fuzz_seeds_are_valid` checks them; `LEADSCREW_WRITE_SEEDS=1 cargo test --test robustness
+//! fuzz_seeds` rewrites the state seeds (after a change of the serialization format).
+
+use leadscrew_fmu::instance::{Instance, Phase};
+use leadscrew_fmu::model::{vr, ModelKind};
+use std::path::PathBuf;
+
+/// The seed folder of fuzz target `target`.
+pub fn dir(target: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fuzz/seeds")
+        .join(target)
+}
+
+/// The state seeds: (file name, bytes).
+pub fn states() -> Vec<(String, Vec<u8>)> {
+    let mut out = Vec::new();
+    for &kind in ModelKind::ALL {
+        let id = kind.def().identifier;
+        let mut inst = Instance::new(kind);
+        out.push((format!("{id}-fresh.bin"), inst.to_bytes()));
+        inst.setup_experiment(Some(1e-6), 0.0, Some(100.0))
+            .expect("setup");
+        inst.set_real(vr::OMEGA_IN, 2.0, Phase::Instantiated)
+            .expect("omega_in");
+        inst.set_real(vr::F_LOAD, -50.0, Phase::Instantiated)
+            .expect("F_load");
+        inst.enter_initialization().expect("enter");
+        if inst.exit_initialization().is_err() {
+            continue;
+        }
+        out.push((format!("{id}-initialized.bin"), inst.to_bytes()));
+        let h = 1e-3;
+        for k in 0..50 {
+            if inst.do_step(k as f64 * h, h).is_err() {
+                break;
+            }
+        }
+        out.push((format!("{id}-stepped.bin"), inst.to_bytes()));
+    }
+    out
+}
