@@ -40,7 +40,7 @@ SCREW = {"k": 1.0, "drive": 1}
 F_LOAD = -100.0  # N, resisting
 MOTOR = {}  # the FMU's defaults: R = 2 ohm, L = 1 mH, k_t = 0.05 N m/A, J = 5e-5 kg m2
 SLOW = 1.0  # rad/s: stick-slip (below the boundary of the stability map at the default c)
-FAST = 50.0  # rad/s: steady sliding (above both boundaries of the stability map at the default c)
+FAST = 70.0  # rad/s: steady sliding (above both boundaries of the stability map at the default c)
 T_END = 1.5  # s
 T_MOVE = 1.2  # s, duration of the move
 
