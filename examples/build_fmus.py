@@ -1,6 +1,7 @@
 """Builds the motor and controller FMUs of the servo-axis example with pythonfmu.
 
-    venv/bin/python examples/build_fmus.py [DEST]      (default DEST: target/fmu)
+    venv/bin/python examples/build_fmus.py [DEST]      (default DEST: the folder of fmus.fmu_dir(),
+                                                        target/fmu)
 
 writes DEST/DCMotor.fmu and DEST/ServoController.fmu. pythonfmu packs the script and its own
 Python sources into resources/ and its prebuilt FMI wrapper (shipped in the PyPI wheel) into
@@ -20,7 +21,11 @@ SOURCES = [HERE / "motor" / "dc_motor.py", HERE / "controller" / "servo_controll
 
 def build(dest=None):
     """Builds both FMUs into `dest` (default target/fmu); returns {model name: path}."""
-    dest = Path(dest) if dest is not None else ROOT / "target" / "fmu"
+    if dest is None:
+        from fmus import fmu_dir
+
+        dest = fmu_dir()
+    dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     out = {}
     for src in SOURCES:

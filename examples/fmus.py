@@ -2,7 +2,7 @@
 
 The lead screw FMUs come from `cargo run --release -p packaging` (target/fmu/LeadScrew*.fmu), the
 motor and controller from `examples/build_fmus.py` (target/fmu/DCMotor.fmu, ServoController.fmu).
-`LEADSCREW_FMU_DIR` overrides the folder.
+`LEADSCREW_FMU_DIR` overrides the folder; `CARGO_TARGET_DIR` moves it as it moves the packaging's.
 """
 
 import os
@@ -17,7 +17,11 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def fmu_dir():
-    return Path(os.environ.get("LEADSCREW_FMU_DIR", ROOT / "target" / "fmu"))
+    """$LEADSCREW_FMU_DIR, else the packaging step's folder: $CARGO_TARGET_DIR/fmu or target/fmu."""
+    if os.environ.get("LEADSCREW_FMU_DIR"):
+        return Path(os.environ["LEADSCREW_FMU_DIR"])
+    target = Path(os.environ.get("CARGO_TARGET_DIR") or ROOT / "target")
+    return (target if target.is_absolute() else ROOT / target) / "fmu"
 
 
 def ensure_fmus(names=("LeadScrewBasic", "DCMotor", "ServoController")):
