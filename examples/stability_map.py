@@ -1,6 +1,7 @@
 """Stability map of steady sliding of the basic lead screw model (drive = speed).
 
-    venv/bin/python examples/stability_map.py [--n 40] [--t-end 0.3] [--no-plot] [--no-timing]
+    venv/bin/python examples/stability_map.py [--n 40] [--t-end 0.3] [--repeat 1] [--no-timing]
+                                              [--no-plot]
 
 Sweeps the (input speed omega, support damping c) plane on a Dask LocalCluster: one task per row
 of the map (one c, every omega), one FMU instance per task (instantiated inside the task from one

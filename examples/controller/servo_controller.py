@@ -17,6 +17,7 @@ then read voltage, then step.
 """
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu.enums import Fmi2Initial
 
 
 class ServoController(Fmi2Slave):
@@ -52,7 +53,10 @@ class ServoController(Fmi2Slave):
         inp = dict(causality=Fmi2Causality.input)
         self.register_variable(Real("theta_m", description="Measured motor angle [rad]", **inp))
         self.register_variable(Real("omega_m", description="Measured motor speed [rad/s]", **inp))
-        out = dict(causality=Fmi2Causality.output)
+        # initial = exact: the start values are the values at t = 0 with zero inputs (pythonfmu
+        # writes no InitialUnknowns, which "calculated" outputs would need); `voltage` is
+        # computed from the current inputs whenever it is read.
+        out = dict(causality=Fmi2Causality.output, initial=Fmi2Initial.exact)
         self.register_variable(Real("voltage", description="Voltage command [V]", **out))
         self.register_variable(Real("theta_ref", description="Reference angle [rad]", **out))
         self.register_variable(Real("omega_ref", description="Reference speed [rad/s]", **out))

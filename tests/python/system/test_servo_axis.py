@@ -11,8 +11,11 @@ T_END, T_MOVE = 0.8, 0.7
 
 
 def test_pythonfmu_fmus_are_valid_fmi2_cosimulation(fmus):
+    from fmpy.validation import validate_fmu
+
     for name in ("DCMotor", "ServoController"):
-        md = fmpy.read_model_description(str(fmus[name]), validate=True)
+        assert validate_fmu(str(fmus[name])) == [], name
+        md = fmpy.read_model_description(str(fmus[name]))
         assert md.fmiVersion == "2.0" and md.coSimulation is not None, name
 
 
