@@ -50,6 +50,13 @@ class Unpacked:
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.types = {v.name: v.type for v in self.md.modelVariables}
 
+    def parameters(self, overrides=None):
+        """The start values of the FMU's parameters as floats by name, with `overrides`."""
+        p = {v.name: float(v.start) for v in self.md.modelVariables
+             if v.causality == "parameter" and v.start is not None}
+        p.update({k: float(v) for k, v in (overrides or {}).items()})
+        return p
+
     def instance(self, name="instance", **kw):
         return Instance(self, name, **kw)
 

@@ -45,13 +45,6 @@ T_END = 1.5  # s
 T_MOVE = 1.2  # s, duration of the move
 
 
-def lead(screw=SCREW):
-    """x per radian of the screw: r_m tan(lambda) (defaults of the FMU unless overridden)."""
-    r_m = screw.get("r_m", 0.005)
-    lam = screw.get("lead_angle", 0.06357618167828312)
-    return r_m * np.tan(lam)
-
-
 def simulate(omega_set, h=1e-3, t_end=T_END, t_move=T_MOVE, fmus=None, screw=SCREW, load=F_LOAD,
              motor=MOTOR, input_derivatives=False):
     """Runs the coupled system; returns a dict of arrays sampled at the communication points."""
@@ -107,7 +100,8 @@ def simulate(omega_set, h=1e-3, t_end=T_END, t_move=T_MOVE, fmus=None, screw=SCR
     out["t"] = np.arange(n + 1) * h
     out["h"] = h
     out["load"] = load
-    out["x_ref"] = lead(screw) * out["theta_ref"]
+    p = u_screw.parameters(screw)
+    out["x_ref"] = p["r_m"] * np.tan(p["lead_angle"]) * out["theta_ref"]
     return out
 
 

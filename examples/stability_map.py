@@ -51,13 +51,9 @@ LABELS = {STABLE: "stable sliding", GROWING: "growing oscillation", STICK_SLIP: 
 
 
 # ------------------------------------------------------------------ linear theory (stability.md)
-def parameters(md_or_unpacked, overrides=PARAMS):
-    """The FMU's start values of its parameters, with `overrides`, as floats by name."""
-    md = getattr(md_or_unpacked, "md", md_or_unpacked)
-    p = {v.name: float(v.start) for v in md.modelVariables
-         if v.causality == "parameter" and v.start is not None}
-    p.update({k: float(v) for k, v in overrides.items()})
-    return p
+def parameters(unpacked, overrides=PARAMS):
+    """The FMU's parameter start values with the map's `overrides` (fmus.Unpacked.parameters)."""
+    return unpacked.parameters(overrides)
 
 
 def mu(p, v):
@@ -154,7 +150,7 @@ def spec(unpacked, params=PARAMS):
     md = unpacked.md
     return {"unzipdir": unpacked.unzipdir, "guid": md.guid,
             "model_identifier": md.coSimulation.modelIdentifier, "vr": dict(unpacked.vr),
-            "params": parameters(md, params)}
+            "params": parameters(unpacked, params)}
 
 
 def initial_state(p, omega, start, load=F_LOAD):
