@@ -75,3 +75,29 @@ def test_breakaway_sticks_where_linear_theory_says_stable(unpacked, p):
     assert M.run_point(sp, omega, c, "breakaway") == M.STICK_SLIP
     assert M.restick_linear({**p, "c": c}, omega)
     assert not math.isnan(M.c_breakaway_linear(p, omega))
+
+
+@pytest.mark.parametrize("omega, c", [(5.0, 1e-3), (3.0, 3e-3)])
+def test_decay_rate_and_frequency_are_those_of_the_linearisation(unpacked, p, omega, c):
+    """A 2 % speed kick from steady sliding decays as exp(-G'/(2 I_e) t) with the damped
+    frequency sqrt(k/I_e - (G'/(2 I_e))^2) (examples/stability.md, section 3)."""
+    q = {**p, "c": c}
+    _, _, tau, i_eff, _ = M.steady(q, omega, M.F_LOAD)
+    sigma = M.effective_damping(q, omega) / (2.0 * i_eff)
+    w_d = math.sqrt(q["k"] / i_eff - sigma**2)
+    inst = unpacked.instance("decay", start_values={
+        **{k: v for k, v in q.items() if k != "configuration"},
+        "omega_in": omega, "F_load": M.F_LOAD, "theta": -tau / q["k"], "omega": omega * 1.02})
+    h, n = 1e-4, 1500
+    w = np.empty(n)
+    for k in range(n):
+        inst.slave.doStep(k * h, h)
+        w[k] = inst.get(["omega"])[0] - omega
+    inst.free()
+    t = (np.arange(n) + 1) * h
+    a = np.abs(w)
+    peaks = [i for i in range(1, n - 1) if a[i] >= a[i - 1] and a[i] >= a[i + 1] and a[i] > 1e-9]
+    rate = np.polyfit(t[peaks], np.log(a[peaks]), 1)[0]
+    period = 2.0 * np.mean(np.diff(t[peaks]))
+    assert rate == pytest.approx(-sigma, rel=0.01)
+    assert 2.0 * math.pi / period == pytest.approx(w_d, rel=0.01)
