@@ -164,6 +164,13 @@ def initial_state(p, omega, start, load=F_LOAD):
     raise ValueError(f"start {start!r}: 'sliding' or 'breakaway'")
 
 
+def run_values(p, omega, theta0, omega0, load=F_LOAD):
+    """The start values of one run: parameters `p` (with drive), theta_i(0) = 0, omega_in,
+    F_load and the initial state."""
+    return {**{k: v for k, v in p.items() if k != "configuration"},
+            "theta_in": 0.0, "omega_in": omega, "F_load": load, "theta": theta0, "omega": omega0}
+
+
 def classify(w, mode, omega, t_end):
     """The class of a run from omega and mode sampled every H from t = 0 (module docstring)."""
     t = np.arange(len(w)) * H
@@ -192,11 +199,10 @@ def _run(s, sp, omega, c, start, t_end, load):
     theta0, omega0 = initial_state(p, omega, start, load)
     try:
         s.setupExperiment(startTime=0.0)
-        reals = {**{k: v for k, v in p.items() if k not in ("drive", "configuration")},
-                 "theta_in": 0.0, "omega_in": omega, "F_load": load,
-                 "theta": theta0, "omega": omega0}
-        s.setReal([vr[k] for k in reals], list(reals.values()))
-        s.setInteger([vr["drive"]], [int(p["drive"])])
+        values = run_values(p, omega, theta0, omega0, load)
+        drive = int(values.pop("drive"))
+        s.setReal([vr[k] for k in values], list(values.values()))
+        s.setInteger([vr["drive"]], [drive])
         s.enterInitializationMode()
         s.exitInitializationMode()
         n = int(round(t_end / H))

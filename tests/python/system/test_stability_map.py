@@ -28,9 +28,8 @@ def test_steady_sliding_closed_form_matches_the_fmu(unpacked, p):
     q = {**p, "c": c}
     _, _, tau, _, sn = M.steady(q, omega, M.F_LOAD)
     assert sn == -1.0
-    inst = unpacked.instance("steady", start_values={
-        **{k: v for k, v in q.items() if k != "configuration"},
-        "omega_in": omega, "F_load": M.F_LOAD, "theta": -tau / q["k"], "omega": omega * 1.05})
+    inst = unpacked.instance(
+        "steady", start_values=M.run_values(q, omega, -tau / q["k"], omega * 1.05))
     for k in range(300):
         inst.slave.doStep(k * 1e-3, 1e-3)
     tau_fmu, n_fmu, w = inst.get(["tau_coupling", "N", "omega"])
@@ -85,9 +84,8 @@ def test_decay_rate_and_frequency_are_those_of_the_linearisation(unpacked, p, om
     _, _, tau, i_eff, _ = M.steady(q, omega, M.F_LOAD)
     sigma = M.effective_damping(q, omega) / (2.0 * i_eff)
     w_d = math.sqrt(q["k"] / i_eff - sigma**2)
-    inst = unpacked.instance("decay", start_values={
-        **{k: v for k, v in q.items() if k != "configuration"},
-        "omega_in": omega, "F_load": M.F_LOAD, "theta": -tau / q["k"], "omega": omega * 1.02})
+    inst = unpacked.instance(
+        "decay", start_values=M.run_values(q, omega, -tau / q["k"], omega * 1.02))
     h, n = 1e-4, 1500
     w = np.empty(n)
     for k in range(n):
