@@ -265,14 +265,20 @@ def sweep(client, sp, omegas, cs, start, t_end=T_END):
 @contextlib.contextmanager
 def cluster(n_workers):
     """A Client of a LocalCluster of single-threaded worker processes that can import this
-    module; closed (client first, then the cluster) on exit."""
+    module (PYTHONPATH while they start); closed, client first, on exit."""
     from dask.distributed import Client, LocalCluster
 
-    os.environ["PYTHONPATH"] = os.pathsep.join(
-        [str(HERE)] + [q for q in os.environ.get("PYTHONPATH", "").split(os.pathsep) if q])
-    with LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as lc, Client(lc) as client:
-        yield client
+    saved = os.environ.get("PYTHONPATH")
+    os.environ["PYTHONPATH"] = os.pathsep.join([str(HERE)] + ([saved] if saved else []))
+    try:
+        with LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                          dashboard_address=None) as lc, Client(lc) as client:
+            yield client
+    finally:
+        if saved is None:
+            os.environ.pop("PYTHONPATH", None)
+        else:
+            os.environ["PYTHONPATH"] = saved
 
 
 def agreement(classes, cs, c_boundary, margin=1.5):
