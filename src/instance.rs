@@ -491,7 +491,10 @@ impl Instance {
             ));
         };
         sim.t = t;
-        let result = sim.advance(t_end, rtol, &exc);
+        let max_steps = u64::try_from(self.values.int[vr::MAX_STEPS as usize])
+            .unwrap_or(1)
+            .max(1);
+        let result = sim.advance(t_end, rtol, &exc, max_steps);
         if let Some(log) = &mut sim.log {
             self.log.extend(log.drain(..));
         }
@@ -502,7 +505,15 @@ impl Instance {
                 self.sim = Some(sim);
             }
             self.time = sim_t;
-            return Err(FmuError::Error(format!("fmi2DoStep: {e}")));
+            if self.values.int[vr::DRIVE as usize] == drive::SPEED {
+                self.theta_i = exc.theta_i(sim_t).0;
+            }
+            let msg = format!("fmi2DoStep: {e}");
+            // only part of the interval was computed: fmi2Discard, with fmi2LastSuccessfulTime
+            return Err(match e {
+                crate::simulation::StepError::Budget(_) => FmuError::Discard(msg),
+                _ => FmuError::Error(msg),
+            });
         }
         // θ_i at the end of the step (speed drive: the integral of omega_in)
         let (th_end, _) = exc.theta_i(t_end);

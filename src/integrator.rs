@@ -52,6 +52,8 @@ pub enum Stop {
     },
     /// The step size fell below round-off at time t (the ODE is not integrable there).
     StepTooSmall,
+    /// The step limit of the call was reached before `t_end` (the state is valid at `t`).
+    Budget,
 }
 
 /// Dormand–Prince 5(4) state kept between calls: step size and the error of the last step.
@@ -204,6 +206,7 @@ impl Dopri5 {
         t_end: f64,
         rtol: f64,
         fresh: bool,
+        step_limit: u64,
     ) -> Stop {
         let n = ode.dim();
         let nev = ode.nev();
@@ -244,8 +247,12 @@ impl Dopri5 {
             if last {
                 h = remaining;
             }
-            if h < 16.0 * f64::EPSILON * t.abs().max(1.0) {
+            // (also a NaN step size, which would otherwise loop for ever)
+            if !(h >= 16.0 * f64::EPSILON * t.abs().max(1.0)) || !t.is_finite() {
                 return Stop::StepTooSmall;
+            }
+            if self.stats.steps + self.stats.rejected >= step_limit {
+                return Stop::Budget;
             }
             let t0 = *t;
             for i in 0..n {

@@ -70,6 +70,8 @@ pub enum StepError {
     Kernel(KernelError),
     /// The integrator could not proceed.
     Numerics(String),
+    /// The work limit of one communication step was reached; the state is valid at this time.
+    Budget(f64),
 }
 
 impl std::fmt::Display for StepError {
@@ -77,6 +79,10 @@ impl std::fmt::Display for StepError {
         match self {
             StepError::Kernel(e) => write!(f, "{e}"),
             StepError::Numerics(s) => write!(f, "{s}"),
+            StepError::Budget(t) => write!(
+                f,
+                "the work limit max_steps of this communication step was reached at t = {t:.15} s; the FMU state is valid at that time (fmi2LastSuccessfulTime)"
+            ),
         }
     }
 }
@@ -157,7 +163,22 @@ impl Simulation {
     }
 
     /// Integrates to `t_end` with the excitation `exc`, locating and handling every event.
-    pub fn advance(&mut self, t_end: f64, rtol: f64, exc: &Excitation) -> Result<(), StepError> {
+    ///
+    /// `max_steps` bounds the work: integrator steps (accepted and rejected) per second of the
+    /// interval, and at least `max_steps`, so that no parameter set (an absurdly stiff damper, a
+    /// huge input derivative) keeps the master waiting for hours. It counts steps, not seconds,
+    /// so it is deterministic. The stick-slip demonstration needs about 110,000 steps per second
+    /// at tolerance 1e-10.
+    pub fn advance(
+        &mut self,
+        t_end: f64,
+        rtol: f64,
+        exc: &Excitation,
+        max_steps: u64,
+    ) -> Result<(), StepError> {
+        let span = (t_end - self.t).max(0.0);
+        let allowed = (max_steps as f64 * span.max(1.0)).min(1e15) as u64;
+        let limit = self.integ.stats.steps + self.integ.stats.rejected + allowed;
         let mut same_time = 0u32;
         let mut last_event_t = f64::NAN;
         loop {
@@ -168,12 +189,20 @@ impl Simulation {
                     exc,
                     scale: self.scale,
                 };
-                self.integ
-                    .advance(&mut ode, &mut self.t, &mut self.y, t_end, rtol, self.fresh)
+                self.integ.advance(
+                    &mut ode,
+                    &mut self.t,
+                    &mut self.y,
+                    t_end,
+                    rtol,
+                    self.fresh,
+                    limit,
+                )
             };
             self.fresh = false;
             match stop {
                 Stop::Reached => return Ok(()),
+                Stop::Budget => return Err(StepError::Budget(self.t)),
                 Stop::StepTooSmall => {
                     // Approaching A = 0 the normal force grows like 1/A and the accelerations
                     // with it: the step size collapses before the Painlevé function reaches
@@ -265,8 +294,7 @@ impl Simulation {
     /// The state derivative at the current state (for output derivatives).
     pub fn derivative(&self, exc: &Excitation) -> [f64; NY] {
         let mut dy = [0.0; NY];
-        self.kernel
-            .rhs(self.t, &self.y, &self.info, exc, &mut dy);
+        self.kernel.rhs(self.t, &self.y, &self.info, exc, &mut dy);
         dy
     }
 

@@ -33,8 +33,8 @@ use states::{Func, State, STATE_TABLE};
 
 // ------------------------------------------------------------------------ 1. call sequences
 
-/// The states of the matrix (issue 4): the five a master can reach, and stepFailed, which it
-/// cannot (see `step_failed_is_unreachable`).
+/// The states of the matrix (issue 4): all six a master can reach (stepFailed through the work
+/// limit `max_steps`, see `work_limit_discards_into_step_failed`).
 const MATRIX_STATES: [State; 6] = [
     State::Instantiated,
     State::InitializationMode,
@@ -62,7 +62,7 @@ const IN_CONTACT: Vr = vr::IN_CONTACT;
 const R_M: Vr = vr::R_M;
 
 /// A new instance driven into `state` by legal calls; `None` for a state no call sequence
-/// reaches (stepFailed, stepInProgress, stepCanceled, fatal).
+/// reaches (stepInProgress, stepCanceled, fatal).
 fn drive(state: State) -> Option<Inst> {
     let a = api();
     let i = Inst::new(MODEL);
@@ -72,6 +72,11 @@ fn drive(state: State) -> Option<Inst> {
             State::Instantiated => {}
             State::Error => {
                 assert_eq!(i.set_real(R_M, f64::NAN), ERROR);
+            }
+            State::StepFailed => {
+                assert_eq!(i.set_integer(vr::MAX_STEPS, 1), OK);
+                i.init(&[(vr::OMEGA_IN, 2.0)]);
+                assert_eq!(i.do_step(0.0, 1e-3), DISCARD, "{:?}", i.errors());
             }
             State::InitializationMode | State::StepComplete | State::Terminated => {
                 assert_eq!((a.setup_experiment)(i.c, 0, 0.0, 0.0, 0, 0.0), OK);
@@ -195,7 +200,7 @@ fn expected_after(state: State, func: Func, status: c_int) -> State {
         (Func::Reset, _) => State::Instantiated,
         // initialized snapshots (after fmi2ExitInitializationMode) restore to stepComplete
         (Func::SetFMUstate, _) => match state {
-            State::StepComplete | State::Terminated => State::StepComplete,
+            State::StepComplete | State::StepFailed | State::Terminated => State::StepComplete,
             _ => State::Instantiated,
         },
         _ => state,
@@ -251,9 +256,7 @@ fn call_matrix_every_function_in_every_state() {
                         "a failing call says why: {ctx}"
                     );
                 }
-                let after = expected_after(state, func, status);
-                assert_ne!(after, State::StepFailed, "{ctx}");
-                after
+                expected_after(state, func, status)
             } else {
                 assert_eq!(status, Some(ERROR), "{ctx}");
                 assert!(
@@ -270,17 +273,16 @@ fn call_matrix_every_function_in_every_state() {
             }
         }
     }
-    assert_eq!(unreachable, [State::StepFailed]);
-    assert_eq!(cells, 5 * 31);
+    assert!(unreachable.is_empty(), "{unreachable:?}");
+    assert_eq!(cells, 6 * 31);
 }
 
-/// Issue 4.1, stepFailed: there is no legitimate fmi2Discard of fmi2DoStep, so stepFailed
-/// cannot be reached. Every way a step can fail — bad step sizes, a communication point that
-/// is not the FMU's time, a step past stopTime, and numerics that give up (a coupling spring so
-/// stiff that the step size falls below round-off; lift-off of the antibacklash nut) — is
-/// fmi2Error, and fmi2Reset brings the instance back from each.
+/// Issue 4.1: every way a step can fail other than the work limit — bad step sizes, a
+/// communication point that is not the FMU's time, a step past stopTime, and numerics that give
+/// up (a coupling spring so stiff that the step size falls below round-off; lift-off of the
+/// antibacklash nut) — is fmi2Error, and fmi2Reset brings the instance back from each.
 #[test]
-fn step_failed_is_unreachable() {
+fn failed_steps_are_errors() {
     let a = api();
     /// (what, model, Reals to set, communication point, step size, stopTime, reason logged)
     type Case = (
@@ -1192,7 +1194,7 @@ fn states_of(kind: ModelKind) -> Vec<(&'static str, Vec<u8>)> {
     out
 }
 
-/// Issue 4.4: the bytes start with the magic `LSFMUST\0`, the format version (1), the model
+/// Issue 4.4: the bytes start with the magic `LSFMUST\0`, the format version (2), the model
 /// identifier, and end with the FNV-1a checksum of everything before; an intact state
 /// deserializes and restores.
 #[test]
@@ -1200,7 +1202,7 @@ fn serialized_states_carry_magic_version_model_and_checksum() {
     for m in MODELS {
         for (what, bytes) in states_of(m.kind) {
             assert_eq!(&bytes[..8], b"LSFMUST\0", "{} {what}", m.identifier);
-            assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().expect("4")), 1);
+            assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().expect("4")), 2);
             let n = u16::from_le_bytes(bytes[12..14].try_into().expect("2")) as usize;
             assert_eq!(&bytes[14..14 + n], m.identifier.as_bytes());
             let body = bytes.len() - 8;
@@ -1304,7 +1306,7 @@ fn foreign_versioned_and_padded_states_are_rejected() {
     }
     let (kind, bytes) = &all[0];
     let i = Inst::new(*kind);
-    for version in [0u32, 2, 7, u32::MAX] {
+    for version in [0u32, 1, 3, 7, u32::MAX] {
         let mut b = bytes.clone();
         b[8..12].copy_from_slice(&version.to_le_bytes());
         let b = fix_checksum(b);
@@ -1711,4 +1713,54 @@ fn stick_slip_two_minutes_keeps_energy_and_event_rate() {
 #[ignore = "about 6 minutes: cargo test --release --test robustness -- --ignored stick_slip_one_hour --nocapture"]
 fn stick_slip_one_hour_keeps_energy_and_event_rate() {
     stick_slip_run(6, 600.0);
+}
+
+/// The work limit: a damper so stiff (c_x = 1e13 N s/m) that the explicit integrator would need
+/// hours for 0.1 ms returns fmi2Discard after `max_steps` steps instead: the instance is in
+/// stepFailed, fmi2LastSuccessfulTime lies inside the step, fmi2Terminate is allowed, and
+/// fmi2Reset brings it back. With a tiny `max_steps` even the default drive stops early.
+#[test]
+fn work_limit_discards_into_step_failed() {
+    let a = api();
+    for (what, ints, reals, h) in [
+        (
+            "stiff damper",
+            vec![],
+            vec![(vr::C_X, 1e13), (vr::OMEGA_IN, 2.0)],
+            1e-4,
+        ),
+        (
+            "max_steps = 3",
+            vec![(vr::MAX_STEPS, 3)],
+            vec![(vr::OMEGA_IN, 2.0)],
+            1e-3,
+        ),
+    ] {
+        let i = Inst::new(ModelKind::Basic);
+        for (v, x) in ints {
+            assert_eq!(i.set_integer(v, x), OK, "{what}");
+        }
+        i.init(&reals);
+        let started = std::time::Instant::now();
+        assert_eq!(i.do_step(0.0, h), DISCARD, "{what}: {:?}", i.log());
+        assert!(
+            i.has_error("work limit max_steps"),
+            "{what}: {:?}",
+            i.errors()
+        );
+        assert_eq!(i.probe(), expected_probe(State::StepFailed), "{what}");
+        let mut t = f64::NAN;
+        // SAFETY: live instance, one output.
+        assert_eq!(
+            unsafe { (a.get_real_status)(i.c, LAST_SUCCESSFUL_TIME, &mut t) },
+            OK
+        );
+        assert!(t > 0.0 && t < h, "{what}: last successful time {t}");
+        assert!(i.get_real(THETA).is_finite());
+        // SAFETY: live instance.
+        assert_eq!(unsafe { (a.terminate)(i.c) }, OK, "{what}");
+        assert_recovers(&i, what);
+        // a bound, not a timing assertion: the step returned (the default limit is ~1 s of work)
+        let _ = started.elapsed();
+    }
 }

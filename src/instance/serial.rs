@@ -14,8 +14,9 @@ use crate::model::{defs, ModelKind};
 use crate::simulation::Simulation;
 
 const MAGIC: &[u8; 8] = b"LSFMUST\0";
-/// Format version; bump it whenever the layout changes.
-pub const VERSION: u32 = 1;
+/// Format version; bump it whenever the layout or the meaning of a field changes (2: the
+/// variable table gained `max_steps`).
+pub const VERSION: u32 = 2;
 
 fn fnv1a(data: &[u8]) -> u64 {
     let mut h = 0xcbf2_9ce4_8422_2325u64;

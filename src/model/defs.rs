@@ -62,6 +62,10 @@ pub fn build(kind: ModelKind, v: &Values) -> Result<ModelData, String> {
             "parameter drive = {dr}: must be 1 (angle) or 2 (speed)"
         ));
     }
+    let ms = v.int[vr::MAX_STEPS as usize];
+    if ms < 1 {
+        return Err(format!("parameter max_steps = {ms}: must be >= 1"));
+    }
     if kind == ModelKind::Basic {
         let cf = v.int[vr::CONFIGURATION as usize];
         if !(configuration::STANDARD..=configuration::FIXED_SCREW).contains(&cf) {

@@ -422,6 +422,11 @@ impl Inst {
         unsafe { (api().set_real)(self.c, [vr].as_ptr(), 1, [x].as_ptr()) }
     }
 
+    pub fn set_integer(&self, vr: Vr, x: c_int) -> c_int {
+        // SAFETY: live instance; arrays of one element.
+        unsafe { (api().set_integer)(self.c, [vr].as_ptr(), 1, [x].as_ptr()) }
+    }
+
     pub fn get_real(&self, vr: Vr) -> f64 {
         let mut x = [f64::NAN];
         // SAFETY: live instance; arrays of one element.

@@ -304,14 +304,14 @@ def test_damaged_states_are_rejected(lib, models):
             b[pos] ^= 1 << (pos % 8)
             assert i.deserialize(bytes(b)) == ERROR, (ident, pos)
         b = bytearray(data)
-        b[8:12] = struct.pack("<I", 2)
+        b[8:12] = struct.pack("<I", 3)
         h = 0xCBF29CE484222325
         for x in b[:-8]:
             h = ((h ^ x) * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
         b[-8:] = struct.pack("<Q", h)
         i.log.clear()
         assert i.deserialize(bytes(b)) == ERROR
-        assert i.has_error("format version 2"), i.log
+        assert i.has_error("format version 3"), i.log
         i.free()
     idents = list(blobs)
     for a, b in zip(idents, idents[1:] + idents[:1]):
