@@ -14,6 +14,8 @@
 // iterator chains would hide which index runs over what.
 #![allow(clippy::needless_range_loop)]
 
+#[cfg(feature = "bench-counters")]
+mod alloc_count;
 pub mod instance;
 pub mod model;
 pub mod model_description;

@@ -13,6 +13,8 @@
 #![deny(unsafe_op_in_unsafe_fn)]
 
 pub(crate) mod component;
+#[cfg(feature = "bench-counters")]
+pub(crate) mod counters;
 pub(crate) mod exports;
 pub(crate) mod states;
 pub(crate) mod types;

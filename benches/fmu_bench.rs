@@ -1,0 +1,1233 @@
+//! The FMU benchmark (ISSUE 6): every packaged model driven through the FMI 2.0 Co-Simulation
+//! C ABI, as a master drives it, with wall-clock timings, the integrator's counters and the heap
+//! allocations inside `fmi2DoStep`; and the scipy peer of the basic model's stick-slip.
+//!
+//! ```text
+//! cargo bench --bench fmu_bench                          # everything (about 10 minutes)
+//! cargo bench --bench fmu_bench -- --no-scipy --reps 3   # without the Python peer
+//! cargo bench --bench fmu_bench -- --only sweep --threads 2
+//! venv/bin/python benches/scipy_peer.py --rtol 1e-10     # the peer alone
+//! ```
+//!
+//! What it loads: the library built with the cargo feature `bench-counters` (exported counters
+//! and a counting global allocator), `cargo build --release --lib --features bench-counters
+//! --target-dir target/bench`, which the benchmark runs first (skip with `--no-build`); the GUID
+//! of each model is read from the packaged `target/fmu/<Model>.fmu` (its `modelDescription.xml`),
+//! so the packaging step must have run (`cargo run --release -p packaging`; the benchmark runs it
+//! when an `.fmu` is missing). `--packaged` loads instead the shared library inside the packaged
+//! `.fmu` (unzipped to a temporary folder): the shipped binary, timed without counters; `--lib
+//! PATH` loads the shared library at PATH (e.g. a build of another commit).
+//!
+//! Options: `--reps N` (repetitions per timing, median quoted; default 5), `--rtol X` (default
+//! 1e-10), `--threads N` (threads of the sweep besides the 1-thread run; default 2), `--only
+//! NAME[,NAME]` (steady, startup, stickslip, bigstep, stiff, sweep, scipy), `--no-scipy`, `--no-build`,
+//! `--packaged`, `--lib PATH`, `--python PATH` (default `venv/bin/python`).
+//!
+//! Scenarios (drive = speed, θ_i integrates omega_in; from rest; 1 ms communication steps unless
+//! said otherwise):
+//! - steady sliding: every model, omega_in = 50 rad/s, F_load = −50 N, 10 s, started sliding
+//!   (omega = 50 rad/s, the coupling wound to the closed-form steady torque, the nut moving
+//!   with the screw), so that the drive settles into sliding;
+//! - start-up (`--only startup`, not in the default set): the same from rest, a velocity step
+//!   of 50 rad/s that rings the coupling through velocity reversals and flank changes;
+//! - stick-slip: every model, omega_in = 2 rad/s, F_load = −50 N, 10 s;
+//! - one big step: basic, stick-slip, 10 s in one `fmi2DoStep`;
+//! - stiff threads: thread compliance with k_c = 1e10 N/m, omega_in = 2 rad/s, F_load = −50 N, 1 s;
+//! - sweep: basic, 1000 instances, each 1 s of stick-slip at its own k (50 … 150 N m/rad), on 1
+//!   thread and on `--threads` threads, and 250 / 500 / 1000 instances on 1 thread (linearity).
+//!
+//! The antibacklash model runs with delta_n = 1e-2 m (P = 1000 N): with its default preload
+//! (100 N) the main nut half lifts off at the first stick-slip breakaway against F_load = −50 N
+//! (reported by the FMU as fmi2Error "antibacklash contact lost", which is the physics).
+
+use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
+use std::io::Read as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::Mutex;
+use std::time::Instant;
+
+use libloading::Library;
+
+// ------------------------------------------------------------------------------------ C types
+
+type Comp = *mut c_void;
+type Vr = c_uint;
+
+const OK: c_int = 0;
+const CO_SIMULATION: c_int = 1;
+
+type Logger =
+    unsafe extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char, ...);
+type FixedLogger = extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char);
+
+#[repr(C)]
+#[derive(Clone, Copy)]
+struct Callbacks {
+    logger: Option<Logger>,
+    allocate_memory: Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>,
+    free_memory: Option<unsafe extern "C" fn(*mut c_void)>,
+    step_finished: Option<unsafe extern "C" fn(*mut c_void, c_int)>,
+    component_environment: *mut c_void,
+}
+
+extern "C" {
+    fn calloc(n: usize, size: usize) -> *mut c_void;
+    fn free(p: *mut c_void);
+}
+
+/// What the logger collects for one instance (the component environment points to it).
+#[derive(Default)]
+struct Capture {
+    messages: Mutex<Vec<(c_int, String)>>,
+}
+
+/// The logger: a non-variadic function called through the variadic FMI type. On x86_64 System V
+/// and AArch64 the fixed arguments arrive as usual; the FMU passes no variadic argument (its
+/// messages have every '%' doubled), so the format is the message with "%%" for '%'.
+extern "C" fn capture_logger(
+    env: *mut c_void,
+    _name: *const c_char,
+    status: c_int,
+    _category: *const c_char,
+    message: *const c_char,
+) {
+    // SAFETY: the FMU passes NUL-terminated strings; `env` is the `Capture` we gave it, alive
+    // as long as the instance.
+    let text = unsafe { CStr::from_ptr(message) }
+        .to_string_lossy()
+        .replace("%%", "%");
+    if env.is_null() {
+        eprintln!("FMU: {text}");
+        return;
+    }
+    // SAFETY: see above.
+    let cap = unsafe { &*(env as *const Capture) };
+    cap.messages.lock().unwrap().push((status, text));
+}
+
+fn logger() -> Logger {
+    // SAFETY: function pointers of the same size; calling through the variadic type is fine for
+    // the fixed arguments (see `capture_logger`).
+    unsafe { std::mem::transmute::<FixedLogger, Logger>(capture_logger) }
+}
+
+// ------------------------------------------------------------------------- the loaded library
+
+#[allow(clippy::type_complexity)]
+struct Api {
+    _lib: Library,
+    set_debug_logging: unsafe extern "C" fn(Comp, c_int, usize, *const *const c_char) -> c_int,
+    instantiate: unsafe extern "C" fn(
+        *const c_char,
+        c_int,
+        *const c_char,
+        *const c_char,
+        *const Callbacks,
+        c_int,
+        c_int,
+    ) -> Comp,
+    free_instance: unsafe extern "C" fn(Comp),
+    setup_experiment: unsafe extern "C" fn(Comp, c_int, f64, f64, c_int, f64) -> c_int,
+    enter_initialization_mode: unsafe extern "C" fn(Comp) -> c_int,
+    exit_initialization_mode: unsafe extern "C" fn(Comp) -> c_int,
+    terminate: unsafe extern "C" fn(Comp) -> c_int,
+    get_real: unsafe extern "C" fn(Comp, *const Vr, usize, *mut f64) -> c_int,
+    set_real: unsafe extern "C" fn(Comp, *const Vr, usize, *const f64) -> c_int,
+    do_step: unsafe extern "C" fn(Comp, f64, f64, c_int) -> c_int,
+    /// `leadscrew_counters` (feature build only)
+    counters: Option<unsafe extern "C" fn(Comp, *mut u64, usize) -> usize>,
+    /// `leadscrew_heap_allocations` (feature build only)
+    heap_allocations: Option<unsafe extern "C" fn() -> u64>,
+}
+
+// SAFETY: the library's functions may be called from any thread (one instance per thread at a
+// time, as FMI requires); the pointers stay valid while `_lib` is loaded.
+unsafe impl Sync for Api {}
+// SAFETY: as above.
+unsafe impl Send for Api {}
+
+impl Api {
+    fn load(path: &Path) -> Result<Api, String> {
+        // SAFETY: loading the project's own library; its initialisers are Rust's.
+        let lib = unsafe { Library::new(path) }.map_err(|e| format!("{}: {e}", path.display()))?;
+        macro_rules! sym {
+            ($name:literal) => {
+                // SAFETY: the field's type is the symbol's C signature (fmi2FunctionTypes.h);
+                // the pointer is used only while `lib` (kept in Api) is loaded.
+                *unsafe { lib.get(concat!($name, "\0").as_bytes()) }
+                    .map_err(|e| format!("{}: {e}", $name))?
+            };
+        }
+        macro_rules! opt {
+            ($name:literal) => {
+                // SAFETY: as `sym!`; the benchmark's own extension symbols, with the signatures
+                // of src/fmi2/counters.rs.
+                unsafe { lib.get(concat!($name, "\0").as_bytes()) }
+                    .ok()
+                    .map(|s| *s)
+            };
+        }
+        Ok(Api {
+            set_debug_logging: sym!("fmi2SetDebugLogging"),
+            instantiate: sym!("fmi2Instantiate"),
+            free_instance: sym!("fmi2FreeInstance"),
+            setup_experiment: sym!("fmi2SetupExperiment"),
+            enter_initialization_mode: sym!("fmi2EnterInitializationMode"),
+            exit_initialization_mode: sym!("fmi2ExitInitializationMode"),
+            terminate: sym!("fmi2Terminate"),
+            get_real: sym!("fmi2GetReal"),
+            set_real: sym!("fmi2SetReal"),
+            do_step: sym!("fmi2DoStep"),
+            counters: opt!("leadscrew_counters"),
+            heap_allocations: opt!("leadscrew_heap_allocations"),
+            _lib: lib,
+        })
+    }
+
+    /// This thread's heap allocations in the library so far (0 without the feature).
+    fn allocations(&self) -> u64 {
+        // SAFETY: no arguments; reads a thread-local counter.
+        self.heap_allocations.map_or(0, |f| unsafe { f() })
+    }
+}
+
+// --------------------------------------------------------------------- value references used
+
+const VR_K: Vr = 5;
+const VR_OMEGA_IN: Vr = 21;
+const VR_F_LOAD: Vr = 22;
+const VR_THETA: Vr = 30;
+const VR_OMEGA: Vr = 31;
+const VR_X: Vr = 32;
+const VR_V: Vr = 33;
+const VR_DELTA_N: Vr = 51;
+const VR_K_C: Vr = 60;
+
+/// The models, by identifier (the order of MODELS.md).
+const MODELS: [&str; 7] = [
+    "LeadScrewBasic",
+    "LeadScrewAntibacklash",
+    "LeadScrewThreadCompliance",
+    "LeadScrewBacklash",
+    "LeadScrewSupportCompliance",
+    "LeadScrewThreadSupportCompliance",
+    "LeadScrewNutCompliance",
+];
+
+/// Whether x and v are states of `model` (compliant threads), so that v has a start value.
+fn compliant_threads(model: &str) -> bool {
+    matches!(
+        model,
+        "LeadScrewThreadCompliance" | "LeadScrewBacklash" | "LeadScrewThreadSupportCompliance"
+    )
+}
+
+/// The coupling torque of steady sliding at input speed `omega` > 0 against the load `load`, with
+/// the default parameters (MODELS.md closed-form check 1, the flank of N chosen consistent; for
+/// the antibacklash nut (5.4) with its preload torque r_m (ξ1 + ξ2) P, P = 1000 N).
+fn steady_torque(model: &str, omega: f64, load: f64) -> f64 {
+    let (r_m, lambda, inertia, m, c, t0, c_x, f0) = (
+        0.005f64,
+        0.063_576_181_678_283_12f64,
+        2e-6,
+        5.0,
+        1e-4,
+        0.005,
+        10.0,
+        2.0,
+    );
+    let tl = lambda.tan();
+    let v_s = r_m * omega / lambda.cos();
+    let mu = 0.2 + 0.08 * ((-v_s / 0.005).exp() - 1.0) + 0.002 * v_s;
+    let xi = |mu_s: f64| (mu_s - tl) / (1.0 + mu_s * tl);
+    let torque = |x: f64| (c - r_m * r_m * tl * x * c_x) * omega + r_m * x * (load - f0) + t0;
+    if model == "LeadScrewAntibacklash" {
+        let p = 1000.0;
+        let (x1, x2) = (xi(mu), (mu + tl) / (1.0 - mu * tl));
+        return torque(x1) + r_m * (x1 + x2) * p;
+    }
+    for sigma in [1.0, -1.0] {
+        let x = xi(mu * sigma);
+        let tau = torque(x);
+        // the numerator of N (its denominator is positive away from Painlevé)
+        let n = (load - f0) * inertia - inertia * c_x * r_m * tl * omega
+            + m * r_m * tl * (-tau + c * omega + t0);
+        if n * sigma >= 0.0 {
+            return tau;
+        }
+    }
+    f64::NAN
+}
+
+/// Start values of steady sliding at input speed `omega` against `load`: the screw turning at
+/// `omega` with the coupling wound to the steady torque (θ(0) = −τ/k, θ_i(0) = 0) and the nut
+/// moving with it (x = r_m tan λ θ, v = r_m tan λ ω where they are states), everything else at
+/// rest: the drive settles into sliding within a few coupling periods.
+fn sliding_start(model: &str, omega: f64, load: f64) -> Vec<(Vr, f64)> {
+    let theta = -steady_torque(model, omega, load) / 100.0;
+    let mut v = vec![(VR_THETA, theta), (VR_OMEGA, omega)];
+    if compliant_threads(model) {
+        let lead = 0.005 * 0.063_576_181_678_283_12f64.tan();
+        v.push((VR_X, lead * theta));
+        v.push((VR_V, lead * omega));
+    }
+    v
+}
+
+/// Parameters every run of `model` gets besides the scenario's (see the module doc).
+fn model_parameters(model: &str) -> Vec<(Vr, f64)> {
+    if model == "LeadScrewAntibacklash" {
+        vec![(VR_DELTA_N, 1e-2)]
+    } else {
+        Vec::new()
+    }
+}
+
+// ------------------------------------------------------------------------------- one instance
+
+/// One FMU instance through the C ABI.
+struct Fmu<'a> {
+    api: &'a Api,
+    c: Comp,
+    capture: Box<Capture>,
+    t: f64,
+}
+
+/// The counters of one instance (zero without the feature build).
+#[derive(Clone, Copy, Debug, Default)]
+struct Counters {
+    rhs: u64,
+    steps: u64,
+    rejected: u64,
+    event_evals: u64,
+    events: u64,
+}
+
+impl<'a> Fmu<'a> {
+    /// Instantiates `guid`, sets the parameters and inputs, initializes at t = 0 with `rtol`.
+    /// `event_log`: only the category logEvents is enabled (for the accuracy runs).
+    fn new(
+        api: &'a Api,
+        guid: &str,
+        reals: &[(Vr, f64)],
+        rtol: f64,
+        event_log: bool,
+    ) -> Result<Fmu<'a>, String> {
+        let capture = Box::<Capture>::default();
+        let cb = Callbacks {
+            logger: Some(logger()),
+            allocate_memory: Some(calloc),
+            free_memory: Some(free),
+            step_finished: None,
+            component_environment: &*capture as *const Capture as *mut c_void,
+        };
+        let name = c"bench";
+        let guid_c = CString::new(guid).map_err(|e| e.to_string())?;
+        // SAFETY: valid NUL-terminated strings and callbacks; the FMU copies them.
+        let c = unsafe {
+            (api.instantiate)(
+                name.as_ptr(),
+                CO_SIMULATION,
+                guid_c.as_ptr(),
+                c"file:///tmp".as_ptr(),
+                &cb,
+                0,
+                0,
+            )
+        };
+        if c.is_null() {
+            return Err(format!("fmi2Instantiate failed: {}", capture.text()));
+        }
+        let f = Fmu {
+            api,
+            c,
+            capture,
+            t: 0.0,
+        };
+        if event_log {
+            let cats = [c"logEvents".as_ptr()];
+            // SAFETY: live instance, one category string.
+            f.check("fmi2SetDebugLogging", unsafe {
+                (api.set_debug_logging)(c, 1, 1, cats.as_ptr())
+            })?;
+        }
+        // SAFETY: live instance.
+        f.check("fmi2SetupExperiment", unsafe {
+            (api.setup_experiment)(c, 1, rtol, 0.0, 0, 0.0)
+        })?;
+        for &(vr, v) in reals {
+            // SAFETY: live instance, arrays of one element.
+            f.check("fmi2SetReal", unsafe { (api.set_real)(c, &vr, 1, &v) })?;
+        }
+        // SAFETY: live instance.
+        f.check("fmi2EnterInitializationMode", unsafe {
+            (api.enter_initialization_mode)(c)
+        })?;
+        // SAFETY: live instance.
+        f.check("fmi2ExitInitializationMode", unsafe {
+            (api.exit_initialization_mode)(c)
+        })?;
+        Ok(f)
+    }
+
+    fn check(&self, what: &str, status: c_int) -> Result<(), String> {
+        if status == OK {
+            Ok(())
+        } else {
+            Err(format!("{what}: status {status}: {}", self.capture.text()))
+        }
+    }
+
+    /// `n` steps of `h` from the current time; stops at the first status that is not OK.
+    #[inline(never)]
+    fn steps(&mut self, n: usize, h: f64) -> Result<(), String> {
+        let t0 = self.t;
+        let do_step = self.api.do_step;
+        for i in 0..n {
+            let t = t0 + i as f64 * h;
+            // SAFETY: live instance.
+            let s = unsafe { do_step(self.c, t, h, 1) };
+            if s != OK {
+                return Err(format!(
+                    "fmi2DoStep at t = {t}: status {s}: {}",
+                    self.capture.text()
+                ));
+            }
+        }
+        self.t = t0 + n as f64 * h;
+        Ok(())
+    }
+
+    fn real(&self, vr: Vr) -> f64 {
+        let mut v = f64::NAN;
+        // SAFETY: live instance, arrays of one element.
+        unsafe { (self.api.get_real)(self.c, &vr, 1, &mut v) };
+        v
+    }
+
+    fn counters(&self) -> Counters {
+        let Some(f) = self.api.counters else {
+            return Counters::default();
+        };
+        let mut out = [0u64; 6];
+        // SAFETY: live instance; `out` has 6 elements.
+        let n = unsafe { f(self.c, out.as_mut_ptr(), out.len()) };
+        if n < 5 {
+            return Counters::default();
+        }
+        Counters {
+            rhs: out[0],
+            steps: out[1],
+            rejected: out[2],
+            event_evals: out[3],
+            events: out[4],
+        }
+    }
+
+    /// The times of the events logged (logEvents: "event N at t = T s: ...").
+    fn event_times(&self) -> Vec<f64> {
+        let msgs = self.capture.messages.lock().unwrap();
+        msgs.iter()
+            .filter_map(|(_, m)| {
+                let rest = m.strip_prefix("event ")?;
+                let at = rest.find(" at t = ")?;
+                let tail = &rest[at + 8..];
+                let end = tail.find(' ')?;
+                tail[..end].parse().ok()
+            })
+            .collect()
+    }
+}
+
+impl Drop for Fmu<'_> {
+    fn drop(&mut self) {
+        // SAFETY: live instance, freed exactly once here.
+        unsafe {
+            (self.api.terminate)(self.c);
+            (self.api.free_instance)(self.c);
+        }
+    }
+}
+
+impl Capture {
+    fn text(&self) -> String {
+        let m = self.messages.lock().unwrap();
+        m.iter()
+            .map(|(_, s)| s.as_str())
+            .collect::<Vec<_>>()
+            .join(" | ")
+    }
+}
+
+// ----------------------------------------------------------------------------------- scenarios
+
+/// A run: model, inputs and parameters, communication step, number of steps.
+#[derive(Clone)]
+struct Run {
+    scenario: &'static str,
+    model: &'static str,
+    reals: Vec<(Vr, f64)>,
+    h: f64,
+    n: usize,
+}
+
+/// What one scenario measured.
+struct Measured {
+    run: Run,
+    walls: Vec<f64>,
+    /// wall times of the last tenth of the steps (runs of 10 steps or more)
+    tails: Vec<f64>,
+    counters: Counters,
+    /// heap allocations inside the timed `fmi2DoStep` calls of one repetition
+    allocs_step: u64,
+    /// heap allocations of instantiation and initialization
+    allocs_init: u64,
+    error: Option<String>,
+    /// the run was cut short after this many steps (`RUN_CAP`)
+    cut: Option<usize>,
+}
+
+fn median(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    }
+}
+
+fn measure(api: &Api, guids: &Guids, run: &Run, rtol: f64, reps: usize) -> Measured {
+    let mut m = Measured {
+        run: run.clone(),
+        walls: Vec::new(),
+        tails: Vec::new(),
+        counters: Counters::default(),
+        allocs_step: 0,
+        allocs_init: 0,
+        error: None,
+        cut: None,
+    };
+    let mut reals = model_parameters(run.model);
+    reals.extend_from_slice(&run.reals);
+    for rep in 0..reps {
+        let a0 = api.allocations();
+        let mut fmu = match Fmu::new(api, guids.get(run.model), &reals, rtol, false) {
+            Ok(f) => f,
+            Err(e) => {
+                m.error = Some(e);
+                return m;
+            }
+        };
+        let a1 = api.allocations();
+        // in chunks of a hundredth, so that a pathologically slow case can be cut short
+        let chunk = (run.n / 100).max(1);
+        let tail = if run.n >= 10 { run.n / 10 } else { 0 };
+        let t0 = Instant::now();
+        let mut t1 = t0;
+        let mut done = 0;
+        let mut r = Ok(());
+        while done < run.n && r.is_ok() {
+            if done == run.n - tail {
+                t1 = Instant::now();
+            }
+            let k = chunk.min(run.n - done).min(if done < run.n - tail {
+                run.n - tail - done
+            } else {
+                run.n
+            });
+            r = fmu.steps(k, run.h);
+            done += k;
+            if t0.elapsed().as_secs_f64() > RUN_CAP && done < run.n {
+                break;
+            }
+        }
+        let t2 = Instant::now();
+        let wall = (t2 - t0).as_secs_f64();
+        if done < run.n {
+            m.cut = Some(done);
+        }
+        let a2 = api.allocations();
+        if let Err(e) = r {
+            m.error = Some(e);
+            m.counters = fmu.counters();
+            return m;
+        }
+        m.walls.push(wall);
+        if tail > 0 && m.cut.is_none() {
+            m.tails.push((t2 - t1).as_secs_f64());
+        }
+        if rep == 0 {
+            m.counters = fmu.counters();
+            m.allocs_init = a1 - a0;
+            m.allocs_step = a2 - a1;
+        } else {
+            m.allocs_step = m.allocs_step.max(a2 - a1);
+        }
+        if m.cut.is_some() || m.walls.iter().sum::<f64>() > TIME_BUDGET {
+            break; // enough of a slow case: quote what was measured
+        }
+    }
+    m
+}
+
+/// Repetitions of one scenario stop once their wall times add up to this many seconds.
+const TIME_BUDGET: f64 = 30.0;
+/// A run is cut short after this many seconds (its rates are those of the part simulated).
+const RUN_CAP: f64 = 60.0;
+
+fn print_header(rtol: f64) {
+    println!();
+    println!("rtol {rtol:e}; wall times are medians of the repetitions (reps column); µs per doStep = wall / number of fmi2DoStep calls, also over the last tenth of the run alone; counters of one run");
+    println!(
+        "| scenario | model | steps × h | reps | ms per sim s | µs per doStep | µs per doStep, last tenth | RHS | RHS per sim s | int. steps | rejected | event evals | events | allocs in doStep (init) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+}
+
+fn print_row(m: &Measured, counters: bool) {
+    let n = m.cut.unwrap_or(m.run.n);
+    let sim = n as f64 * m.run.h;
+    let w = median(&m.walls);
+    let c = &m.counters;
+    let cnt = |x: u64| {
+        if counters {
+            x.to_string()
+        } else {
+            "-".into()
+        }
+    };
+    let name = m.run.model.trim_start_matches("LeadScrew");
+    let head = format!(
+        "| {} | {name} | {}{} × {} s | {} |",
+        m.run.scenario,
+        m.run.n,
+        m.cut
+            .map_or(String::new(), |c| format!(" (cut at {c}, {RUN_CAP} s)")),
+        m.run.h,
+        m.walls.len()
+    );
+    match &m.error {
+        Some(e) => println!(
+            "{head} error: {e} | | | {} | | {} | {} | {} | {} | |",
+            cnt(c.rhs),
+            cnt(c.steps),
+            cnt(c.rejected),
+            cnt(c.event_evals),
+            cnt(c.events)
+        ),
+        None => println!(
+            "{head} {:.3} | {:.3} | {} | {} | {} | {} | {} | {} | {} | {} ({}) |",
+            1e3 * w / sim,
+            1e6 * w / n as f64,
+            if m.tails.is_empty() {
+                "-".into()
+            } else {
+                format!("{:.3}", 1e6 * median(&m.tails) / (m.run.n / 10) as f64)
+            },
+            cnt(c.rhs),
+            if counters {
+                format!("{:.0}", c.rhs as f64 / sim)
+            } else {
+                "-".into()
+            },
+            cnt(c.steps),
+            cnt(c.rejected),
+            cnt(c.event_evals),
+            cnt(c.events),
+            cnt(m.allocs_step),
+            cnt(m.allocs_init),
+        ),
+    }
+}
+
+// ------------------------------------------------------------------------------------- sweep
+
+/// Runs `count` instances of the sweep (instance i at its own k) on `threads` threads; returns
+/// the wall time, the doStep time summed over instances, the heap allocations inside doStep
+/// and the RHS evaluations.
+fn sweep(
+    api: &Api,
+    guid: &str,
+    count: usize,
+    threads: usize,
+    rtol: f64,
+) -> Result<(f64, f64, u64, u64), String> {
+    let t0 = Instant::now();
+    let chunks: Vec<Vec<usize>> = (0..threads)
+        .map(|t| (0..count).filter(|i| i % threads == t).collect())
+        .collect();
+    let results: Vec<Result<(f64, u64, u64), String>> = std::thread::scope(|s| {
+        let handles: Vec<_> = chunks
+            .iter()
+            .map(|idx| {
+                s.spawn(move || -> Result<(f64, u64, u64), String> {
+                    let mut step_time = 0.0;
+                    let mut allocs = 0;
+                    let mut rhs = 0;
+                    for &i in idx {
+                        let k = 50.0 + 100.0 * i as f64 / (count.max(2) - 1) as f64;
+                        let reals = [(VR_K, k), (VR_OMEGA_IN, 2.0), (VR_F_LOAD, -50.0)];
+                        let mut fmu = Fmu::new(api, guid, &reals, rtol, false)?;
+                        let a = api.allocations();
+                        let ts = Instant::now();
+                        fmu.steps(1000, 1e-3)?;
+                        step_time += ts.elapsed().as_secs_f64();
+                        allocs += api.allocations() - a;
+                        rhs += fmu.counters().rhs;
+                    }
+                    Ok((step_time, allocs, rhs))
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_else(|_| Err("thread panicked".into())))
+            .collect()
+    });
+    let wall = t0.elapsed().as_secs_f64();
+    let mut step_time = 0.0;
+    let mut allocs = 0;
+    let mut rhs = 0;
+    for r in results {
+        let (s, a, n) = r?;
+        step_time += s;
+        allocs += a;
+        rhs += n;
+    }
+    Ok((wall, step_time, allocs, rhs))
+}
+
+// ----------------------------------------------------------------------------- accuracy, scipy
+
+/// θ(t_end), ω(t_end) and the event times of one run of the basic stick-slip (10 s); with
+/// `h` = 10 s it is the one big step, else the 1 ms steps, with θ recorded after each.
+struct Trajectory {
+    theta: f64,
+    omega: f64,
+    events: Vec<f64>,
+    grid: Vec<f64>,
+}
+
+fn trajectory(api: &Api, guid: &str, rtol: f64, h: f64, t_end: f64) -> Result<Trajectory, String> {
+    let reals = [(VR_OMEGA_IN, 2.0), (VR_F_LOAD, -50.0)];
+    let mut fmu = Fmu::new(api, guid, &reals, rtol, true)?;
+    let n = (t_end / h).round() as usize;
+    let mut grid = Vec::new();
+    for _ in 0..n {
+        fmu.steps(1, h)?;
+        grid.push(fmu.real(VR_THETA));
+    }
+    Ok(Trajectory {
+        theta: fmu.real(VR_THETA),
+        omega: fmu.real(VR_OMEGA),
+        events: fmu.event_times(),
+        grid,
+    })
+}
+
+/// Largest difference of two event-time lists (the count difference if they differ in length).
+fn event_error(a: &[f64], b: &[f64]) -> String {
+    if a.len() != b.len() {
+        return format!("{} vs {} events", a.len(), b.len());
+    }
+    let e = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0f64, f64::max);
+    format!("{e:.2e} s")
+}
+
+fn grid_error(a: &[f64], b: &[f64]) -> String {
+    if a.len() != b.len() || a.is_empty() {
+        return format!("n/a ({} vs {} points)", a.len(), b.len());
+    }
+    let e = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0f64, f64::max);
+    format!("{e:.2e} rad")
+}
+
+/// What the scipy peer printed (`--json`), the fields used here.
+struct Peer {
+    wall: f64,
+    nfev: u64,
+    traj: Trajectory,
+}
+
+fn json_number(s: &str, key: &str) -> Option<f64> {
+    let k = format!("\"{key}\": ");
+    let i = s.find(&k)? + k.len();
+    let tail = &s[i..];
+    let end = tail.find([',', '}'])?;
+    tail[..end].trim().parse().ok()
+}
+
+fn json_array(s: &str, key: &str) -> Option<Vec<f64>> {
+    let k = format!("\"{key}\": [");
+    let i = s.find(&k)? + k.len();
+    let tail = &s[i..];
+    let end = tail.find(']')?;
+    let body = tail[..end].trim();
+    if body.is_empty() {
+        return Some(Vec::new());
+    }
+    body.split(',').map(|x| x.trim().parse().ok()).collect()
+}
+
+fn run_peer(python: &Path, script: &Path, rtol: f64, reps: usize) -> Result<Peer, String> {
+    let out = Command::new(python)
+        .arg(script)
+        .args(["--json", "--rtol", &format!("{rtol:e}"), "--reps"])
+        .arg(reps.to_string())
+        .output()
+        .map_err(|e| format!("{}: {e}", python.display()))?;
+    if !out.status.success() {
+        return Err(format!(
+            "scipy peer failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        ));
+    }
+    let s = String::from_utf8_lossy(&out.stdout);
+    let get = |k: &str| json_number(&s, k).ok_or_else(|| format!("peer output lacks {k}"));
+    Ok(Peer {
+        wall: get("wall_median")?,
+        nfev: get("nfev")? as u64,
+        traj: Trajectory {
+            theta: get("theta_end")?,
+            omega: get("omega_end")?,
+            events: json_array(&s, "event_times").ok_or("peer output lacks event_times")?,
+            grid: json_array(&s, "grid_theta").ok_or("peer output lacks grid_theta")?,
+        },
+    })
+}
+
+// ------------------------------------------------------------------------------ build, paths
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn target_dir() -> PathBuf {
+    std::env::var_os("CARGO_TARGET_DIR")
+        .map(|t| root().join(t))
+        .unwrap_or_else(|| root().join("target"))
+}
+
+fn cargo(args: &[&str]) -> Result<(), String> {
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let status = Command::new(&cargo)
+        .args(args)
+        .current_dir(root())
+        .status()
+        .map_err(|e| format!("cargo: {e}"))?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!("cargo {} failed", args.join(" ")))
+    }
+}
+
+/// The GUIDs of the packaged FMUs, and where their shared library is.
+struct Guids {
+    guids: Vec<(String, String)>,
+}
+
+impl Guids {
+    fn read(fmu_dir: &Path) -> Result<Guids, String> {
+        let mut guids = Vec::new();
+        for m in MODELS {
+            let xml = read_zip_entry(&fmu_dir.join(format!("{m}.fmu")), "modelDescription.xml")?;
+            let xml = String::from_utf8_lossy(&xml);
+            let i = xml
+                .find("guid=\"")
+                .ok_or_else(|| format!("{m}: no guid in modelDescription.xml"))?
+                + 6;
+            let end = xml[i..].find('"').ok_or("unterminated guid")? + i;
+            guids.push((m.to_string(), xml[i..end].to_string()));
+        }
+        Ok(Guids { guids })
+    }
+
+    fn get(&self, model: &str) -> &str {
+        self.guids
+            .iter()
+            .find(|(m, _)| m == model)
+            .map(|(_, g)| g.as_str())
+            .unwrap_or("")
+    }
+}
+
+fn read_zip_entry(fmu: &Path, name: &str) -> Result<Vec<u8>, String> {
+    let f = std::fs::File::open(fmu).map_err(|e| format!("{}: {e}", fmu.display()))?;
+    let mut z = zip::ZipArchive::new(f).map_err(|e| format!("{}: {e}", fmu.display()))?;
+    let mut e = z
+        .by_name(name)
+        .map_err(|e| format!("{}: {name}: {e}", fmu.display()))?;
+    let mut v = Vec::new();
+    e.read_to_end(&mut v).map_err(|e| e.to_string())?;
+    Ok(v)
+}
+
+// ------------------------------------------------------------------------------------- main
+
+struct Opts {
+    reps: usize,
+    rtol: f64,
+    threads: usize,
+    only: Option<Vec<String>>,
+    scipy: bool,
+    build: bool,
+    packaged: bool,
+    lib: Option<PathBuf>,
+    python: PathBuf,
+}
+
+fn parse() -> Result<Opts, String> {
+    let mut o = Opts {
+        reps: 5,
+        rtol: 1e-10,
+        threads: 2,
+        only: None,
+        scipy: true,
+        build: true,
+        packaged: false,
+        lib: None,
+        python: root().join("venv/bin/python"),
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(a) = it.next() {
+        let mut val = |name: &str| it.next().ok_or(format!("{name} needs a value"));
+        match a.as_str() {
+            "--bench" => {} // passed by `cargo bench`
+            "--reps" => o.reps = val("--reps")?.parse().map_err(|e| format!("--reps: {e}"))?,
+            "--rtol" => o.rtol = val("--rtol")?.parse().map_err(|e| format!("--rtol: {e}"))?,
+            "--threads" => {
+                o.threads = val("--threads")?
+                    .parse()
+                    .map_err(|e| format!("--threads: {e}"))?
+            }
+            "--only" => o.only = Some(val("--only")?.split(',').map(String::from).collect()),
+            "--python" => o.python = PathBuf::from(val("--python")?),
+            "--lib" => o.lib = Some(PathBuf::from(val("--lib")?)),
+            "--no-scipy" => o.scipy = false,
+            "--no-build" => o.build = false,
+            "--packaged" => o.packaged = true,
+            "-h" | "--help" => {
+                return Err("see the doc comment of benches/fmu_bench.rs for the options".into())
+            }
+            other => return Err(format!("unknown option {other}")),
+        }
+    }
+    o.reps = o.reps.max(1);
+    o.threads = o.threads.max(1);
+    Ok(o)
+}
+
+fn main() {
+    if let Err(e) = real_main() {
+        eprintln!("fmu_bench: {e}");
+        std::process::exit(1);
+    }
+}
+
+fn real_main() -> Result<(), String> {
+    let o = parse()?;
+    let want = |s: &str| match &o.only {
+        None => s != "startup",
+        Some(v) => v.iter().any(|x| x == s),
+    };
+    let fmu_dir = target_dir().join("fmu");
+    if o.build
+        && MODELS
+            .iter()
+            .any(|m| !fmu_dir.join(format!("{m}.fmu")).exists())
+    {
+        cargo(&["run", "--release", "-p", "packaging"])?;
+    }
+    let bench_target = target_dir().join("bench");
+    if o.build && !o.packaged && o.lib.is_none() {
+        let td = bench_target.to_string_lossy().into_owned();
+        cargo(&[
+            "build",
+            "--release",
+            "--lib",
+            "-p",
+            "leadscrew-fmu",
+            "--features",
+            "bench-counters",
+            "--target-dir",
+            &td,
+        ])?;
+    }
+    let guids = Guids::read(&fmu_dir)?;
+    let _tmp;
+    let lib_path = if let Some(p) = &o.lib {
+        p.clone()
+    } else if o.packaged {
+        let so = read_zip_entry(
+            &fmu_dir.join("LeadScrewBasic.fmu"),
+            "binaries/linux64/LeadScrewBasic.so",
+        )?;
+        let dir = std::env::temp_dir().join(format!("fmu_bench_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
+        let p = dir.join("LeadScrewBasic.so");
+        std::fs::write(&p, so).map_err(|e| e.to_string())?;
+        _tmp = TempDir(dir);
+        p
+    } else {
+        bench_target
+            .join("release")
+            .join(libloading::library_filename("leadscrew_fmu"))
+    };
+    let api = Api::load(&lib_path)?;
+    let counters = api.counters.is_some();
+    println!(
+        "library: {}{}",
+        lib_path.display(),
+        if counters {
+            " (feature bench-counters)"
+        } else {
+            " (no counters)"
+        }
+    );
+    println!(
+        "reps {} (median quoted), rtol {:e}, antibacklash with delta_n = 1e-2 m (P = 1000 N)",
+        o.reps, o.rtol
+    );
+
+    let mut rows = Vec::new();
+    print_header(o.rtol);
+    let mut add = |r: Run, reps: usize| {
+        let m = measure(&api, &guids, &r, o.rtol, reps);
+        print_row(&m, counters);
+        rows.push(m);
+    };
+    let sliding = vec![(VR_OMEGA_IN, 50.0), (VR_F_LOAD, -50.0)];
+    let stick = vec![(VR_OMEGA_IN, 2.0), (VR_F_LOAD, -50.0)];
+    if want("steady") {
+        for m in MODELS {
+            let mut reals = sliding.clone();
+            reals.extend(sliding_start(m, 50.0, -50.0));
+            add(
+                Run {
+                    scenario: "steady sliding",
+                    model: m,
+                    reals,
+                    h: 1e-3,
+                    n: 10_000,
+                },
+                o.reps,
+            );
+        }
+    }
+    if want("startup") {
+        for m in MODELS {
+            add(
+                Run {
+                    scenario: "start-up to 50 rad/s from rest",
+                    model: m,
+                    reals: sliding.clone(),
+                    h: 1e-3,
+                    n: 10_000,
+                },
+                o.reps,
+            );
+        }
+    }
+    if want("stickslip") {
+        for m in MODELS {
+            add(
+                Run {
+                    scenario: "stick-slip",
+                    model: m,
+                    reals: stick.clone(),
+                    h: 1e-3,
+                    n: 10_000,
+                },
+                o.reps,
+            );
+        }
+    }
+    if want("bigstep") {
+        add(
+            Run {
+                scenario: "one big step",
+                model: "LeadScrewBasic",
+                reals: stick.clone(),
+                h: 10.0,
+                n: 1,
+            },
+            o.reps,
+        );
+    }
+    if want("stiff") {
+        let mut reals = stick.clone();
+        reals.push((VR_K_C, 1e10));
+        add(
+            Run {
+                scenario: "stiff threads (k_c = 1e10)",
+                model: "LeadScrewThreadCompliance",
+                reals,
+                h: 1e-3,
+                n: 1000,
+            },
+            o.reps,
+        );
+    }
+
+    if want("sweep") {
+        let guid = guids.get("LeadScrewBasic");
+        let reps = o.reps.clamp(1, 3);
+        println!();
+        println!("sweep: basic, stick-slip (omega_in 2 rad/s, F_load -50 N), each instance 1 s in 1 ms steps at its own k in [50, 150] N m/rad; instantiate + initialize + 1000 doSteps + free per instance; median of {reps}");
+        println!("| instances | threads | wall s | ms per instance | doStep time summed, s | RHS total | allocs in doStep |");
+        println!("|---|---|---|---|---|---|---|");
+        let mut one_thread = f64::NAN;
+        let mut configs = vec![(250, 1), (500, 1), (1000, 1)];
+        if o.threads != 1 {
+            configs.push((1000, o.threads));
+        }
+        for (count, threads) in configs {
+            let mut walls = Vec::new();
+            let mut last = (0.0, 0.0, 0, 0);
+            for _ in 0..reps {
+                last = sweep(&api, guid, count, threads, o.rtol)?;
+                walls.push(last.0);
+            }
+            let w = median(&walls);
+            if count == 1000 && threads == 1 {
+                one_thread = w;
+            }
+            println!(
+                "| {count} | {threads} | {w:.3} | {:.3} | {:.3} | {} | {} |",
+                1e3 * w / count as f64,
+                last.1,
+                if counters {
+                    last.3.to_string()
+                } else {
+                    "-".into()
+                },
+                if counters {
+                    last.2.to_string()
+                } else {
+                    "-".into()
+                },
+            );
+            if count == 1000 && threads != 1 {
+                println!(
+                    "speed-up on {threads} threads: {:.2}× (1 thread {one_thread:.3} s, {threads} threads {w:.3} s)",
+                    one_thread / w
+                );
+            }
+        }
+    }
+
+    if want("scipy") {
+        let guid = guids.get("LeadScrewBasic");
+        println!();
+        println!("accuracy of the basic stick-slip (omega_in 2 rad/s, F_load -50 N, 10 s) against the FMU at rtol 1e-13 (one 10 s doStep; grid: 1 ms doSteps at 1e-13)");
+        let reference = trajectory(&api, guid, 1e-13, 10.0, 10.0)?;
+        let ref_grid = trajectory(&api, guid, 1e-13, 1e-3, 10.0)?;
+        let big = trajectory(&api, guid, o.rtol, 10.0, 10.0)?;
+        let small = trajectory(&api, guid, o.rtol, 1e-3, 10.0)?;
+        let big_wall = rows
+            .iter()
+            .find(|m| m.run.scenario == "one big step")
+            .map(|m| median(&m.walls));
+        let small_wall = rows
+            .iter()
+            .find(|m| m.run.scenario == "stick-slip" && m.run.model == "LeadScrewBasic")
+            .map(|m| median(&m.walls));
+        println!("| run | wall s | RHS | events | |Δθ(10 s)| rad | |Δω(10 s)| rad/s | max |Δ event time| | max |Δθ| on the 1 ms grid |");
+        println!("|---|---|---|---|---|---|---|---|");
+        let line = |name: &str, wall: Option<f64>, rhs: String, t: &Trajectory| {
+            println!(
+                "| {name} | {} | {rhs} | {} | {:.2e} | {:.2e} | {} | {} |",
+                wall.map_or("-".into(), |w| format!("{w:.4}")),
+                t.events.len(),
+                (t.theta - reference.theta).abs(),
+                (t.omega - reference.omega).abs(),
+                event_error(&t.events, &reference.events),
+                if t.grid.len() > 1 {
+                    grid_error(&t.grid, &ref_grid.grid)
+                } else {
+                    "-".into()
+                },
+            );
+        };
+        let rhs_of = |s: &str| {
+            rows.iter()
+                .find(|m| m.run.scenario == s && m.run.model == "LeadScrewBasic")
+                .map_or("-".into(), |m| m.counters.rhs.to_string())
+        };
+        line(
+            &format!("FMU one 10 s doStep, rtol {:e}", o.rtol),
+            big_wall,
+            rhs_of("one big step"),
+            &big,
+        );
+        line(
+            &format!("FMU 1 ms doSteps, rtol {:e}", o.rtol),
+            small_wall,
+            rhs_of("stick-slip"),
+            &small,
+        );
+        let script = root().join("benches/scipy_peer.py");
+        if o.scipy && o.python.exists() {
+            let peer = run_peer(&o.python, &script, o.rtol, o.reps.clamp(1, 3))?;
+            line(
+                &format!("scipy DOP853, rtol {:e}", o.rtol),
+                Some(peer.wall),
+                peer.nfev.to_string(),
+                &peer.traj,
+            );
+            let peer_ref = run_peer(&o.python, &script, 1e-13, 1)?;
+            line(
+                "scipy DOP853, rtol 1e-13 (cross-check of the reference)",
+                Some(peer_ref.wall),
+                peer_ref.nfev.to_string(),
+                &peer_ref.traj,
+            );
+            if let Some(bw) = big_wall {
+                println!(
+                    "time ratio scipy / FMU (one 10 s doStep, both rtol {:e}): {:.0}×",
+                    o.rtol,
+                    peer.wall / bw
+                );
+            }
+            if let Some(sw) = small_wall {
+                println!(
+                    "time ratio scipy / FMU (10 000 doSteps of 1 ms, both rtol {:e}): {:.0}×",
+                    o.rtol,
+                    peer.wall / sw
+                );
+            }
+        } else if o.scipy {
+            println!(
+                "(scipy peer skipped: {} not found; run `{} --rtol {:e}` by hand)",
+                o.python.display(),
+                script.display(),
+                o.rtol
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Removes the temporary folder of `--packaged`.
+struct TempDir(PathBuf);
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
