@@ -52,8 +52,11 @@ class Unpacked:
 
     def parameters(self, overrides=None):
         """The start values of the FMU's parameters as floats by name, with `overrides`."""
+        # Reals, and the two enumerations the examples set themselves; integer parameters
+        # such as the work limit max_steps keep their start values
         p = {v.name: float(v.start) for v in self.md.modelVariables
-             if v.causality == "parameter" and v.start is not None}
+             if v.causality == "parameter" and v.start is not None
+             and (v.type == "Real" or v.name in ("drive", "configuration"))}
         p.update({k: float(v) for k, v in (overrides or {}).items()})
         return p
 
