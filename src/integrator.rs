@@ -39,6 +39,51 @@ pub struct Stats {
     pub event_evals: u64,
 }
 
+/// The first stage and the event values at the state where a call of [`Dopri5::advance`]
+/// reached `t_end`, carried to the next call: the next communication step starts at that very
+/// state, and when its right-hand side is the same function there (same mode, same excitation
+/// values at that instant: the caller decides, see `Simulation::advance`), f(t, y) and the event
+/// functions need not be evaluated again (DOPRI5's first-same-as-last, across calls). The values
+/// are bit-for-bit those a fresh evaluation would give, so the trajectory does not change.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Carry {
+    /// Whether the rest holds a state (cleared when used, and by anything that changes f)
+    pub valid: bool,
+    /// Time of the state
+    pub t: f64,
+    /// The state
+    pub y: [f64; NY],
+    /// f(t, y)
+    pub k1: [f64; NY],
+    /// The event functions at (t, y), as evaluated (not yet clamped at zero)
+    pub g: [f64; NEV],
+}
+
+impl Default for Carry {
+    fn default() -> Carry {
+        Carry {
+            valid: false,
+            t: 0.0,
+            y: [0.0; NY],
+            k1: [0.0; NY],
+            g: [0.0; NEV],
+        }
+    }
+}
+
+impl Carry {
+    /// Whether this holds exactly the state (t, y), bit for bit.
+    fn holds(&self, t: f64, y: &[f64; NY]) -> bool {
+        self.valid
+            && self.t.to_bits() == t.to_bits()
+            && self
+                .y
+                .iter()
+                .zip(y)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+    }
+}
+
 /// How `advance` stopped.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Stop {
@@ -198,6 +243,7 @@ impl Dopri5 {
 
     /// Integrates from (t, y) towards `t_end`, stopping at the first event. `fresh`: the
     /// right-hand side changed (start or new mode), so the step size is chosen anew.
+    #[allow(clippy::too_many_arguments)]
     pub fn advance<O: Ode>(
         &mut self,
         ode: &mut O,
@@ -208,15 +254,53 @@ impl Dopri5 {
         fresh: bool,
         step_limit: u64,
     ) -> Stop {
+        self.advance_carried(
+            ode,
+            t,
+            y,
+            t_end,
+            rtol,
+            fresh,
+            step_limit,
+            &mut Carry::default(),
+        )
+    }
+
+    /// [`Dopri5::advance`], starting from `carry` when it holds exactly (t, y) (the caller
+    /// guarantees that the right-hand side and event functions are those `carry` was made with),
+    /// and leaving in it the first stage and event values at `t_end` when that is reached by a
+    /// step (otherwise it is left invalid).
+    #[allow(clippy::too_many_arguments)]
+    pub fn advance_carried<O: Ode>(
+        &mut self,
+        ode: &mut O,
+        t: &mut f64,
+        y: &mut [f64; NY],
+        t_end: f64,
+        rtol: f64,
+        fresh: bool,
+        step_limit: u64,
+        carry: &mut Carry,
+    ) -> Stop {
         let n = ode.dim();
         let nev = ode.nev();
+        let reuse = carry.holds(*t, y);
+        carry.valid = false;
         let mut k1 = [0.0; NY];
-        ode.rhs(*t, y, &mut k1);
-        self.stats.rhs += 1;
+        if reuse {
+            k1 = carry.k1;
+        } else {
+            ode.rhs(*t, y, &mut k1);
+            self.stats.rhs += 1;
+        }
         let mut g_old = [0.0; NEV];
         if nev > 0 {
-            ode.events(*t, y, &mut g_old);
-            self.stats.event_evals += 1;
+            if reuse {
+                g_old = carry.g;
+            } else {
+                ode.events(*t, y, &mut g_old);
+                self.stats.event_evals += 1;
+            }
             // A function that starts a mode marginally negative (consistent to round-off) counts
             // as zero: falling further is an event.
             for g in &mut g_old[..nev] {
@@ -248,7 +332,7 @@ impl Dopri5 {
                 h = remaining;
             }
             // (also a NaN step size, which would otherwise loop for ever)
-            if !(h >= 16.0 * f64::EPSILON * t.abs().max(1.0)) || !t.is_finite() {
+            if h.is_nan() || h < 16.0 * f64::EPSILON * t.abs().max(1.0) || !t.is_finite() {
                 return Stop::StepTooSmall;
             }
             if self.stats.steps + self.stats.rejected >= step_limit {
@@ -366,6 +450,13 @@ impl Dopri5 {
                 // keep the controller's proposal, not the truncated last step
                 self.h = hnew.max(self.h.min(hnew * 2.0));
                 *t = t_end;
+                *carry = Carry {
+                    valid: true,
+                    t: *t,
+                    y: *y,
+                    k1,
+                    g: g_old,
+                };
                 return Stop::Reached;
             }
         }

@@ -2,7 +2,7 @@
 //! event loop of a communication step (integrate to the first event, decide the new mode,
 //! restart, until the communication point).
 
-use crate::integrator::{Dopri5, Ode, Stats, Stop};
+use crate::integrator::{Carry, Dopri5, Ode, Stats, Stop};
 use crate::kernel::data::ModelData;
 use crate::kernel::{EventKind, Excitation, Kernel, KernelError, Mode, ModeInfo, Outputs, NEV, NY};
 
@@ -61,6 +61,34 @@ pub struct Simulation {
     scale: [f64; NY],
     /// Event log (only when enabled)
     pub log: Option<Vec<String>>,
+    /// f and the event functions at the end of the last communication step, for the next one
+    carry: Carry,
+    /// What the right-hand side depended on when `carry` was made: the mode, and the excitation
+    /// values θ_i, θ̇_i, R at `carry.t` (bits)
+    carry_key: CarryKey,
+}
+
+/// Everything besides (t, y) that the right-hand side and the event functions of a mode read:
+/// the mode's data and the excitation's values at that instant (the kernel reads the excitation
+/// only through `theta_i(t)` and `load(t)`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct CarryKey {
+    mode: Option<Mode>,
+    det0: u64,
+    nev: usize,
+    exc: [u64; 3],
+}
+
+impl CarryKey {
+    fn new(info: &ModeInfo, exc: &Excitation, t: f64) -> CarryKey {
+        let (th, om) = exc.theta_i(t);
+        CarryKey {
+            mode: Some(info.mode),
+            det0: info.det0.to_bits(),
+            nev: info.nev,
+            exc: [th.to_bits(), om.to_bits(), exc.load(t).to_bits()],
+        }
+    }
 }
 
 /// Why a step failed.
@@ -154,6 +182,8 @@ impl Simulation {
             fresh,
             scale,
             log: None,
+            carry: Carry::default(),
+            carry_key: CarryKey::default(),
         }
     }
 
@@ -181,6 +211,11 @@ impl Simulation {
         let limit = self.integ.stats.steps + self.integ.stats.rejected + allowed;
         let mut same_time = 0u32;
         let mut last_event_t = f64::NAN;
+        // The carried first stage serves only if f is the same function at its state: same
+        // mode, and the new excitation gives the same values there as the old one did.
+        if self.carry.valid && CarryKey::new(&self.info, exc, self.carry.t) != self.carry_key {
+            self.carry.valid = false;
+        }
         loop {
             let stop = {
                 let mut ode = InMode {
@@ -189,7 +224,7 @@ impl Simulation {
                     exc,
                     scale: self.scale,
                 };
-                self.integ.advance(
+                self.integ.advance_carried(
                     &mut ode,
                     &mut self.t,
                     &mut self.y,
@@ -197,11 +232,17 @@ impl Simulation {
                     rtol,
                     self.fresh,
                     limit,
+                    &mut self.carry,
                 )
             };
             self.fresh = false;
             match stop {
-                Stop::Reached => return Ok(()),
+                Stop::Reached => {
+                    if self.carry.valid {
+                        self.carry_key = CarryKey::new(&self.info, exc, self.carry.t);
+                    }
+                    return Ok(());
+                }
                 Stop::Budget => return Err(StepError::Budget(self.t)),
                 Stop::StepTooSmall => {
                     // Approaching A = 0 the normal force grows like 1/A and the accelerations
