@@ -475,45 +475,63 @@ impl Dopri5 {
         g0: f64,
         g1: f64,
     ) -> (f64, f64) {
-        let (mut a, mut b) = (t0, t1);
-        let (mut fa, mut fb) = (g0, g1);
-        let tol = event_tolerance(t1);
         let mut yt = [0.0; NY];
         let mut g = [0.0; NEV];
-        let mut side = 0i8;
-        for _ in 0..200 {
-            if b - a <= tol {
-                break;
-            }
-            let mut c = if fa - fb != 0.0 {
-                b - fb * (b - a) / (fb - fa)
-            } else {
-                0.5 * (a + b)
-            };
-            // keep c strictly inside and away from the ends by a fraction of the tolerance
-            if !(c > a && c < b) {
-                c = 0.5 * (a + b);
-            }
+        let stats = &mut self.stats;
+        let f = |c: f64| {
             dense.eval(c, &mut yt);
             ode.events(c, &yt, &mut g);
-            self.stats.event_evals += 1;
-            let fc = g[i];
-            if fc < 0.0 {
-                b = c;
-                fb = fc;
-                if side == -1 {
-                    fa *= 0.5;
-                }
-                side = -1;
-            } else {
-                a = c;
-                fa = fc;
-                if side == 1 {
-                    fb *= 0.5;
-                }
-                side = 1;
-            }
-        }
-        (a, b)
+            stats.event_evals += 1;
+            g[i]
+        };
+        illinois(f, (t0, g0), (t1, g1), event_tolerance(t1), 200)
     }
+}
+
+/// The Illinois variant of regula falsi (Dowell & Jarratt 1971) on `f` over the bracket
+/// `a = (x, f(x))` with f ≥ 0 and `b` with f < 0 (f(b) = 0 is tolerated: the bracket then closes
+/// on b). Superlinear like the secant method, but it never loses the bracket; the end that is
+/// kept twice in a row has its value halved. Returns the final bracket (a, b) with f(a) ≥ 0,
+/// f(b) < 0 (or b the starting b), and b − a ≤ `tol` unless `max_iter` ran out. Both the event
+/// location on the dense output and the kernel's stick-force search use it.
+pub fn illinois(
+    mut f: impl FnMut(f64) -> f64,
+    a: (f64, f64),
+    b: (f64, f64),
+    tol: f64,
+    max_iter: usize,
+) -> (f64, f64) {
+    let ((mut a, mut fa), (mut b, mut fb)) = (a, b);
+    let mut side = 0i8;
+    for _ in 0..max_iter {
+        if b - a <= tol {
+            break;
+        }
+        let mut c = if fa - fb != 0.0 {
+            b - fb * (b - a) / (fb - fa)
+        } else {
+            0.5 * (a + b)
+        };
+        // keep c strictly inside the bracket
+        if !(c > a && c < b) {
+            c = 0.5 * (a + b);
+        }
+        let fc = f(c);
+        if fc < 0.0 {
+            b = c;
+            fb = fc;
+            if side == -1 {
+                fa *= 0.5;
+            }
+            side = -1;
+        } else {
+            a = c;
+            fa = fc;
+            if side == 1 {
+                fb *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    (a, b)
 }

@@ -900,45 +900,16 @@ impl Kernel {
             let s = self.solve_with(t, y, &m, exc, Some((gt, kappa)));
             (md.group_velocity(gt, &s.pdd), s)
         };
-        let (mut a, mut b) = (-1.0f64, 1.0f64);
-        let (mut fa, sa) = ud(a);
-        let (mut fb, sb) = ud(b);
+        let (fa, sa) = ud(-1.0);
+        let (fb, sb) = ud(1.0);
         let mut best = if fa.abs() < fb.abs() { sa } else { sb };
         if fa >= 0.0 && fb <= 0.0 {
-            let mut side = 0;
-            for _ in 0..60 {
-                if b - a < 1e-13 {
-                    break;
-                }
-                let mut c = if fa != fb {
-                    b - fb * (b - a) / (fb - fa)
-                } else {
-                    0.5 * (a + b)
-                };
-                if !(c > a && c < b) {
-                    c = 0.5 * (a + b);
-                }
+            let f = |c: f64| {
                 let (fc, sc) = ud(c);
                 best = sc;
-                if fc == 0.0 {
-                    break;
-                }
-                if fc < 0.0 {
-                    b = c;
-                    fb = fc;
-                    if side == -1 {
-                        fa *= 0.5;
-                    }
-                    side = -1;
-                } else {
-                    a = c;
-                    fa = fc;
-                    if side == 1 {
-                        fb *= 0.5;
-                    }
-                    side = 1;
-                }
-            }
+                fc
+            };
+            crate::integrator::illinois(f, (-1.0, fa), (1.0, fb), 1e-13, 60);
         }
         (best.normal, best.f_thread, best.n2)
     }
