@@ -3,7 +3,7 @@
 //! allocations inside `fmi2DoStep`; and the scipy peer of the basic model's stick-slip.
 //!
 //! ```text
-//! cargo bench --bench fmu_bench                          # everything (about 10 minutes)
+//! cargo bench --bench fmu_bench                          # everything (about 20 minutes on 2 cores)
 //! cargo bench --bench fmu_bench -- --no-scipy --reps 3   # without the Python peer
 //! cargo bench --bench fmu_bench -- --only sweep --threads 2
 //! venv/bin/python benches/scipy_peer.py --rtol 1e-10     # the peer alone
@@ -19,11 +19,13 @@
 //! PATH` loads the shared library at PATH (e.g. a build of another commit).
 //!
 //! Options: `--reps N` (repetitions per timing, median quoted; default 5), `--rtol X` (default
-//! 1e-10), `--threads N` (threads of the sweep besides the 1-thread run; default 2), `--only
-//! NAME[,NAME]` (steady, startup, stickslip, bigstep, stiff, sweep, scipy), `--no-scipy`, `--no-build`,
-//! `--packaged`, `--lib PATH`, `--python PATH` (default `venv/bin/python`).
+//! 1e-10), `--threads N` (threads of the sweep besides the 1-thread run; default 2),
+//! `--sweep-reps N` (runs per sweep configuration, default 1), `--only NAME[,NAME]` (steady,
+//! startup, stickslip, bigstep, stiff, sweep, scipy), `--models NAME[,NAME]` (e.g. `Basic`: only
+//! these models' rows), `--no-scipy`, `--no-build`, `--packaged`, `--lib PATH`, `--python PATH`
+//! (default `venv/bin/python`).
 //!
-//! Scenarios (drive = speed, θ_i integrates omega_in; from rest; 1 ms communication steps unless
+//! Scenarios (drive = speed, θ_i integrates omega_in; from rest and in 1 ms communication steps unless
 //! said otherwise):
 //! - steady sliding: every model, omega_in = 50 rad/s, F_load = −50 N, 10 s, started sliding
 //!   (omega = 50 rad/s, the coupling wound to the closed-form steady torque, the nut moving
@@ -889,6 +891,8 @@ struct Opts {
     packaged: bool,
     lib: Option<PathBuf>,
     python: PathBuf,
+    sweep_reps: usize,
+    models: Option<Vec<String>>,
 }
 
 fn parse() -> Result<Opts, String> {
@@ -901,6 +905,8 @@ fn parse() -> Result<Opts, String> {
         build: true,
         packaged: false,
         lib: None,
+        sweep_reps: 1,
+        models: None,
         python: root().join("venv/bin/python"),
     };
     let mut it = std::env::args().skip(1);
@@ -918,6 +924,12 @@ fn parse() -> Result<Opts, String> {
             "--only" => o.only = Some(val("--only")?.split(',').map(String::from).collect()),
             "--python" => o.python = PathBuf::from(val("--python")?),
             "--lib" => o.lib = Some(PathBuf::from(val("--lib")?)),
+            "--sweep-reps" => {
+                o.sweep_reps = val("--sweep-reps")?
+                    .parse()
+                    .map_err(|e| format!("--sweep-reps: {e}"))?
+            }
+            "--models" => o.models = Some(val("--models")?.split(',').map(String::from).collect()),
             "--no-scipy" => o.scipy = false,
             "--no-build" => o.build = false,
             "--packaged" => o.packaged = true,
@@ -929,6 +941,7 @@ fn parse() -> Result<Opts, String> {
     }
     o.reps = o.reps.max(1);
     o.threads = o.threads.max(1);
+    o.sweep_reps = o.sweep_reps.max(1);
     Ok(o)
 }
 
@@ -1007,6 +1020,14 @@ fn real_main() -> Result<(), String> {
     let mut rows = Vec::new();
     print_header(o.rtol);
     let mut add = |r: Run, reps: usize| {
+        if let Some(ms) = &o.models {
+            if !ms
+                .iter()
+                .any(|m| r.model == m || r.model == format!("LeadScrew{m}"))
+            {
+                return;
+            }
+        }
         let m = measure(&api, &guids, &r, o.rtol, reps);
         print_row(&m, counters);
         rows.push(m);
@@ -1086,7 +1107,8 @@ fn real_main() -> Result<(), String> {
 
     if want("sweep") {
         let guid = guids.get("LeadScrewBasic");
-        let reps = o.reps.clamp(1, 3);
+        // one run per configuration: the whole sweep is 1000 simulated seconds of stick-slip
+        let reps = o.sweep_reps;
         println!();
         println!("sweep: basic, stick-slip (omega_in 2 rad/s, F_load -50 N), each instance 1 s in 1 ms steps at its own k in [50, 150] N m/rad; instantiate + initialize + 1000 doSteps + free per instance; median of {reps}");
         println!("| instances | threads | wall s | ms per instance | doStep time summed, s | RHS total | allocs in doStep |");

@@ -192,7 +192,7 @@ def simulate(rtol, atol, t_end, grid=None):
         nfev += sol.nfev
         if sol.status == -1:
             raise RuntimeError(sol.message)
-        if grid is not None:
+        if grid is not None and len(sol.t):
             grid_theta.extend(sol.y[0].tolist())
             gi += len(sol.t)
         if sol.status == 0:
