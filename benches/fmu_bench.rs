@@ -9,6 +9,10 @@
 //! venv/bin/python benches/scipy_peer.py --rtol 1e-10     # the peer alone
 //! ```
 //!
+//! The scipy section compares the basic stick-slip with the peer at the same rtol, then runs the
+//! FMU at tighter tolerances until its error at 10 s is no larger than the peer's and quotes the
+//! time ratio at equal or better accuracy.
+//!
 //! What it loads: the library built with the cargo feature `bench-counters` (exported counters
 //! and a counting global allocator), `cargo build --release --lib --features bench-counters
 //! --target-dir target/bench`, which the benchmark runs first (skip with `--no-build`); the GUID
@@ -1232,6 +1236,37 @@ fn real_main() -> Result<(), String> {
                     o.rtol,
                     peer.wall / sw
                 );
+            }
+            // Equal or better accuracy: the FMU at tighter tolerances until its error at 10 s is
+            // no larger than the peer's.
+            let peer_err = (peer.traj.theta - reference.theta).abs();
+            let mut rtol = o.rtol;
+            while (big.theta - reference.theta).abs() > peer_err && rtol > 1e-13 {
+                rtol = (rtol / 10f64.sqrt()).max(1e-13);
+                let run = Run {
+                    scenario: "one big step",
+                    model: "LeadScrewBasic",
+                    reals: vec![(VR_OMEGA_IN, 2.0), (VR_F_LOAD, -50.0)],
+                    h: 10.0,
+                    n: 1,
+                };
+                let m = measure(&api, &guids, &run, rtol, o.reps);
+                let t = trajectory(&api, guid, rtol, 10.0, 10.0)?;
+                let err = (t.theta - reference.theta).abs();
+                line(
+                    &format!("FMU one 10 s doStep, rtol {rtol:.1e}"),
+                    Some(median(&m.walls)),
+                    m.counters.rhs.to_string(),
+                    &t,
+                );
+                if err <= peer_err {
+                    println!(
+                        "time ratio scipy (rtol {:e}) / FMU (rtol {rtol:.1e}, one 10 s doStep) at equal or better accuracy (|Δθ(10 s)| {err:.2e} ≤ {peer_err:.2e} rad): {:.0}×",
+                        o.rtol,
+                        peer.wall / median(&m.walls)
+                    );
+                    break;
+                }
             }
         } else if o.scipy {
             println!(
