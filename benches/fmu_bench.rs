@@ -555,7 +555,7 @@ fn measure(api: &Api, guids: &Guids, run: &Run, rtol: f64, reps: usize) -> Measu
         }
         let t2 = Instant::now();
         let wall = (t2 - t0).as_secs_f64();
-        if done < run.n {
+        if done < run.n && r.is_ok() {
             m.cut = Some(done);
         }
         let a2 = api.allocations();
