@@ -10,6 +10,10 @@ use crate::kernel::{EventKind, Excitation, Kernel, KernelError, Mode, ModeInfo, 
 /// the event tolerance, are a Zeno accumulation: reported, not simulated.
 const ZENO_LIMIT: u32 = 64;
 
+/// Absolute error scale of a velocity per unit of its coordinate's scale, 1/s: see
+/// `Simulation::restore`.
+const VELOCITY_SCALE_PER_S: f64 = 1e3;
+
 /// What a communication step needs from the inputs: the excitation polynomial.
 pub type StepInputs = Excitation;
 
@@ -160,7 +164,11 @@ impl Simulation {
     ) -> Simulation {
         let kernel = Kernel::new(md);
         let d = kernel.md.d;
-        // Absolute error scales: those of the independent coordinates, 1e-6 J for the energies.
+        // Absolute error scales: those of the independent coordinates, for their velocities the
+        // same over 1 ms (a coordinate's scale covered in a millisecond: the time scale of the
+        // drive's modes), and 1e-6 J for the energies. A velocity scale equal to the position
+        // scale (1e-6 m/s for a thread deformation) sits below the round-off of the velocities
+        // themselves, so the error test of the compliant models rejected steps on round-off.
         let mut scale = [1e-6; NY];
         let mut k = 0;
         for i in 0..kernel.md.n {
@@ -168,7 +176,7 @@ impl Simulation {
                 continue;
             }
             scale[k] = kernel.md.scale[i];
-            scale[d + k] = kernel.md.scale[i];
+            scale[d + k] = kernel.md.scale[i] * VELOCITY_SCALE_PER_S;
             k += 1;
         }
         let info = kernel.mode_info(t, &y, mode, exc);
