@@ -38,7 +38,12 @@ impl Tustin {
     /// mode").
     #[inline]
     pub fn mu(&self, speed: f64) -> f64 {
-        self.mu_rest + self.mu_drop * ((-speed / self.v0).exp() - 1.0) + self.mu_visc * speed
+        let x = -speed / self.v0;
+        // Past 54 ln 2 ≈ 37.43 Stribeck velocities, e^x < 2^-54 is below half an ulp of 1, so
+        // e^x − 1 rounds to exactly −1: skipping exp changes no bit of μ and saves its cost at
+        // every stage of fast sliding.
+        let stribeck = if x < -37.5 { -1.0 } else { x.exp() - 1.0 };
+        self.mu_rest + self.mu_drop * stribeck + self.mu_visc * speed
     }
 }
 
@@ -307,5 +312,30 @@ impl ModelData {
     #[inline]
     pub fn deflection(&self, q: &[f64; NQ], qd: &[f64; NQ]) -> (f64, f64) {
         (-dot(&self.v_n, q, self.n), -dot(&self.v_n, qd, self.n))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Tustin;
+
+    /// The shortcut past 37.5 Stribeck velocities gives μ bit for bit as the full formula does.
+    #[test]
+    fn tustin_shortcut_is_bit_identical() {
+        let law = Tustin {
+            mu_rest: 0.2,
+            mu_drop: 0.08,
+            mu_visc: 0.002,
+            v0: 0.005,
+        };
+        let full =
+            |v: f64| law.mu_rest + law.mu_drop * ((-v / law.v0).exp() - 1.0) + law.mu_visc * v;
+        let mut v = 0.9 * 37.5 * law.v0;
+        while v < 1e3 {
+            assert_eq!(law.mu(v).to_bits(), full(v).to_bits(), "speed {v}");
+            v *= 1.0001;
+        }
+        // and on the other side of the threshold the exponential is still used
+        assert!(law.mu(30.0 * law.v0) != law.mu_rest - law.mu_drop + law.mu_visc * 30.0 * law.v0);
     }
 }
