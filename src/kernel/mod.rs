@@ -75,6 +75,57 @@ pub struct ModeInfo {
     pub f_coulomb: [f64; NQ],
     /// Sign of the thread slip velocity held by the mode (0: threads stuck)
     pub s_thread: f64,
+    /// In a frozen mode: the breakaway function of event i as an affine function of the
+    /// excitation (see [`FrozenTrial`]); unused otherwise
+    pub trials: [FrozenTrial; NEV],
+}
+
+/// The breakaway function of a stuck group while the whole drive is at rest (a frozen mode),
+/// as an affine function of θ_i and R. At rest the state is constant, and the trial systems
+/// (κ = ±1) and their determinants depend on time only through the right-hand side f, which is
+/// affine in θ_i and R; so are u̇± and the N of each trial. The coefficients are taken at mode
+/// entry from three solves (unit steps in θ_i and R; the functions are affine, so the steps
+/// are exact but for round-off), and an event evaluation is then a few multiplications instead
+/// of two or three linear solves. The flank choice of `Kernel::trial` is replayed on the
+/// affine N.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FrozenTrial {
+    /// θ_i and R of the base point
+    base: [f64; 2],
+    /// Per flank tried (0: the first, 1: the other): u̇ at the base, ∂/∂θ_i, ∂/∂R
+    ud: [[f64; 3]; 2],
+    /// The same for the trial's N
+    normal: [[f64; 3]; 2],
+    /// Determinant of each flank's trial system
+    det: [f64; 2],
+    /// Flank sign of each trial
+    sign: [f64; 2],
+    /// Number of flanks tried (1, or 2 for the thread group of a rigid pair without preload)
+    flanks: usize,
+    /// Determinant with κ = 0 (the normaliser of `Kernel::breakaway`)
+    d0: f64,
+}
+
+impl FrozenTrial {
+    /// The value `Kernel::breakaway` gives at excitation values θ_i = `th`, R = `load`.
+    #[inline]
+    fn eval(&self, th: f64, load: f64) -> f64 {
+        let (dt, dr) = (th - self.base[0], load - self.base[1]);
+        let at = |c: &[f64; 3]| c[0] + c[1] * dt + c[2] * dr;
+        let k = if self.flanks == 1 || self.sign[0] * at(&self.normal[0]) >= 0.0 {
+            0
+        } else if self.sign[1] * at(&self.normal[1]) >= 0.0 {
+            1
+        } else {
+            0 // neither flank consistent: as `trial`, the first
+        };
+        let ud = at(&self.ud[k]);
+        if self.d0 == 0.0 || self.det[k] == 0.0 {
+            ud
+        } else {
+            ud * self.det[k] / self.d0
+        }
+    }
 }
 
 /// Prescribed motor angle θ_i(t) = a0 + a1 τ + a2 τ² and load R(t) = r0 + r1 τ, τ = t − t0,
@@ -569,7 +620,8 @@ impl Kernel {
     /// The right-hand side when every group slips: the same equations as `solve_with` (and a
     /// unit test holds the two together), without its generality: the Coulomb forces come
     /// precomputed with the mode, and N has its closed form. This is the path of nearly every
-    /// integrator stage, so it is kept short.
+    /// integrator stage, so it is kept short, and compiled once per shape (n, d) of the models
+    /// (`slipping::<N, D>`), so that its loops have fixed lengths.
     #[inline]
     fn rhs_slipping(
         &self,
@@ -579,18 +631,78 @@ impl Kernel {
         exc: &Excitation,
         dy: &mut [f64; NY],
     ) {
+        match (self.md.n, self.md.d) {
+            (2, 1) => {
+                self.slipping::<2, 1>(t, y, info, exc, Some(dy));
+            }
+            (2, 2) => {
+                self.slipping::<2, 2>(t, y, info, exc, Some(dy));
+            }
+            (3, 2) => {
+                self.slipping::<3, 2>(t, y, info, exc, Some(dy));
+            }
+            (3, 3) => {
+                self.slipping::<3, 3>(t, y, info, exc, Some(dy));
+            }
+            _ => {
+                // no model has another shape; the general solve serves any
+                let d = self.md.d;
+                let s = self.solve(t, y, &info.mode, exc);
+                dy[..d].copy_from_slice(&y[d..2 * d]);
+                dy[d..2 * d].copy_from_slice(&s.pdd[..d]);
+                dy[2 * d] = s.p_diss;
+                dy[2 * d + 1] = s.p_in;
+            }
+        }
+    }
+
+    /// N and the Painlevé determinant A of an all-slipping mode with rigid contact, by the
+    /// closed form of `rhs_slipping` (the event functions Flank, LiftOff and Painlevé read
+    /// them at every step), or `None` for a shape that has no fast path.
+    #[inline]
+    fn slipping_normal(
+        &self,
+        t: f64,
+        y: &[f64; NY],
+        info: &ModeInfo,
+        exc: &Excitation,
+    ) -> Option<(f64, f64)> {
+        match (self.md.n, self.md.d) {
+            (2, 1) => Some(self.slipping::<2, 1>(t, y, info, exc, None)),
+            (3, 2) => Some(self.slipping::<3, 2>(t, y, info, exc, None)),
+            _ => None,
+        }
+    }
+
+    /// The all-slipping closed form for a model with `N` coordinates and `D` independent ones
+    /// (`N == md.n`, `D == md.d`, checked by the callers' dispatch). Writes ẏ into `dy` when
+    /// given, and returns (N, A): the normal force and, for rigid contact, A = w · M⁻¹ a_N
+    /// (MODELS.md, Painlevé; 1 for compliant contact), as `solve_with` reports them.
+    #[inline(always)]
+    fn slipping<const N: usize, const D: usize>(
+        &self,
+        t: f64,
+        y: &[f64; NY],
+        info: &ModeInfo,
+        exc: &Excitation,
+        dy: Option<&mut [f64; NY]>,
+    ) -> (f64, f64) {
         let md = &self.md;
-        let (n, d) = (md.n, md.d);
-        let mut q = [0.0; NQ];
-        let mut qd = [0.0; NQ];
-        md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
+        let mut q = [0.0; N];
+        let mut qd = [0.0; N];
+        for i in 0..N {
+            for k in 0..D {
+                q[i] += md.basis[k][i] * y[k];
+                qd[i] += md.basis[k][i] * y[D + k];
+            }
+        }
         let (th_i, om_i) = exc.theta_i(t);
         let load = exc.load(t);
-        let mut f = info.f_coulomb;
+        let mut f = [0.0; N];
         let mut p_diss = 0.0;
         let mut v_s = 0.0;
-        for i in 0..n {
-            f[i] -= md.stiffness[i] * q[i] + md.damping[i] * qd[i];
+        for i in 0..N {
+            f[i] = info.f_coulomb[i] - (md.stiffness[i] * q[i] + md.damping[i] * qd[i]);
             p_diss += (md.damping[i] * qd[i] - info.f_coulomb[i]) * qd[i];
             v_s += md.v_t[i] * qd[i];
         }
@@ -601,7 +713,7 @@ impl Kernel {
         let mu = md.tustin.mu(s_t * v_s);
         // thread friction F_t = μ flank N s_t along −v_t
         let coef = mu * sgn(info.mode.flank) * s_t;
-        match md.law {
+        let (normal, a) = match md.law {
             ContactLaw::Rigid { w } => {
                 if md.preload > 0.0 {
                     let ms = mu * s_t;
@@ -613,45 +725,59 @@ impl Kernel {
                 }
                 let mut a = 0.0;
                 let mut wf = 0.0;
-                let mut a_n = [0.0; NQ];
-                for i in 0..n {
+                let mut a_n = [0.0; N];
+                for i in 0..N {
                     a_n[i] = md.v_n[i] - md.v_t[i] * coef;
                     let wi = w[i] / md.mass[i];
                     a += wi * a_n[i];
                     wf += wi * f[i];
                 }
                 let normal = -wf / a;
-                for i in 0..n {
+                if dy.is_none() {
+                    return (normal, a);
+                }
+                for i in 0..N {
                     f[i] += a_n[i] * normal;
                 }
                 p_diss += coef * normal * v_s;
+                (normal, a)
             }
             _ => {
-                let (delta, ddelta) = md.deflection(&q, &qd);
+                let mut delta = 0.0;
+                let mut ddelta = 0.0;
+                for i in 0..N {
+                    delta -= md.v_n[i] * q[i];
+                    ddelta -= md.v_n[i] * qd[i];
+                }
                 let (nf, nel) = self.contact_force(delta, ddelta, &info.mode);
                 let ft = coef * nf;
-                for i in 0..n {
+                for i in 0..N {
                     f[i] += md.v_n[i] * nf - md.v_t[i] * ft;
                 }
                 p_diss += ddelta * (nf - nel) + ft * v_s;
+                (nf, 1.0)
             }
-        }
-        let mut bf = [0.0; ND];
-        for k in 0..d {
-            for i in 0..n {
+        };
+        let Some(dy) = dy else {
+            return (normal, a);
+        };
+        let mut bf = [0.0; D];
+        for k in 0..D {
+            for i in 0..N {
                 bf[k] += md.basis[k][i] * f[i];
             }
         }
-        dy[..d].copy_from_slice(&y[d..2 * d]);
-        for k in 0..d {
+        dy[..D].copy_from_slice(&y[D..2 * D]);
+        for k in 0..D {
             let mut acc = 0.0;
-            for j in 0..d {
+            for j in 0..D {
                 acc += md.mhat_inv[k][j] * bf[j];
             }
-            dy[d + k] = acc;
+            dy[D + k] = acc;
         }
-        dy[2 * d] = p_diss;
-        dy[2 * d + 1] = p_in;
+        dy[2 * D] = p_diss;
+        dy[2 * D + 1] = p_in;
+        (normal, a)
     }
 
     /// Acceleration of group `g` if it slipped in direction `dir` from rest, the other groups as
@@ -697,6 +823,67 @@ impl Kernel {
             self.solve_with(t, y, &m, exc, Some((g, f64::from(dir))))
         };
         (md.group_velocity(g, &s.pdd), s)
+    }
+
+    /// The affine form of `breakaway` for a frozen mode (see [`FrozenTrial`]), based at the
+    /// excitation values of time t.
+    fn frozen_trial(
+        &self,
+        t: f64,
+        y: &[f64; NY],
+        mode: &Mode,
+        g: usize,
+        dir: i8,
+        exc: &Excitation,
+    ) -> FrozenTrial {
+        let md = &self.md;
+        let (th0, _) = exc.theta_i(t);
+        let r0 = exc.load(t);
+        let at = |th: f64, r: f64| Excitation {
+            t0: t,
+            theta: [th, 0.0, 0.0],
+            load: [r, 0.0],
+        };
+        let points = [at(th0, r0), at(th0 + 1.0, r0), at(th0, r0 + 1.0)];
+        let mut m = *mode;
+        m.implied = 0;
+        let mut ft = FrozenTrial {
+            base: [th0, r0],
+            flanks: 1,
+            sign: [sgn(mode.flank); 2],
+            ..Default::default()
+        };
+        if self.is_rigid() && g == md.group_of[md.thread] {
+            // as `trial`: the mode's flank first, the other only without preload
+            let first = if md.preload > 0.0 || mode.flank >= 0 {
+                1
+            } else {
+                -1
+            };
+            ft.sign = [sgn(first), -sgn(first)];
+            ft.flanks = if md.preload > 0.0 { 1 } else { 2 };
+        }
+        for k in 0..ft.flanks {
+            if ft.flanks == 2 || self.is_rigid() && g == md.group_of[md.thread] {
+                m.flank = ft.sign[k] as i8;
+            }
+            let mut u = [0.0; 3];
+            let mut nf = [0.0; 3];
+            for (p, e) in points.iter().enumerate() {
+                let s = self.solve_with(t, y, &m, e, Some((g, f64::from(dir))));
+                u[p] = md.group_velocity(g, &s.pdd);
+                nf[p] = s.normal;
+                if p == 0 {
+                    ft.det[k] = s.det;
+                }
+            }
+            ft.ud[k] = [u[0], u[1] - u[0], u[2] - u[0]];
+            ft.normal[k] = [nf[0], nf[1] - nf[0], nf[2] - nf[0]];
+        }
+        let mut m0 = *mode;
+        m0.implied = 0;
+        ft.d0 = self.solve_with(t, y, &m0, &points[0], Some((g, 0.0))).det;
+        ft
     }
 
     /// The breakaway function of stuck group `g` in direction `dir`: the trial acceleration u̇±
@@ -807,6 +994,14 @@ impl Kernel {
             }
         }
         let s_thread = md.alpha[md.thread].signum() * sgn(mode.slip[md.group_of[md.thread]]);
+        let mut trials = [FrozenTrial::default(); NEV];
+        if frozen {
+            for (trial, e) in trials.iter_mut().zip(&ev[..k]) {
+                if let EventKind::Breakaway(g, dir) = *e {
+                    *trial = self.frozen_trial(t, y, &mode, g, dir, exc);
+                }
+            }
+        }
         ModeInfo {
             mode,
             events: ev,
@@ -816,6 +1011,7 @@ impl Kernel {
             slipping,
             f_coulomb,
             s_thread,
+            trials,
         }
     }
 
@@ -831,9 +1027,22 @@ impl Kernel {
         let md = &self.md;
         let d = md.d;
         let mode = &info.mode;
-        let mut main: Option<Solution> = None;
-        let mut get_main =
-            |k: &Kernel| -> Solution { *main.get_or_insert_with(|| k.solve(t, y, mode, exc)) };
+        // N and det of the mode's own solve, computed once and only if asked for; an
+        // all-slipping rigid mode has them in closed form (as its right-hand side does).
+        let mut main: Option<(f64, f64)> = None;
+        let mut get_main = |k: &Kernel| -> (f64, f64) {
+            *main.get_or_insert_with(|| {
+                let fast = if info.slipping && k.is_rigid() {
+                    k.slipping_normal(t, y, info, exc)
+                } else {
+                    None
+                };
+                fast.unwrap_or_else(|| {
+                    let s = k.solve(t, y, mode, exc);
+                    (s.normal, s.det)
+                })
+            })
+        };
         let mut q = [0.0; NQ];
         let mut qd = [0.0; NQ];
         md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
@@ -841,20 +1050,27 @@ impl Kernel {
         for (i, e) in info.events[..info.nev].iter().enumerate() {
             out[i] = match *e {
                 EventKind::SlipStop(g) => sgn(mode.slip[g]) * md.group_velocity(g, &y[d..2 * d]),
-                EventKind::Breakaway(g, dir) => -sgn(dir) * self.breakaway(t, y, mode, g, dir, exc),
+                EventKind::Breakaway(g, dir) => {
+                    -sgn(dir)
+                        * if info.frozen {
+                            info.trials[i].eval(exc.theta_i(t).0, exc.load(t))
+                        } else {
+                            self.breakaway(t, y, mode, g, dir, exc)
+                        }
+                }
                 EventKind::Flank => match md.law {
-                    ContactLaw::Rigid { .. } => sgn(mode.flank) * get_main(self).normal,
+                    ContactLaw::Rigid { .. } => sgn(mode.flank) * get_main(self).0,
                     _ => sgn(mode.flank) * self.contact_factor(delta, ddelta, mode.side),
                 },
                 EventKind::LiftOff => {
                     let gt = md.group_of[md.thread];
                     if mode.slip[gt] != 0 {
-                        get_main(self).normal
+                        get_main(self).0
                     } else {
                         self.stick_normal(t, y, mode, exc).0
                     }
                 }
-                EventKind::Painleve => get_main(self).det / info.det0,
+                EventKind::Painleve => get_main(self).1 / info.det0,
                 EventKind::Contact(side) => match md.law {
                     ContactLaw::Backlash { half_gap, .. } => {
                         if mode.side == 0 {
@@ -1606,5 +1822,79 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// In a frozen mode the cached affine breakaway functions equal `breakaway` (two or three
+    /// linear solves) over a range of motor angles and loads, for every model and flank.
+    #[test]
+    fn frozen_trials_equal_breakaway() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut checked = 0;
+        for &kind in ModelKind::ALL {
+            let mut v = Values::start(kind);
+            v.real[crate::model::vr::DELTA_N as usize] = 1e-2;
+            let k = Kernel::new(defs::build(kind, &v).expect("defaults are valid"));
+            let d = k.md.d;
+            for flank in [1i8, -1] {
+                for _ in 0..20 {
+                    let mode = Mode {
+                        slip: [0; NG],
+                        flank,
+                        side: flank,
+                        implied: 0,
+                    };
+                    let mut y = [0.0; NY];
+                    for x in y[..d].iter_mut() {
+                        *x = rnd() * 1e-2;
+                    }
+                    let exc = Excitation {
+                        t0: 0.0,
+                        theta: [rnd() * 0.1, rnd() * 10.0, rnd()],
+                        load: [rnd() * 200.0, rnd() * 100.0],
+                    };
+                    let info = k.mode_info(0.1, &y, mode, &exc);
+                    if !info.frozen {
+                        continue;
+                    }
+                    for (i, e) in info.events[..info.nev].iter().enumerate() {
+                        let EventKind::Breakaway(g, dir) = *e else {
+                            continue;
+                        };
+                        let ts = [0.1, 0.0, 0.3, 0.7, 1.5];
+                        let exact: Vec<f64> = ts
+                            .iter()
+                            .map(|&t| k.breakaway(t, &y, &mode, g, dir, &exc))
+                            .collect();
+                        // the scale of round-off: the largest value, or the forces that the
+                        // trial sums, over the smallest inertia (a breakaway function that is
+                        // zero but for round-off)
+                        let mut big = exact.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+                        let m_min = k.md.mass[..k.md.n].iter().fold(f64::MAX, |a, b| a.min(*b));
+                        for &t in &ts {
+                            let (_, sol) = k.trial(t, &y, &mode, g, dir, &exc);
+                            let forces = sol.normal.abs()
+                                + exc.load(t).abs()
+                                + (k.md.k_coupling * exc.theta_i(t).0).abs();
+                            big = big.max(1e-3 * forces / m_min);
+                        }
+                        for (&t, &x) in ts.iter().zip(&exact) {
+                            let c = info.trials[i].eval(exc.theta_i(t).0, exc.load(t));
+                            assert!(
+                                (c - x).abs() <= 1e-9 * big,
+                                "{kind:?} flank {flank} {e:?} at t = {t}: {c} vs {x}"
+                            );
+                            checked += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(checked > 500, "only {checked} comparisons");
     }
 }
