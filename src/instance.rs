@@ -475,7 +475,13 @@ impl Instance {
                 self.time
             )));
         }
-        let t_end = t + h;
+        // The step starts at the FMU's own time, which the master's currentCommunicationPoint
+        // may miss by a few ulps (t_prev + h against k h): restarting at the master's value
+        // would move the state to another instant and throw away the first stage carried from
+        // the last step (a third of all doSteps did). It ends at the master's t + h, so the
+        // two clocks do not drift apart.
+        let t_start = self.time;
+        let t_end = if t + h > t_start { t + h } else { t_start + h };
         if let Some(stop) = self.stop_time {
             if t_end > stop + 1e-9 * stop.abs().max(1.0) {
                 return Err(FmuError::Error(format!(
@@ -483,14 +489,14 @@ impl Instance {
                 )));
             }
         }
-        let exc = self.excitation(t);
+        let exc = self.excitation(t_start);
         let rtol = self.tolerance;
         let Some(sim) = self.sim.as_mut() else {
             return Err(FmuError::Error(
                 "fmi2DoStep: the instance is not initialized".into(),
             ));
         };
-        sim.t = t;
+        sim.t = t_start;
         let max_steps = u64::try_from(self.values.int[vr::MAX_STEPS as usize])
             .unwrap_or(1)
             .max(1);
