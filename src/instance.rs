@@ -423,16 +423,23 @@ impl Instance {
     }
 
     fn write_outputs(&mut self, sim: &Simulation, exc: &Excitation) {
+        Self::write_values(&mut self.values, self.kind, sim, exc);
+    }
+
+    /// The outputs of `sim` into `values` (an associated function, so that it can borrow the
+    /// instance's simulation and its values at once: moving the simulation out and back cost
+    /// two copies of it per doStep).
+    fn write_values(values: &mut Values, kind: ModelKind, sim: &Simulation, exc: &Excitation) {
         let o = sim.outputs(exc);
         let md = &sim.kernel.md;
         let d = md.d;
-        let r = &mut self.values.real;
+        let r = &mut values.real;
         r[vr::THETA as usize] = o.q[0];
         r[vr::OMEGA as usize] = o.qd[0];
         r[vr::X as usize] = o.q[1];
         r[vr::V as usize] = o.qd[1];
         if md.n > 2 {
-            let (pos, vel) = coordinate_vrs(self.kind, 2);
+            let (pos, vel) = coordinate_vrs(kind, 2);
             r[pos as usize] = o.q[2];
             r[vel as usize] = o.qd[2];
         }
@@ -454,11 +461,11 @@ impl Instance {
                     (md.alpha[j].signum() as i32) * i32::from(mode.slip[md.group_of[j]])
                 })
         };
-        self.values.int[vr::MODE as usize] = role_mode(ElementRole::Thread);
-        self.values.int[vr::MODE_SUPPORT as usize] = role_mode(ElementRole::Support);
-        self.values.int[vr::MODE_NUT as usize] = role_mode(ElementRole::Nut);
-        self.values.int[vr::EVENTS as usize] = i32::try_from(sim.events).unwrap_or(i32::MAX);
-        self.values.boolean[vr::IN_CONTACT as usize] = o.in_contact;
+        values.int[vr::MODE as usize] = role_mode(ElementRole::Thread);
+        values.int[vr::MODE_SUPPORT as usize] = role_mode(ElementRole::Support);
+        values.int[vr::MODE_NUT as usize] = role_mode(ElementRole::Nut);
+        values.int[vr::EVENTS as usize] = i32::try_from(sim.events).unwrap_or(i32::MAX);
+        values.boolean[vr::IN_CONTACT as usize] = o.in_contact;
     }
 
     /// `fmi2DoStep` from `t` (must equal the instance's time) over `h` > 0.
@@ -506,9 +513,8 @@ impl Instance {
         }
         if let Err(e) = result {
             let sim_t = sim.t;
-            if let Some(sim) = self.sim.take() {
-                self.write_outputs(&sim, &exc);
-                self.sim = Some(sim);
+            if let Some(sim) = self.sim.as_ref() {
+                Self::write_values(&mut self.values, self.kind, sim, &exc);
             }
             self.time = sim_t;
             if self.values.int[vr::DRIVE as usize] == drive::SPEED {
@@ -529,9 +535,8 @@ impl Instance {
         self.time = t_end;
         self.input_der = [0.0; 3];
         self.input_der_set = [false; 3];
-        if let Some(sim) = self.sim.take() {
-            self.write_outputs(&sim, &exc);
-            self.sim = Some(sim);
+        if let Some(sim) = self.sim.as_ref() {
+            Self::write_values(&mut self.values, self.kind, sim, &exc);
         }
         Ok(Report::Ok)
     }

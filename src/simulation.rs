@@ -337,7 +337,8 @@ impl Simulation {
 
     /// The outputs at the current state.
     pub fn outputs(&self, exc: &Excitation) -> Outputs {
-        self.kernel.outputs(self.t, &self.y, &self.info.mode, exc)
+        self.kernel
+            .outputs_in(self.t, &self.y, &self.info.mode, Some(&self.info), exc)
     }
 
     /// The state derivative at the current state (for output derivatives).

@@ -80,6 +80,19 @@ pub struct ModeInfo {
     pub trials: [FrozenTrial; NEV],
 }
 
+/// What the all-slipping closed form gives besides the accelerations.
+#[derive(Clone, Copy, Debug)]
+struct SlipContact {
+    /// N
+    normal: f64,
+    /// A = w · M⁻¹ a_N for rigid contact (the Painlevé determinant), 1 for compliant contact
+    a: f64,
+    /// Thread sliding velocity v_t · q̇
+    v_s: f64,
+    /// Thread friction coefficient μ(s v_s)
+    mu: f64,
+}
+
 /// The breakaway function of a stuck group while the whole drive is at rest (a frozen mode),
 /// as an affine function of θ_i and R. At rest the state is constant, and the trial systems
 /// (κ = ±1) and their determinants depend on time only through the right-hand side f, which is
@@ -656,28 +669,32 @@ impl Kernel {
         }
     }
 
-    /// N and the Painlevé determinant A of an all-slipping mode with rigid contact, by the
-    /// closed form of `rhs_slipping` (the event functions Flank, LiftOff and Painlevé read
-    /// them at every step), or `None` for a shape that has no fast path.
+    /// The closed form of `rhs_slipping` without the accelerations: N, the Painlevé
+    /// determinant A, v_s and μ of an all-slipping mode (the event functions Flank, LiftOff and
+    /// Painlevé read them at every step, the outputs at every communication point), or `None`
+    /// for a shape that has no fast path.
     #[inline]
-    fn slipping_normal(
+    fn slipping_contact(
         &self,
         t: f64,
         y: &[f64; NY],
         info: &ModeInfo,
         exc: &Excitation,
-    ) -> Option<(f64, f64)> {
+    ) -> Option<SlipContact> {
         match (self.md.n, self.md.d) {
             (2, 1) => Some(self.slipping::<2, 1>(t, y, info, exc, None)),
+            (2, 2) => Some(self.slipping::<2, 2>(t, y, info, exc, None)),
             (3, 2) => Some(self.slipping::<3, 2>(t, y, info, exc, None)),
+            (3, 3) => Some(self.slipping::<3, 3>(t, y, info, exc, None)),
             _ => None,
         }
     }
 
     /// The all-slipping closed form for a model with `N` coordinates and `D` independent ones
     /// (`N == md.n`, `D == md.d`, checked by the callers' dispatch). Writes ẏ into `dy` when
-    /// given, and returns (N, A): the normal force and, for rigid contact, A = w · M⁻¹ a_N
-    /// (MODELS.md, Painlevé; 1 for compliant contact), as `solve_with` reports them.
+    /// given, and returns the normal force N and, for rigid contact, A = w · M⁻¹ a_N
+    /// (MODELS.md, Painlevé; 1 for compliant contact), as `solve_with` reports them, with v_s
+    /// and μ.
     #[inline(always)]
     fn slipping<const N: usize, const D: usize>(
         &self,
@@ -686,7 +703,7 @@ impl Kernel {
         info: &ModeInfo,
         exc: &Excitation,
         dy: Option<&mut [f64; NY]>,
-    ) -> (f64, f64) {
+    ) -> SlipContact {
         let md = &self.md;
         let mut q = [0.0; N];
         let mut qd = [0.0; N];
@@ -734,7 +751,7 @@ impl Kernel {
                 }
                 let normal = -wf / a;
                 if dy.is_none() {
-                    return (normal, a);
+                    return SlipContact { normal, a, v_s, mu };
                 }
                 for i in 0..N {
                     f[i] += a_n[i] * normal;
@@ -758,8 +775,9 @@ impl Kernel {
                 (nf, 1.0)
             }
         };
+        let contact = SlipContact { normal, a, v_s, mu };
         let Some(dy) = dy else {
-            return (normal, a);
+            return contact;
         };
         let mut bf = [0.0; D];
         for k in 0..D {
@@ -777,7 +795,7 @@ impl Kernel {
         }
         dy[2 * D] = p_diss;
         dy[2 * D + 1] = p_in;
-        (normal, a)
+        contact
     }
 
     /// Acceleration of group `g` if it slipped in direction `dir` from rest, the other groups as
@@ -1032,15 +1050,18 @@ impl Kernel {
         let mut main: Option<(f64, f64)> = None;
         let mut get_main = |k: &Kernel| -> (f64, f64) {
             *main.get_or_insert_with(|| {
-                let fast = if info.slipping && k.is_rigid() {
-                    k.slipping_normal(t, y, info, exc)
+                let fast = if info.slipping {
+                    k.slipping_contact(t, y, info, exc)
                 } else {
                     None
                 };
-                fast.unwrap_or_else(|| {
-                    let s = k.solve(t, y, mode, exc);
-                    (s.normal, s.det)
-                })
+                fast.map_or_else(
+                    || {
+                        let s = k.solve(t, y, mode, exc);
+                        (s.normal, s.det)
+                    },
+                    |c| (c.normal, c.a),
+                )
             })
         };
         let mut q = [0.0; NQ];
@@ -1209,16 +1230,49 @@ impl Kernel {
 
     /// The outputs at (t, y) in `mode`.
     pub fn outputs(&self, t: f64, y: &[f64; NY], mode: &Mode, exc: &Excitation) -> Outputs {
+        self.outputs_in(t, y, mode, None, exc)
+    }
+
+    /// `outputs`, given the mode's [`ModeInfo`] when there is one: an all-slipping mode then
+    /// takes N from the closed form of its right-hand side instead of the general solve.
+    pub fn outputs_in(
+        &self,
+        t: f64,
+        y: &[f64; NY],
+        mode: &Mode,
+        info: Option<&ModeInfo>,
+        exc: &Excitation,
+    ) -> Outputs {
         let md = &self.md;
         let d = md.d;
         let mut o = Outputs::default();
         md.expand(&y[..d], &y[d..2 * d], &mut o.q, &mut o.qd);
-        let s = self.solve(t, y, mode, exc);
-        o.v_s = s.v_s;
-        o.normal = s.normal;
-        o.f_thread = s.f_thread;
-        o.n2 = s.n2;
+        let fast = match info {
+            Some(info) if info.slipping && info.mode == *mode => {
+                self.slipping_contact(t, y, info, exc)
+            }
+            _ => None,
+        };
         let gt = md.group_of[md.thread];
+        let mut react_thread = 0.0;
+        if let (Some(c), Some(info)) = (fast, info) {
+            // as `solve_with` reports them for a mode without stuck groups
+            o.v_s = c.v_s;
+            o.normal = c.normal;
+            o.f_thread = c.mu * sgn(mode.flank) * c.normal * info.s_thread;
+            if md.preload > 0.0 {
+                let ms = c.mu * info.s_thread;
+                let cl = 1.0 / (1.0 + md.tan_l * md.tan_l).sqrt();
+                o.n2 = md.preload / (cl - ms * md.tan_l * cl);
+            }
+        } else {
+            let s = self.solve(t, y, mode, exc);
+            o.v_s = s.v_s;
+            o.normal = s.normal;
+            o.f_thread = s.f_thread;
+            o.n2 = s.n2;
+            react_thread = s.react[gt];
+        }
         if mode.slip[gt] == 0 {
             if self.is_rigid() {
                 let (n, ft, n2) = self.stick_normal(t, y, mode, exc);
@@ -1228,7 +1282,7 @@ impl Kernel {
             } else if mode.implied != 0 {
                 o.f_thread = self.indeterminate_margin(t, y, mode, exc).1;
             } else {
-                o.f_thread = s.react[gt];
+                o.f_thread = react_thread;
             }
         }
         let (th_i, _) = exc.theta_i(t);
@@ -1809,6 +1863,20 @@ mod tests {
                         general[d..2 * d].copy_from_slice(&s.pdd[..d]);
                         general[2 * d] = s.p_diss;
                         general[2 * d + 1] = s.p_in;
+                        // and the outputs from the same closed form
+                        let fo = k.outputs_in(0.3, &y, &mode, Some(&info), &exc);
+                        let go = k.outputs(0.3, &y, &mode, &exc);
+                        for (name, a, b) in [
+                            ("N", fo.normal, go.normal),
+                            ("F_friction", fo.f_thread, go.f_thread),
+                            ("N2", fo.n2, go.n2),
+                            ("v_slip", fo.v_s, go.v_s),
+                        ] {
+                            assert!(
+                                (a - b).abs() <= 1e-12 * b.abs().max(1e-9),
+                                "{kind:?} {mode:?} output {name}: {a} vs {b}"
+                            );
+                        }
                         for i in 0..2 * d + 2 {
                             let tol = 1e-12 * general[i].abs().max(1e-9);
                             assert!(
