@@ -44,6 +44,13 @@ impl Ode for InMode<'_> {
     }
 }
 
+/// `exc` with θ_i counted from `offset`.
+fn shifted(exc: &Excitation, offset: f64) -> Excitation {
+    let mut e = *exc;
+    e.theta[0] -= offset;
+    e
+}
+
 /// A simulation after initialization.
 #[derive(Clone, Debug)]
 pub struct Simulation {
@@ -67,6 +74,12 @@ pub struct Simulation {
     pub log: Option<Vec<String>>,
     /// f and the event functions at the end of the last communication step, for the next one
     carry: Carry,
+    /// The screw angle, rad (an integer), that the positions in `y` are counted from, with the
+    /// nut moved along by the lead: see [`Simulation::rebase`]
+    pub offset: f64,
+    /// Pairs (θ_i, θ_i − offset as the kernel saw it) at the start and the end of the last
+    /// communication step; see [`Simulation::local`]
+    pub anchors: [(f64, f64); 2],
     /// What the right-hand side depended on when `carry` was made: the mode, and the excitation
     /// values θ_i, θ̇_i, R at `carry.t` (bits)
     carry_key: CarryKey,
@@ -137,16 +150,10 @@ impl Simulation {
         let mode = kernel
             .decide(t, &mut y, None, None, exc)
             .map_err(StepError::Kernel)?;
-        Ok(Simulation::restore(
-            kernel.md,
-            t,
-            y,
-            mode,
-            Dopri5::default(),
-            0,
-            true,
-            exc,
-        ))
+        let mut sim =
+            Simulation::restore(kernel.md, t, y, mode, Dopri5::default(), 0, true, 0.0, exc);
+        sim.rebase(exc);
+        Ok(sim)
     }
 
     /// A simulation from its parts (also a deserialized FMU state): everything else (event
@@ -160,6 +167,7 @@ impl Simulation {
         integ: Dopri5,
         events: u64,
         fresh: bool,
+        offset: f64,
         exc: &Excitation,
     ) -> Simulation {
         let kernel = Kernel::new(md);
@@ -179,7 +187,7 @@ impl Simulation {
             scale[d + k] = kernel.md.scale[i] * VELOCITY_SCALE_PER_S;
             k += 1;
         }
-        let info = kernel.mode_info(t, &y, mode, exc);
+        let info = kernel.mode_info(t, &y, mode, &shifted(exc, offset));
         Simulation {
             kernel,
             y,
@@ -192,7 +200,68 @@ impl Simulation {
             log: None,
             carry: Carry::default(),
             carry_key: CarryKey::default(),
+            offset,
+            anchors: [(f64::NAN, f64::NAN); 2],
         }
+    }
+
+    /// The lead of the screw, m/rad: how far the nut moves along the rigid motion.
+    fn lead(&self) -> f64 {
+        self.kernel.md.r_m * self.kernel.md.tan_l
+    }
+
+    /// The excitation as the kernel sees it: θ_i counted from `offset`.
+    ///
+    /// A speed drive hands each step the θ_i at which the last one ended; the kernel then
+    /// continues from the value it had there in its own frame (an anchor), not from θ_i −
+    /// offset, which rounds differently. The right-hand side at the start of the step is then
+    /// bit for bit the one at the end of the last, and the first stage carried across the
+    /// communication point stays valid.
+    pub fn local(&self, exc: &Excitation) -> Excitation {
+        let mut e = shifted(exc, self.offset);
+        for (abs, local) in self.anchors {
+            if abs.to_bits() == exc.theta[0].to_bits() {
+                e.theta[0] = local;
+            }
+        }
+        e
+    }
+
+    /// Moves the whole number of radians of θ in `y` into `offset` (and the nut with it, by
+    /// the lead, where x is a state), when θ has left [−1, 1] rad.
+    ///
+    /// Every model is invariant under the rigid motion θ → θ + a, x → x + r_m tan λ · a,
+    /// θ_i → θ_i + a: the coupling twist θ_i − θ, the thread deflection, the constraint and
+    /// the supports and nut mounting do not change. Integrating the absolute angle loses
+    /// digits as it grows: at θ = 1000 rad a stage value carries 1e-13 rad of round-off, which
+    /// the coupling turns into 1e-11 N m of torque noise; at rtol 1e-10 the error test of the
+    /// velocities then rejects steps on noise, and the step size falls with 1/θ (steady sliding
+    /// of the nut-compliance model cost 130 times more per step at θ = 1000 rad than at 0).
+    /// Counted from a nearby whole angle, the positions keep their digits for any run length.
+    /// The subtraction of a whole number from θ is exact (Sterbenz); the nut's shift by the
+    /// lead rounds at the ulp of a fraction of a millimetre.
+    /// The mode's cached data (the frozen breakaway functions are affine in θ_i) is rebuilt in
+    /// the new frame; `exc` is the excitation in absolute angles.
+    pub fn rebase(&mut self, exc: &Excitation) {
+        let th = self.y[0];
+        if th.abs() <= 1.0 || !th.is_finite() {
+            return;
+        }
+        let a = th.round();
+        self.y[0] = th - a;
+        let md = &self.kernel.md;
+        if md.d == md.n {
+            // x is a state (compliant threads): it moves with the screw
+            self.y[1] -= self.lead() * a;
+        }
+        self.offset += a;
+        for (_, local) in &mut self.anchors {
+            *local -= a;
+        }
+        let mode = self.info.mode;
+        self.info = self
+            .kernel
+            .mode_info(self.t, &self.y, mode, &self.local(exc));
     }
 
     /// Integrator counters.
@@ -214,6 +283,10 @@ impl Simulation {
         exc: &Excitation,
         max_steps: u64,
     ) -> Result<(), StepError> {
+        self.rebase(exc);
+        let abs_exc = *exc;
+        let local = self.local(exc);
+        let exc = &local;
         let span = (t_end - self.t).max(0.0);
         let allowed = (max_steps as f64 * span.max(1.0)).min(1e15) as u64;
         let limit = self.integ.stats.steps + self.integ.stats.rejected + allowed;
@@ -249,6 +322,10 @@ impl Simulation {
                     if self.carry.valid {
                         self.carry_key = CarryKey::new(&self.info, exc, self.carry.t);
                     }
+                    self.anchors = [
+                        (abs_exc.theta[0], exc.theta[0]),
+                        (abs_exc.theta_i(t_end).0, exc.theta_i(t_end).0),
+                    ];
                     return Ok(());
                 }
                 Stop::Budget => return Err(StepError::Budget(self.t)),
@@ -337,14 +414,28 @@ impl Simulation {
 
     /// The outputs at the current state.
     pub fn outputs(&self, exc: &Excitation) -> Outputs {
-        self.kernel
-            .outputs_in(self.t, &self.y, &self.info.mode, Some(&self.info), exc)
+        let mut o = self.kernel.outputs_in(
+            self.t,
+            &self.y,
+            &self.info.mode,
+            Some(&self.info),
+            &self.local(exc),
+        );
+        self.add_offset(&mut o);
+        o
+    }
+
+    /// Absolute positions in the outputs of the kernel, which counts them from `offset`.
+    fn add_offset(&self, o: &mut Outputs) {
+        o.q[crate::kernel::data::THETA] += self.offset;
+        o.q[crate::kernel::data::X] += self.lead() * self.offset;
     }
 
     /// The state derivative at the current state (for output derivatives).
     pub fn derivative(&self, exc: &Excitation) -> [f64; NY] {
         let mut dy = [0.0; NY];
-        self.kernel.rhs(self.t, &self.y, &self.info, exc, &mut dy);
+        self.kernel
+            .rhs(self.t, &self.y, &self.info, &self.local(exc), &mut dy);
         dy
     }
 
@@ -359,9 +450,13 @@ impl Simulation {
             ym[i] -= eps * dy[i];
         }
         let m = &self.info.mode;
-        (
-            self.kernel.outputs(self.t + eps, &yp, m, exc),
-            self.kernel.outputs(self.t - eps, &ym, m, exc),
-        )
+        let local = self.local(exc);
+        let (mut p, mut q) = (
+            self.kernel.outputs(self.t + eps, &yp, m, &local),
+            self.kernel.outputs(self.t - eps, &ym, m, &local),
+        );
+        self.add_offset(&mut p);
+        self.add_offset(&mut q);
+        (p, q)
     }
 }

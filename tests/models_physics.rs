@@ -604,3 +604,70 @@ fn backlash_clamp_pull() {
         "the unclamped law pulls in this run (else the test shows nothing)"
     );
 }
+
+/// Every model is invariant under the rigid motion θ → θ + a, x → x + r_m tan λ a,
+/// θ_i → θ_i + a. Started a = 1e5 rad away (a long run at speed) the drive must do what it does
+/// at a = 0: the same torque, normal force and speed to round-off amplified by the dynamics,
+/// and about the same integration work (integrating the absolute angle, the error test was
+/// swamped by its round-off: 80 times the steps for the basic model at this angle). Both a
+/// stick-slip run and a start-up at 20 rad/s, which passes whole radians.
+#[test]
+fn invariant_under_rigid_motion() {
+    let a = 1e5 + 0.37;
+    let lead = 0.005 * lead_angle().tan();
+    for &kind in ModelKind::ALL {
+        let compliant = kind.variable(vr::X).is_some_and(|d| d.start.is_some());
+        for (omega, n) in [(2.0, 30), (20.0, 150)] {
+            let run_at = |offset: f64| {
+                let mut set = vec![
+                    P::R(vr::OMEGA_IN, omega),
+                    P::R(vr::F_LOAD, -50.0),
+                    P::R(vr::THETA_IN, offset),
+                    P::R(vr::THETA, offset),
+                ];
+                if kind == ModelKind::Antibacklash {
+                    set.push(P::R(vr::DELTA_N, 1e-2));
+                }
+                if compliant {
+                    set.push(P::R(vr::X, lead * offset));
+                }
+                let mut inst = instance(kind, &set, 1e-10).expect("init");
+                let mut trace = Vec::new();
+                run(&mut inst, 1e-3, n, |inst| {
+                    trace.push([
+                        r(inst, vr::TAU_COUPLING),
+                        r(inst, vr::N),
+                        r(inst, vr::OMEGA),
+                        r(inst, vr::THETA) - offset,
+                    ])
+                })
+                .expect("steps");
+                let s = inst.simulation().expect("initialized").stats();
+                (trace, s.steps + s.rejected)
+            };
+            let (near, work0) = run_at(0.0);
+            let (far, work) = run_at(a);
+            for c in 0..4 {
+                let scale = near.iter().fold(0.0f64, |m, x| m.max(x[c].abs()));
+                // θ is compared absolutely: its far value carries ulp(1e5) = 1.5e-11 rad. Where
+                // the nut position is a state its far start value, 31.8 m, carries 3.6e-15 m of
+                // round-off, a relative 1e-8 of the thread deflection, which the backlash
+                // impacts amplify (1.1e-7 seen); the rigid models start from the same state.
+                let rel = if compliant { 1e-6 } else { 1e-8 };
+                let tol = if c == 3 { 1e-9 } else { rel * scale };
+                for (k, (x, y)) in near.iter().zip(&far).enumerate() {
+                    assert!(
+                        (x[c] - y[c]).abs() <= tol,
+                        "{kind:?} omega_in {omega}, step {k}, output {c}: {} at θ = 0, {} at θ = {a}",
+                        x[c],
+                        y[c]
+                    );
+                }
+            }
+            assert!(
+                (work as f64) < 1.5 * work0 as f64,
+                "{kind:?} omega_in {omega}: {work} integrator steps at θ = {a} against {work0} at 0"
+            );
+        }
+    }
+}

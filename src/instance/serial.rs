@@ -15,8 +15,8 @@ use crate::simulation::Simulation;
 
 const MAGIC: &[u8; 8] = b"LSFMUST\0";
 /// Format version; bump it whenever the layout or the meaning of a field changes (2: the
-/// variable table gained `max_steps`).
-pub const VERSION: u32 = 2;
+/// variable table gained `max_steps`; 3: the angle offset of the integrator's positions).
+pub const VERSION: u32 = 3;
 
 fn fnv1a(data: &[u8]) -> u64 {
     let mut h = 0xcbf2_9ce4_8422_2325u64;
@@ -166,6 +166,11 @@ pub fn to_bytes(inst: &Instance) -> Vec<u8> {
         w.f(sim.t);
         w.u64(sim.events);
         w.b(sim.fresh);
+        w.f(sim.offset);
+        for (a, l) in sim.anchors {
+            w.f(a);
+            w.f(l);
+        }
     }
     let sum = fnv1a(&w.0);
     w.u64(sum);
@@ -300,6 +305,23 @@ pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
         let t = r.finite("simulation time")?;
         let events = r.u64()?;
         let fresh = r.b()?;
+        let offset = r.finite("angle offset")?;
+        if offset.fract() != 0.0 || offset.abs() > 2f64.powi(53) {
+            return Err(format!(
+                "angle offset {offset} is not a whole number of radians"
+            ));
+        }
+        let mut anchors = [(0.0, 0.0); 2];
+        for (a, l) in anchors.iter_mut() {
+            // NaN: no anchor yet
+            *a = r.f()?;
+            *l = r.f()?;
+            if a.is_nan() != l.is_nan() || a.is_infinite() || l.is_infinite() {
+                return Err(format!(
+                    "angle anchor ({a}, {l}) is not a pair of finite numbers"
+                ));
+            }
+        }
         let md = defs::build(kind, &inst.values)?;
         for g in md.ng..NG {
             if mode.slip[g] != 0 {
@@ -309,7 +331,8 @@ pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
             }
         }
         let exc = inst.excitation(t);
-        let mut sim = Simulation::restore(md, t, y, mode, integ, events, fresh, &exc);
+        let mut sim = Simulation::restore(md, t, y, mode, integ, events, fresh, offset, &exc);
+        sim.anchors = anchors;
         if inst.event_logging {
             sim.log = Some(Vec::new());
         }
