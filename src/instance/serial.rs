@@ -306,7 +306,7 @@ pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
         let events = r.u64()?;
         let fresh = r.b()?;
         let offset = r.finite("angle offset")?;
-        if offset.fract() != 0.0 || offset.abs() > 2f64.powi(53) {
+        if offset.fract() != 0.0 {
             return Err(format!(
                 "angle offset {offset} is not a whole number of radians"
             ));
