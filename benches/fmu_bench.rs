@@ -46,157 +46,17 @@
 //! (100 N) the main nut half lifts off at the first stick-slip breakaway against F_load = −50 N
 //! (reported by the FMU as fmi2Error "antibacklash contact lost", which is the physics).
 
-use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
+use std::ffi::{c_int, CString};
 use std::io::Read as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::Mutex;
 use std::time::Instant;
 
-use libloading::Library;
-
-// ------------------------------------------------------------------------------------ C types
-
-type Comp = *mut c_void;
-type Vr = c_uint;
-
-const OK: c_int = 0;
-const CO_SIMULATION: c_int = 1;
-
-type Logger =
-    unsafe extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char, ...);
-type FixedLogger = extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char);
-
-#[repr(C)]
-#[derive(Clone, Copy)]
-struct Callbacks {
-    logger: Option<Logger>,
-    allocate_memory: Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>,
-    free_memory: Option<unsafe extern "C" fn(*mut c_void)>,
-    step_finished: Option<unsafe extern "C" fn(*mut c_void, c_int)>,
-    component_environment: *mut c_void,
-}
-
-extern "C" {
-    fn calloc(n: usize, size: usize) -> *mut c_void;
-    fn free(p: *mut c_void);
-}
-
-/// What the logger collects for one instance (the component environment points to it).
-#[derive(Default)]
-struct Capture {
-    messages: Mutex<Vec<(c_int, String)>>,
-}
-
-/// The logger: a non-variadic function called through the variadic FMI type. On x86_64 System V
-/// and AArch64 the fixed arguments arrive as usual; the FMU passes no variadic argument (its
-/// messages have every '%' doubled), so the format is the message with "%%" for '%'.
-extern "C" fn capture_logger(
-    env: *mut c_void,
-    _name: *const c_char,
-    status: c_int,
-    _category: *const c_char,
-    message: *const c_char,
-) {
-    // SAFETY: the FMU passes NUL-terminated strings; `env` is the `Capture` we gave it, alive
-    // as long as the instance.
-    let text = unsafe { CStr::from_ptr(message) }
-        .to_string_lossy()
-        .replace("%%", "%");
-    if env.is_null() {
-        eprintln!("FMU: {text}");
-        return;
-    }
-    // SAFETY: see above.
-    let cap = unsafe { &*(env as *const Capture) };
-    cap.messages.lock().unwrap().push((status, text));
-}
-
-fn logger() -> Logger {
-    // SAFETY: function pointers of the same size; calling through the variadic type is fine for
-    // the fixed arguments (see `capture_logger`).
-    unsafe { std::mem::transmute::<FixedLogger, Logger>(capture_logger) }
-}
-
-// ------------------------------------------------------------------------- the loaded library
-
-#[allow(clippy::type_complexity)]
-struct Api {
-    _lib: Library,
-    set_debug_logging: unsafe extern "C" fn(Comp, c_int, usize, *const *const c_char) -> c_int,
-    instantiate: unsafe extern "C" fn(
-        *const c_char,
-        c_int,
-        *const c_char,
-        *const c_char,
-        *const Callbacks,
-        c_int,
-        c_int,
-    ) -> Comp,
-    free_instance: unsafe extern "C" fn(Comp),
-    setup_experiment: unsafe extern "C" fn(Comp, c_int, f64, f64, c_int, f64) -> c_int,
-    enter_initialization_mode: unsafe extern "C" fn(Comp) -> c_int,
-    exit_initialization_mode: unsafe extern "C" fn(Comp) -> c_int,
-    terminate: unsafe extern "C" fn(Comp) -> c_int,
-    get_real: unsafe extern "C" fn(Comp, *const Vr, usize, *mut f64) -> c_int,
-    set_real: unsafe extern "C" fn(Comp, *const Vr, usize, *const f64) -> c_int,
-    do_step: unsafe extern "C" fn(Comp, f64, f64, c_int) -> c_int,
-    /// `leadscrew_counters` (feature build only)
-    counters: Option<unsafe extern "C" fn(Comp, *mut u64, usize) -> usize>,
-    /// `leadscrew_heap_allocations` (feature build only)
-    heap_allocations: Option<unsafe extern "C" fn() -> u64>,
-}
-
-// SAFETY: the library's functions may be called from any thread (one instance per thread at a
-// time, as FMI requires); the pointers stay valid while `_lib` is loaded.
-unsafe impl Sync for Api {}
-// SAFETY: as above.
-unsafe impl Send for Api {}
-
-impl Api {
-    fn load(path: &Path) -> Result<Api, String> {
-        // SAFETY: loading the project's own library; its initialisers are Rust's.
-        let lib = unsafe { Library::new(path) }.map_err(|e| format!("{}: {e}", path.display()))?;
-        macro_rules! sym {
-            ($name:literal) => {
-                // SAFETY: the field's type is the symbol's C signature (fmi2FunctionTypes.h);
-                // the pointer is used only while `lib` (kept in Api) is loaded.
-                *unsafe { lib.get(concat!($name, "\0").as_bytes()) }
-                    .map_err(|e| format!("{}: {e}", $name))?
-            };
-        }
-        macro_rules! opt {
-            ($name:literal) => {
-                // SAFETY: as `sym!`; the benchmark's own extension symbols, with the signatures
-                // of src/fmi2/counters.rs.
-                unsafe { lib.get(concat!($name, "\0").as_bytes()) }
-                    .ok()
-                    .map(|s| *s)
-            };
-        }
-        Ok(Api {
-            set_debug_logging: sym!("fmi2SetDebugLogging"),
-            instantiate: sym!("fmi2Instantiate"),
-            free_instance: sym!("fmi2FreeInstance"),
-            setup_experiment: sym!("fmi2SetupExperiment"),
-            enter_initialization_mode: sym!("fmi2EnterInitializationMode"),
-            exit_initialization_mode: sym!("fmi2ExitInitializationMode"),
-            terminate: sym!("fmi2Terminate"),
-            get_real: sym!("fmi2GetReal"),
-            set_real: sym!("fmi2SetReal"),
-            do_step: sym!("fmi2DoStep"),
-            counters: opt!("leadscrew_counters"),
-            heap_allocations: opt!("leadscrew_heap_allocations"),
-            _lib: lib,
-        })
-    }
-
-    /// This thread's heap allocations in the library so far (0 without the feature).
-    fn allocations(&self) -> u64 {
-        // SAFETY: no arguments; reads a thread-local counter.
-        self.heap_allocations.map_or(0, |f| unsafe { f() })
-    }
-}
+// The C ABI, the loaded library (`Api`, with the counters of the feature build) and the
+// capturing logger: shared with the tests.
+#[path = "../tests/common/ffi.rs"]
+mod ffi;
+use ffi::{callbacks, Api, Capture, Comp, Vr, CO_SIMULATION, OK};
 
 // --------------------------------------------------------------------- value references used
 
@@ -321,13 +181,7 @@ impl<'a> Fmu<'a> {
         event_log: bool,
     ) -> Result<Fmu<'a>, String> {
         let capture = Box::<Capture>::default();
-        let cb = Callbacks {
-            logger: Some(logger()),
-            allocate_memory: Some(calloc),
-            free_memory: Some(free),
-            step_finished: None,
-            component_environment: &*capture as *const Capture as *mut c_void,
-        };
+        let cb = callbacks(&capture);
         let name = c"bench";
         let guid_c = CString::new(guid).map_err(|e| e.to_string())?;
         // SAFETY: valid NUL-terminated strings and callbacks; the FMU copies them.
@@ -433,9 +287,9 @@ impl<'a> Fmu<'a> {
 
     /// The times of the events logged (logEvents: "event N at t = T s: ...").
     fn event_times(&self) -> Vec<f64> {
-        let msgs = self.capture.messages.lock().unwrap();
+        let msgs = self.capture.messages();
         msgs.iter()
-            .filter_map(|(_, m)| {
+            .filter_map(|m| {
                 let rest = m.strip_prefix("event ")?;
                 let at = rest.find(" at t = ")?;
                 let tail = &rest[at + 8..];
@@ -457,12 +311,17 @@ impl Drop for Fmu<'_> {
 }
 
 impl Capture {
+    /// The messages logged, each format string's "%%" read as '%' (the FMU passes no variadic
+    /// argument: its messages have every '%' doubled).
+    fn messages(&self) -> Vec<String> {
+        self.log()
+            .into_iter()
+            .map(|e| e.message.replace("%%", "%"))
+            .collect()
+    }
+
     fn text(&self) -> String {
-        let m = self.messages.lock().unwrap();
-        m.iter()
-            .map(|(_, s)| s.as_str())
-            .collect::<Vec<_>>()
-            .join(" | ")
+        self.messages().join(" | ")
     }
 }
 

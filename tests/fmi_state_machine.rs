@@ -7,134 +7,31 @@
 //! debug rlib. The test loads `target/release/libleadscrew_fmu.so` (the platform's name for it),
 //! or the file named by the environment variable `LEADSCREW_FMU_LIB`.
 //!
-//! The logger: a Rust function cannot be C-variadic on stable Rust, so the test logger is a plain
-//! `extern "C"` function of the five fixed arguments, transmuted to the variadic
-//! `fmi2CallbackLogger` type. Calling a non-variadic function through a variadic pointer is fine
-//! for reading the fixed arguments on the x86_64 System V ABI (the caller only adds the vector
-//! register count in %al, which the callee ignores) and on AArch64 (fixed arguments are passed in
-//! registers either way); the FMU passes no variadic argument anyway (its format strings have
-//! every '%' doubled).
+//! The C ABI, the capturing logger and `Inst` are `tests/common/ffi.rs` (its doc explains the
+//! logger: a plain `extern "C"` function called through the variadic `fmi2CallbackLogger` type).
 
 use std::collections::HashSet;
-use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
+use std::ffi::{c_char, c_int, c_void, CStr, CString};
 use std::path::PathBuf;
 use std::ptr;
-use std::sync::{Mutex, OnceLock};
 
 use leadscrew_fmu::model::ModelKind;
-use libloading::Library;
 
+#[path = "common/ffi.rs"]
+mod ffi;
 #[allow(dead_code)]
 #[path = "../src/fmi2/states.rs"]
 mod states;
+use ffi::*;
 use states::{Func, State, STATE_TABLE};
-
-// ------------------------------------------------------------------------------------ C types
-
-type Comp = *mut c_void;
-type Vr = c_uint;
-type FmuState = *mut c_void;
-
-const OK: c_int = 0;
-const WARNING: c_int = 1;
-const DISCARD: c_int = 2;
-const ERROR: c_int = 3;
-
-const MODEL_EXCHANGE: c_int = 0;
-const CO_SIMULATION: c_int = 1;
-
-const DO_STEP_STATUS: c_int = 0;
-const PENDING_STATUS: c_int = 1;
-const LAST_SUCCESSFUL_TIME: c_int = 2;
-const TERMINATED: c_int = 3;
-
-type Logger =
-    unsafe extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char, ...);
-type FixedLogger = extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char);
-
-#[repr(C)]
-#[derive(Clone, Copy)]
-struct Callbacks {
-    logger: Option<Logger>,
-    allocate_memory: Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>,
-    free_memory: Option<unsafe extern "C" fn(*mut c_void)>,
-    step_finished: Option<unsafe extern "C" fn(*mut c_void, c_int)>,
-    component_environment: *mut c_void,
-}
-
-extern "C" {
-    fn calloc(n: usize, size: usize) -> *mut c_void;
-    fn free(p: *mut c_void);
-}
 
 // ------------------------------------------------------------------------- the loaded library
 
-#[allow(clippy::type_complexity)]
-struct Api {
-    _lib: Library,
-    get_types_platform: unsafe extern "C" fn() -> *const c_char,
-    get_version: unsafe extern "C" fn() -> *const c_char,
-    set_debug_logging: unsafe extern "C" fn(Comp, c_int, usize, *const *const c_char) -> c_int,
-    instantiate: unsafe extern "C" fn(
-        *const c_char,
-        c_int,
-        *const c_char,
-        *const c_char,
-        *const Callbacks,
-        c_int,
-        c_int,
-    ) -> Comp,
-    free_instance: unsafe extern "C" fn(Comp),
-    setup_experiment: unsafe extern "C" fn(Comp, c_int, f64, f64, c_int, f64) -> c_int,
-    enter_initialization_mode: unsafe extern "C" fn(Comp) -> c_int,
-    exit_initialization_mode: unsafe extern "C" fn(Comp) -> c_int,
-    terminate: unsafe extern "C" fn(Comp) -> c_int,
-    reset: unsafe extern "C" fn(Comp) -> c_int,
-    get_real: unsafe extern "C" fn(Comp, *const Vr, usize, *mut f64) -> c_int,
-    get_integer: unsafe extern "C" fn(Comp, *const Vr, usize, *mut c_int) -> c_int,
-    get_boolean: unsafe extern "C" fn(Comp, *const Vr, usize, *mut c_int) -> c_int,
-    get_string: unsafe extern "C" fn(Comp, *const Vr, usize, *mut *const c_char) -> c_int,
-    set_real: unsafe extern "C" fn(Comp, *const Vr, usize, *const f64) -> c_int,
-    set_integer: unsafe extern "C" fn(Comp, *const Vr, usize, *const c_int) -> c_int,
-    set_boolean: unsafe extern "C" fn(Comp, *const Vr, usize, *const c_int) -> c_int,
-    set_string: unsafe extern "C" fn(Comp, *const Vr, usize, *const *const c_char) -> c_int,
-    get_fmu_state: unsafe extern "C" fn(Comp, *mut FmuState) -> c_int,
-    set_fmu_state: unsafe extern "C" fn(Comp, FmuState) -> c_int,
-    free_fmu_state: unsafe extern "C" fn(Comp, *mut FmuState) -> c_int,
-    serialized_fmu_state_size: unsafe extern "C" fn(Comp, FmuState, *mut usize) -> c_int,
-    serialize_fmu_state: unsafe extern "C" fn(Comp, FmuState, *mut c_char, usize) -> c_int,
-    deserialize_fmu_state: unsafe extern "C" fn(Comp, *const c_char, usize, *mut FmuState) -> c_int,
-    get_directional_derivative: unsafe extern "C" fn(
-        Comp,
-        *const Vr,
-        usize,
-        *const Vr,
-        usize,
-        *const f64,
-        *mut f64,
-    ) -> c_int,
-    set_real_input_derivatives:
-        unsafe extern "C" fn(Comp, *const Vr, usize, *const c_int, *const f64) -> c_int,
-    get_real_output_derivatives:
-        unsafe extern "C" fn(Comp, *const Vr, usize, *const c_int, *mut f64) -> c_int,
-    do_step: unsafe extern "C" fn(Comp, f64, f64, c_int) -> c_int,
-    cancel_step: unsafe extern "C" fn(Comp) -> c_int,
-    get_status: unsafe extern "C" fn(Comp, c_int, *mut c_int) -> c_int,
-    get_real_status: unsafe extern "C" fn(Comp, c_int, *mut f64) -> c_int,
-    get_integer_status: unsafe extern "C" fn(Comp, c_int, *mut c_int) -> c_int,
-    get_boolean_status: unsafe extern "C" fn(Comp, c_int, *mut c_int) -> c_int,
-    get_string_status: unsafe extern "C" fn(Comp, c_int, *mut *const c_char) -> c_int,
-}
-
 fn library_path() -> PathBuf {
-    if let Some(p) = std::env::var_os("LEADSCREW_FMU_LIB") {
-        return PathBuf::from(p);
+    if let Some(p) = env_library() {
+        return p;
     }
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let target = std::env::var_os("CARGO_TARGET_DIR")
-        .map(|t| root.join(t))
-        .unwrap_or_else(|| root.join("target"));
-    target
+    target_dir()
         .join("release")
         .join(libloading::library_filename("leadscrew_fmu"))
 }
@@ -175,234 +72,27 @@ fn load() -> Result<Api, String> {
         ));
     }
     warn_if_stale(&path);
-    // SAFETY: loading our own library; its initialisers are Rust's and do nothing unusual.
-    let lib = unsafe { Library::new(&path) }.map_err(|e| format!("{}: {e}", path.display()))?;
-    macro_rules! sym {
-        ($name:literal) => {
-            // SAFETY: the field's type is the symbol's C signature (fmi2FunctionTypes.h); the
-            // pointer is used only while `lib` (kept in Api) is loaded.
-            *unsafe { lib.get(concat!($name, "\0").as_bytes()) }
-                .map_err(|e| format!("{}: {e}", $name))?
-        };
-    }
-    Ok(Api {
-        get_types_platform: sym!("fmi2GetTypesPlatform"),
-        get_version: sym!("fmi2GetVersion"),
-        set_debug_logging: sym!("fmi2SetDebugLogging"),
-        instantiate: sym!("fmi2Instantiate"),
-        free_instance: sym!("fmi2FreeInstance"),
-        setup_experiment: sym!("fmi2SetupExperiment"),
-        enter_initialization_mode: sym!("fmi2EnterInitializationMode"),
-        exit_initialization_mode: sym!("fmi2ExitInitializationMode"),
-        terminate: sym!("fmi2Terminate"),
-        reset: sym!("fmi2Reset"),
-        get_real: sym!("fmi2GetReal"),
-        get_integer: sym!("fmi2GetInteger"),
-        get_boolean: sym!("fmi2GetBoolean"),
-        get_string: sym!("fmi2GetString"),
-        set_real: sym!("fmi2SetReal"),
-        set_integer: sym!("fmi2SetInteger"),
-        set_boolean: sym!("fmi2SetBoolean"),
-        set_string: sym!("fmi2SetString"),
-        get_fmu_state: sym!("fmi2GetFMUstate"),
-        set_fmu_state: sym!("fmi2SetFMUstate"),
-        free_fmu_state: sym!("fmi2FreeFMUstate"),
-        serialized_fmu_state_size: sym!("fmi2SerializedFMUstateSize"),
-        serialize_fmu_state: sym!("fmi2SerializeFMUstate"),
-        deserialize_fmu_state: sym!("fmi2DeSerializeFMUstate"),
-        get_directional_derivative: sym!("fmi2GetDirectionalDerivative"),
-        set_real_input_derivatives: sym!("fmi2SetRealInputDerivatives"),
-        get_real_output_derivatives: sym!("fmi2GetRealOutputDerivatives"),
-        do_step: sym!("fmi2DoStep"),
-        cancel_step: sym!("fmi2CancelStep"),
-        get_status: sym!("fmi2GetStatus"),
-        get_real_status: sym!("fmi2GetRealStatus"),
-        get_integer_status: sym!("fmi2GetIntegerStatus"),
-        get_boolean_status: sym!("fmi2GetBooleanStatus"),
-        get_string_status: sym!("fmi2GetStringStatus"),
-        _lib: lib,
-    })
+    Api::load(&path)
 }
 
 fn api() -> &'static Api {
-    static API: OnceLock<Result<Api, String>> = OnceLock::new();
-    match API.get_or_init(load) {
-        Ok(api) => api,
-        Err(e) => panic!("{e}"),
-    }
+    api_once(load)
 }
 
-// ------------------------------------------------------------------------------ the logger
-
-#[derive(Clone, Debug)]
-struct Entry {
-    name: String,
-    status: c_int,
-    category: String,
-    message: String,
-}
-
-#[derive(Default)]
-struct Capture {
-    entries: Mutex<Vec<Entry>>,
-}
-
-fn text(p: *const c_char) -> String {
-    if p.is_null() {
-        return "<NULL>".into();
-    }
-    // SAFETY: the FMU passes NUL-terminated strings.
-    unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
-}
-
-extern "C" fn capture_logger(
-    env: *mut c_void,
-    name: *const c_char,
-    status: c_int,
-    category: *const c_char,
-    message: *const c_char,
-) {
-    let _ = std::panic::catch_unwind(|| {
-        if env.is_null() {
-            return;
-        }
-        // SAFETY: `env` is the Capture of the instance (it outlives the instance).
-        let capture = unsafe { &*(env as *const Capture) };
-        let entry = Entry {
-            name: text(name),
-            status,
-            category: text(category),
-            message: text(message),
-        };
-        if let Ok(mut v) = capture.entries.lock() {
-            v.push(entry);
-        }
-    });
-}
-
-fn logger() -> Logger {
-    // SAFETY: function pointers of the same size; calling it through the variadic type is fine
-    // for the fixed arguments (module doc).
-    unsafe { std::mem::transmute::<FixedLogger, Logger>(capture_logger) }
-}
-
-fn callbacks(capture: &Capture) -> Callbacks {
-    Callbacks {
-        logger: Some(logger()),
-        allocate_memory: Some(calloc),
-        free_memory: Some(free),
-        step_finished: None,
-        component_environment: capture as *const Capture as *mut c_void,
-    }
-}
-
-/// Every '%' of a logged format string is doubled (the FMU's escape).
-fn is_escaped(format: &str) -> bool {
-    !format.replace("%%", "").contains('%')
-}
-
-// ---------------------------------------------------------------------------- an instance
-
-struct Inst {
-    c: Comp,
-    capture: Box<Capture>,
-}
-
+/// This test's instances: of the library above, with a (nonexistent) resource location.
 impl Inst {
     fn new(kind: ModelKind) -> Inst {
         Inst::named(kind, "inst", false)
     }
 
     fn named(kind: ModelKind, name: &str, logging_on: bool) -> Inst {
-        let capture = Box::<Capture>::default();
-        let cb = callbacks(&capture);
-        let name = CString::new(name).expect("name");
-        let guid = CString::new(kind.def().guid).expect("guid");
-        // SAFETY: valid arguments.
-        let c = unsafe {
-            (api().instantiate)(
-                name.as_ptr(),
-                CO_SIMULATION,
-                guid.as_ptr(),
-                c"file:///nonexistent/resources".as_ptr(),
-                &cb,
-                0,
-                c_int::from(logging_on),
-            )
-        };
-        assert!(
-            !c.is_null(),
-            "fmi2Instantiate failed: {:?}",
-            capture.entries.lock().map(|v| v.clone())
-        );
-        Inst { c, capture }
-    }
-
-    fn log(&self) -> Vec<Entry> {
-        self.capture
-            .entries
-            .lock()
-            .map(|v| v.clone())
-            .unwrap_or_default()
-    }
-
-    fn clear_log(&self) {
-        if let Ok(mut v) = self.capture.entries.lock() {
-            v.clear();
-        }
-    }
-
-    fn errors(&self) -> Vec<String> {
-        self.log()
-            .into_iter()
-            .filter(|e| e.category == "logStatusError")
-            .map(|e| e.message)
-            .collect()
-    }
-
-    fn has_error(&self, needle: &str) -> bool {
-        self.errors().iter().any(|m| m.contains(needle))
-    }
-
-    /// The results of four calls that change nothing when legal (all succeed then) and nothing
-    /// when illegal: enough to tell the reachable states apart (see `probe_tells_states_apart`).
-    fn probe(&self) -> [bool; 4] {
-        let a = api();
-        let mut t = 0.0;
-        // SAFETY: live instance; zero-length arrays.
-        let r = unsafe {
-            [
-                (a.get_real)(self.c, ptr::null(), 0, ptr::null_mut()),
-                (a.set_real)(self.c, ptr::null(), 0, ptr::null()),
-                (a.get_real_status)(self.c, LAST_SUCCESSFUL_TIME, &mut t),
-                (a.get_real_output_derivatives)(
-                    self.c,
-                    ptr::null(),
-                    0,
-                    ptr::null(),
-                    ptr::null_mut(),
-                ),
-            ]
-        };
-        self.clear_log();
-        r.map(|s| s != ERROR)
-    }
-
-    fn snapshot(&self) -> FmuState {
-        let mut s: FmuState = ptr::null_mut();
-        // SAFETY: live instance, valid pointer.
-        assert_eq!(unsafe { (api().get_fmu_state)(self.c, &mut s) }, OK);
-        assert!(!s.is_null());
-        s
-    }
-}
-
-impl Drop for Inst {
-    fn drop(&mut self) {
-        if !self.c.is_null() {
-            // SAFETY: live instance, freed once.
-            unsafe { (api().free_instance)(self.c) };
-        }
+        Inst::instantiate(
+            api(),
+            kind,
+            name,
+            logging_on,
+            Some(c"file:///nonexistent/resources"),
+        )
     }
 }
 
@@ -574,7 +264,7 @@ fn all_34_functions_are_exported() {
     for rule in STATE_TABLE {
         let name = CString::new(rule.name).expect("name");
         // SAFETY: only looks the symbol up.
-        let found = unsafe { a._lib.get::<*const c_void>(name.as_bytes_with_nul()) };
+        let found = unsafe { a.lib.get::<*const c_void>(name.as_bytes_with_nul()) };
         assert!(found.is_ok(), "{} not exported", rule.name);
     }
     // SAFETY: static strings of the library.

@@ -1,5 +1,5 @@
 //! Robustness of the FMUs (issue 4), through the real packaged shared library (the `.so` inside
-//! `target/fmu/LeadScrewBasic.fmu`; see `robustness/ffi.rs`): build it first with
+//! `target/fmu/LeadScrewBasic.fmu`; see `robustness/library.rs`): build it first with
 //! `cargo run --release -p packaging`.
 //!
 //! 1. the call-sequence matrix: every function in every state, from the table the FMU uses;
@@ -20,8 +20,10 @@ use leadscrew_fmu::instance::{Instance, Phase};
 use leadscrew_fmu::model::table::{Causality, Start, VarType, MODELS};
 use leadscrew_fmu::model::{vr, ModelKind};
 
-#[path = "robustness/ffi.rs"]
+#[path = "common/ffi.rs"]
 mod ffi;
+#[path = "robustness/library.rs"]
+mod library;
 #[path = "robustness/seeds.rs"]
 mod seeds;
 #[allow(dead_code)]
@@ -29,6 +31,7 @@ mod seeds;
 mod states;
 
 use ffi::*;
+use library::api;
 use states::{Func, State, STATE_TABLE};
 
 // ------------------------------------------------------------------------ 1. call sequences
@@ -844,7 +847,7 @@ fn instance_names_and_resource_locations() {
         Some(c""),
         Some(c"%s%n"),
     ] {
-        let i = Inst::with_resources(MODEL, "uri", true, uri);
+        let i = Inst::instantiate(api(), MODEL, "uri", true, uri);
         i.init(&[(vr::OMEGA_IN, 2.0)]);
         assert_eq!(i.do_step(0.0, 1e-3), OK, "{uri:?}");
         assert!(i.log().iter().all(|e| is_escaped(&e.message)));

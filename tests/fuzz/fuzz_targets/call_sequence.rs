@@ -25,105 +25,22 @@
 #![no_main]
 
 use std::cell::RefCell;
-use std::ffi::{c_char, c_int, c_uint, c_void, CStr};
+use std::ffi::{c_char, c_int, c_void, CStr};
 use std::ptr;
 
 use leadscrew_fmu::model::ModelKind;
 use libfuzzer_sys::fuzz_target;
 
+// The C types and the 34 functions, declared as linked from the crate's rlib (`ffi::linked`):
+// shared with the tests that load the library.
+#[path = "../../common/ffi.rs"]
+mod ffi;
 #[allow(dead_code)]
 #[path = "../../../src/fmi2/states.rs"]
 mod states;
+use ffi::linked::*;
+use ffi::{Callbacks, Comp, FmuState, Vr, DISCARD, ERROR, OK, WARNING};
 use states::{Func, State};
-
-type Comp = *mut c_void;
-type Vr = c_uint;
-type FmuState = *mut c_void;
-
-const OK: c_int = 0;
-const WARNING: c_int = 1;
-const DISCARD: c_int = 2;
-const ERROR: c_int = 3;
-
-type Logger =
-    unsafe extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char, ...);
-type FixedLogger = extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char);
-
-#[repr(C)]
-#[derive(Clone, Copy)]
-struct Callbacks {
-    logger: Option<Logger>,
-    allocate_memory: Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>,
-    free_memory: Option<unsafe extern "C" fn(*mut c_void)>,
-    step_finished: Option<unsafe extern "C" fn(*mut c_void, c_int)>,
-    component_environment: *mut c_void,
-}
-
-#[allow(clippy::too_many_arguments)]
-extern "C" {
-    fn fmi2GetTypesPlatform() -> *const c_char;
-    fn fmi2GetVersion() -> *const c_char;
-    fn fmi2SetDebugLogging(c: Comp, on: c_int, n: usize, cats: *const *const c_char) -> c_int;
-    fn fmi2Instantiate(
-        name: *const c_char,
-        ty: c_int,
-        guid: *const c_char,
-        res: *const c_char,
-        cb: *const Callbacks,
-        visible: c_int,
-        logging: c_int,
-    ) -> Comp;
-    fn fmi2FreeInstance(c: Comp);
-    fn fmi2SetupExperiment(c: Comp, td: c_int, tol: f64, t0: f64, sd: c_int, t1: f64) -> c_int;
-    fn fmi2EnterInitializationMode(c: Comp) -> c_int;
-    fn fmi2ExitInitializationMode(c: Comp) -> c_int;
-    fn fmi2Terminate(c: Comp) -> c_int;
-    fn fmi2Reset(c: Comp) -> c_int;
-    fn fmi2GetReal(c: Comp, vr: *const Vr, n: usize, v: *mut f64) -> c_int;
-    fn fmi2GetInteger(c: Comp, vr: *const Vr, n: usize, v: *mut c_int) -> c_int;
-    fn fmi2GetBoolean(c: Comp, vr: *const Vr, n: usize, v: *mut c_int) -> c_int;
-    fn fmi2GetString(c: Comp, vr: *const Vr, n: usize, v: *mut *const c_char) -> c_int;
-    fn fmi2SetReal(c: Comp, vr: *const Vr, n: usize, v: *const f64) -> c_int;
-    fn fmi2SetInteger(c: Comp, vr: *const Vr, n: usize, v: *const c_int) -> c_int;
-    fn fmi2SetBoolean(c: Comp, vr: *const Vr, n: usize, v: *const c_int) -> c_int;
-    fn fmi2SetString(c: Comp, vr: *const Vr, n: usize, v: *const *const c_char) -> c_int;
-    fn fmi2GetFMUstate(c: Comp, s: *mut FmuState) -> c_int;
-    fn fmi2SetFMUstate(c: Comp, s: FmuState) -> c_int;
-    fn fmi2FreeFMUstate(c: Comp, s: *mut FmuState) -> c_int;
-    fn fmi2SerializedFMUstateSize(c: Comp, s: FmuState, n: *mut usize) -> c_int;
-    fn fmi2SerializeFMUstate(c: Comp, s: FmuState, b: *mut c_char, n: usize) -> c_int;
-    fn fmi2DeSerializeFMUstate(c: Comp, b: *const c_char, n: usize, s: *mut FmuState) -> c_int;
-    fn fmi2GetDirectionalDerivative(
-        c: Comp,
-        u: *const Vr,
-        nu: usize,
-        k: *const Vr,
-        nk: usize,
-        dk: *const f64,
-        du: *mut f64,
-    ) -> c_int;
-    fn fmi2SetRealInputDerivatives(
-        c: Comp,
-        vr: *const Vr,
-        n: usize,
-        o: *const c_int,
-        v: *const f64,
-    ) -> c_int;
-    fn fmi2GetRealOutputDerivatives(
-        c: Comp,
-        vr: *const Vr,
-        n: usize,
-        o: *const c_int,
-        v: *mut f64,
-    ) -> c_int;
-    fn fmi2DoStep(c: Comp, t: f64, h: f64, no_set: c_int) -> c_int;
-    fn fmi2CancelStep(c: Comp) -> c_int;
-    fn fmi2GetStatus(c: Comp, s: c_int, v: *mut c_int) -> c_int;
-    fn fmi2GetRealStatus(c: Comp, s: c_int, v: *mut f64) -> c_int;
-    fn fmi2GetIntegerStatus(c: Comp, s: c_int, v: *mut c_int) -> c_int;
-    fn fmi2GetBooleanStatus(c: Comp, s: c_int, v: *mut c_int) -> c_int;
-    fn fmi2GetStringStatus(c: Comp, s: c_int, v: *mut *const c_char) -> c_int;
-}
 
 // ----------------------------------------------------------------------------------- logging
 
@@ -336,8 +253,8 @@ impl World {
             logger: if flags & 4 != 0 {
                 None
             } else {
-                // SAFETY: fixed arguments read through the variadic type (x86_64 SysV).
-                Some(unsafe { std::mem::transmute::<FixedLogger, Logger>(logger) })
+                // fixed arguments read through the variadic type (x86_64 SysV)
+                Some(ffi::as_logger(logger))
             },
             allocate_memory: None,
             free_memory: None,
