@@ -1,6 +1,13 @@
 //! Dormand–Prince 5(4) with its 4th-order dense output (Hairer, Nørsett & Wanner, *Solving ODEs
-//! I*, II.5 and II.6, the `dopri5` code), and the Illinois root finder that locates event
-//! functions on the dense output.
+//! I*, II.5 and II.6, the `dopri5` code), Dormand–Prince 8(5,3) with its 7th-order dense output
+//! (*Solving ODEs I*, II.10, the `dop853` code: [`dop853`], used at rtol ≤ [`DOP853_BELOW`]), and
+//! the Illinois root finder that locates event functions on the dense output.
+//!
+//! Why two methods: at tight tolerances the 5th-order DOPRI5 takes many small steps, and its
+//! global error per unit of rtol is large; the 8th-order DOP853 needs fewer right-hand-side
+//! evaluations there and is more accurate at the same rtol (see [`DOP853_BELOW`]). The method is
+//! chosen from rtol alone, so the state kept between calls ([`Dopri5`]: step size, error memory,
+//! counters) is the same for both and nothing more is serialized with an FMU state.
 //!
 //! Written by hand rather than taken from a crate: the integrator has to stop at the first
 //! sign change of a *mode-dependent* set of event functions, return the state just past it, and
@@ -10,6 +17,26 @@
 //! cannot be driven one communication step at a time with fixed-size arrays.
 
 use crate::kernel::{NEV, NY};
+
+mod dop853;
+#[cfg(test)]
+mod tests;
+
+/// At rtol ≤ this, [`Dopri5::advance_carried`] integrates with DOP853 ([`dop853`]) instead of
+/// DOPRI5. Disabled (0: never) for now. Measured on the basic stick-slip (10 s, ω_in 2 rad/s,
+/// F_load −50 N): DOP853 halves the right-hand-side evaluations (at rtol 1e-10, 2.8 M instead of
+/// 5.6 M) and is 6× more accurate in one 10 s doStep (|Δθ(10 s)| 4.0e-10 rad instead of
+/// 2.5e-9), but with 1 ms doSteps it is *less* accurate than DOPRI5 (6.6e-9 rad at rtol 1e-10,
+/// 1.3e-9 at 1e-12 where DOPRI5 gives 2.3e-11, 1.9e-6 at 1e-9): after a breakaway its error
+/// estimate accepts too large a first step (e.g. 1.4e-4 s with err 0.08 right after 4.2e-4 s
+/// gave 2e9, where the next step of 1.4e-4 s gives 6e4; with one big doStep the step there is
+/// 2e-5 s). Enable it once that is understood.
+pub const DOP853_BELOW: f64 = 0.0;
+
+/// A step's interpolant, y(t) for t within the step.
+trait Interpolant {
+    fn eval(&self, t: f64, y: &mut [f64; NY]);
+}
 
 /// The ODE as the integrator sees it.
 pub trait Ode {
@@ -101,7 +128,9 @@ pub enum Stop {
     Budget,
 }
 
-/// Dormand–Prince 5(4) state kept between calls: step size and the error of the last step.
+/// Integrator state kept between calls: step size and the error of the last step. The name is
+/// historical: [`Dopri5::advance_carried`] integrates with DOPRI5 above [`DOP853_BELOW`] and with
+/// DOP853 at and below it (rtol decides; the fields mean the same for both).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Dopri5 {
     /// Step size to try next (0: choose one)
@@ -160,6 +189,13 @@ pub struct Dense {
     r: [[f64; NY]; 5],
 }
 
+impl Interpolant for Dense {
+    #[inline]
+    fn eval(&self, t: f64, y: &mut [f64; NY]) {
+        Dense::eval(self, t, y)
+    }
+}
+
 impl Dense {
     /// The interpolated state at time t (within the step).
     #[inline]
@@ -193,7 +229,9 @@ impl Dopri5 {
         (s / n as f64).sqrt()
     }
 
-    /// Initial step size (Hairer's `hinit`): two extra right-hand-side evaluations.
+    /// Initial step size (Hairer's `hinit`) for a method of order 1/`expo`: two extra
+    /// right-hand-side evaluations.
+    #[allow(clippy::too_many_arguments)]
     fn initial_step<O: Ode>(
         &mut self,
         ode: &mut O,
@@ -202,6 +240,7 @@ impl Dopri5 {
         k1: &[f64; NY],
         rtol: f64,
         hmax: f64,
+        expo: f64,
     ) -> f64 {
         let n = ode.dim();
         let mut dnf = 0.0;
@@ -234,7 +273,7 @@ impl Dopri5 {
         let h1 = if der12 <= 1e-15 {
             (h * 1e-3).max(1e-6)
         } else {
-            (0.01 / der12).powf(0.2)
+            (0.01 / der12).powf(expo)
         };
         // Hairer bounds the guess by 100 h; where the state is ~0 (a start from rest, right
         // after an event at t = 0) h itself is ~0, so that bound gets a floor of 1e-9 s.
@@ -282,6 +321,9 @@ impl Dopri5 {
         step_limit: u64,
         carry: &mut Carry,
     ) -> Stop {
+        if rtol <= DOP853_BELOW {
+            return self.advance_dop853(ode, t, y, t_end, rtol, fresh, step_limit, carry);
+        }
         let n = ode.dim();
         let nev = ode.nev();
         let reuse = carry.holds(*t, y);
@@ -309,7 +351,7 @@ impl Dopri5 {
         }
         if fresh || self.h <= 0.0 || !self.h.is_finite() {
             let span = t_end - *t;
-            self.h = self.initial_step(ode, *t, y, &k1, rtol, span.max(0.0));
+            self.h = self.initial_step(ode, *t, y, &k1, rtol, span.max(0.0), 0.2);
             self.err_old = 1e-4;
         }
         let (mut k2, mut k3, mut k4, mut k5, mut k6, mut k7) = (
@@ -465,10 +507,10 @@ impl Dopri5 {
     /// Illinois on event function `i` along the interpolant, between t0 (g ≥ 0) and t1 (g < 0).
     /// Returns the final bracket (a, b) with g(a) ≥ 0 > g(b) and b − a ≤ `event_tolerance`.
     #[allow(clippy::too_many_arguments)]
-    fn locate<O: Ode>(
+    fn locate<O: Ode, D: Interpolant>(
         &mut self,
         ode: &mut O,
-        dense: &Dense,
+        dense: &D,
         i: usize,
         t0: f64,
         t1: f64,

@@ -1,0 +1,243 @@
+//! Tests of the DOP853 path against closed forms (the harmonic oscillator y'' = −y).
+
+use super::dop853::{dense, step, Stages};
+use super::*;
+use std::f64::consts::PI;
+
+/// y0' = y1, y1' = −y0: y = (cos t, −sin t) from (1, 0). Event 0: y0 (falls through 0 at
+/// π/2); event 1: y0 + 2 (never crosses).
+struct Osc {
+    nev: usize,
+}
+
+impl Ode for Osc {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn rhs(&mut self, _t: f64, y: &[f64; NY], dy: &mut [f64; NY]) {
+        dy[0] = y[1];
+        dy[1] = -y[0];
+    }
+    fn nev(&self) -> usize {
+        self.nev
+    }
+    fn events(&mut self, _t: f64, y: &[f64; NY], g: &mut [f64; NEV]) {
+        g[0] = y[0];
+        g[1] = y[0] + 2.0;
+    }
+    fn scale(&self, _i: usize) -> f64 {
+        1.0
+    }
+}
+
+fn start() -> [f64; NY] {
+    let mut y = [0.0; NY];
+    y[0] = 1.0;
+    y
+}
+
+/// The DOP853 path of `advance` (whatever `DOP853_BELOW` is).
+#[allow(clippy::too_many_arguments)]
+fn dop853(
+    integ: &mut Dopri5,
+    ode: &mut Osc,
+    t: &mut f64,
+    y: &mut [f64; NY],
+    t_end: f64,
+    rtol: f64,
+    fresh: bool,
+    step_limit: u64,
+) -> Stop {
+    integ.advance_dop853(
+        ode,
+        t,
+        y,
+        t_end,
+        rtol,
+        fresh,
+        step_limit,
+        &mut Carry::default(),
+    )
+}
+
+fn exact_error(t: f64, y: &[f64; NY]) -> f64 {
+    (y[0] - t.cos()).abs().max((y[1] + t.sin()).abs())
+}
+
+/// The global error at t = 1 of `m` fixed DOP853 steps of 1/m.
+fn fixed_steps(m: usize) -> f64 {
+    let mut ode = Osc { nev: 0 };
+    let h = 1.0 / m as f64;
+    let mut y = start();
+    let mut k: Stages = [[0.0; NY]; 16];
+    ode.rhs(0.0, &y, &mut k[0]);
+    let mut y1 = [0.0; NY];
+    for j in 0..m {
+        let t0 = j as f64 * h;
+        let t1 = (j + 1) as f64 * h;
+        step(&mut ode, 1.0, t0, t1, h, &y, &mut k, &mut y1);
+        y = y1;
+        let y1c = y1;
+        ode.rhs(t1, &y1c, &mut k[0]);
+    }
+    exact_error(1.0, &y)
+}
+
+#[test]
+fn dop853_is_of_order_8() {
+    // (errors from 5e-8 down to 3e-14, well above round-off)
+    for (m1, m2) in [(1, 2), (2, 4), (3, 6)] {
+        let (e1, e2) = (fixed_steps(m1), fixed_steps(m2));
+        assert!(e2 > 1e-14, "errors {e1:e} {e2:e}");
+        let order = (e1 / e2).log2();
+        assert!(
+            (7.5..8.5).contains(&order),
+            "observed order {order}: {e1:e} {e2:e}"
+        );
+    }
+}
+
+/// The largest error of the dense output of one step of h from t = 0, over θ in (0, 1).
+fn dense_error(h: f64) -> f64 {
+    let mut ode = Osc { nev: 0 };
+    let y = start();
+    let mut k: Stages = [[0.0; NY]; 16];
+    ode.rhs(0.0, &y, &mut k[0]);
+    let mut y1 = [0.0; NY];
+    step(&mut ode, 1.0, 0.0, h, h, &y, &mut k, &mut y1);
+    let y1c = y1;
+    ode.rhs(h, &y1c, &mut k[12]);
+    let d = dense(&mut ode, 0.0, h, &y, &y1, &mut k);
+    let mut worst: f64 = 0.0;
+    let mut yt = [0.0; NY];
+    for j in 1..20 {
+        let t = h * j as f64 / 20.0;
+        d.eval(t, &mut yt);
+        worst = worst.max(exact_error(t, &yt));
+    }
+    // and the ends: y0 and y1 exactly
+    d.eval(0.0, &mut yt);
+    assert_eq!(yt[0], y[0]);
+    d.eval(h, &mut yt);
+    assert!((yt[0] - y1[0]).abs() <= 1e-15 && (yt[1] - y1[1]).abs() <= 1e-15);
+    worst
+}
+
+#[test]
+fn dop853_dense_output_is_of_order_7() {
+    let (e1, e2) = (dense_error(1.0), dense_error(0.5));
+    assert!(e2 > 1e-14, "errors {e1:e} {e2:e}");
+    let order = (e1 / e2).log2();
+    // a local error O(h^8) of an interpolant of order 7
+    assert!(order >= 7.0, "observed order {order}: errors {e1:e} {e2:e}");
+}
+
+#[test]
+fn dop853_locates_an_event() {
+    let rtol = 1e-12;
+    let mut ode = Osc { nev: 2 };
+    let mut integ = Dopri5::default();
+    let mut t = 0.0;
+    let mut y = start();
+    let stop = dop853(
+        &mut integ, &mut ode, &mut t, &mut y, 3.0, rtol, true, 100_000,
+    );
+    assert_eq!(stop, Stop::Event { index: 0 });
+    // just past the crossing of the interpolant: g < 0, within the event tolerance (|g'| = 1)
+    assert!(
+        y[0] < 0.0 && -y[0] <= 2.0 * event_tolerance(t),
+        "g = {:e}",
+        y[0]
+    );
+    // the crossing itself is cos t = 0 at π/2, to the accuracy of the solution
+    assert!((t - PI / 2.0).abs() < 1e-10, "t − π/2 = {:e}", t - PI / 2.0);
+    assert!(t >= PI / 2.0 - 1e-10);
+    // f(0, y0), one in hinit, 12 per accepted step, 11 per rejected one, and three extra
+    // evaluations for the dense output of the one step with a sign change
+    assert_eq!(
+        integ.stats.rhs,
+        1 + 1 + 12 * integ.stats.steps + 11 * integ.stats.rejected + 3
+    );
+}
+
+#[test]
+fn dop853_carry_is_a_fresh_evaluation() {
+    let rtol = 1e-11;
+    let mut ode = Osc { nev: 2 };
+    let mut integ = Dopri5::default();
+    let mut carry = Carry::default();
+    let (mut t, mut y) = (0.0, start());
+    let stop = integ.advance_dop853(
+        &mut ode, &mut t, &mut y, 1.3, rtol, true, 100_000, &mut carry,
+    );
+    assert_eq!(stop, Stop::Reached);
+    assert_eq!(t, 1.3);
+    assert!(carry.valid && carry.t == t && carry.y == y);
+    let mut k1 = [0.0; NY];
+    ode.rhs(t, &y, &mut k1);
+    let mut g = [0.0; NEV];
+    ode.events(t, &y, &mut g);
+    assert!(carry
+        .k1
+        .iter()
+        .zip(&k1)
+        .all(|(a, b)| a.to_bits() == b.to_bits()));
+    assert!(carry.g[..2]
+        .iter()
+        .zip(&g)
+        .all(|(a, b)| a.to_bits() == b.to_bits()));
+
+    // The next call from the carry and from scratch: the same trajectory, one evaluation less.
+    let (mut integ2, mut t2, mut y2) = (integ, t, y);
+    let stop = integ.advance_dop853(
+        &mut ode, &mut t, &mut y, 1.5, rtol, false, 100_000, &mut carry,
+    );
+    let stop2 = integ2.advance_dop853(
+        &mut ode,
+        &mut t2,
+        &mut y2,
+        1.5,
+        rtol,
+        false,
+        100_000,
+        &mut Carry::default(),
+    );
+    assert_eq!(stop, Stop::Reached);
+    assert_eq!(stop2, Stop::Reached);
+    assert_eq!(t.to_bits(), t2.to_bits());
+    assert!(y.iter().zip(&y2).all(|(a, b)| a.to_bits() == b.to_bits()));
+    assert_eq!(integ.h.to_bits(), integ2.h.to_bits());
+    assert_eq!(integ.stats.steps, integ2.stats.steps);
+    assert_eq!(integ.stats.rhs + 1, integ2.stats.rhs);
+    assert_eq!(integ.stats.event_evals + 1, integ2.stats.event_evals);
+    assert!(exact_error(t, &y) < 1e-9);
+}
+
+#[test]
+fn dop853_is_accurate_over_ten_periods() {
+    let rtol = 1e-12;
+    let mut ode = Osc { nev: 0 };
+    let mut integ = Dopri5::default();
+    let (mut t, mut y) = (0.0, start());
+    let t_end = 20.0 * PI;
+    let stop = dop853(
+        &mut integ, &mut ode, &mut t, &mut y, t_end, rtol, true, 1_000_000,
+    );
+    assert_eq!(stop, Stop::Reached);
+    assert_eq!(t, t_end);
+    let err = exact_error(t_end, &y);
+    assert!(err < 100.0 * rtol, "error {err:e}, {:?}", integ.stats);
+    // the 8th order shows: a 5th-order method needs thousands of steps here
+    assert!(integ.stats.steps < 1500, "{:?}", integ.stats);
+}
+
+#[test]
+fn dop853_step_limit() {
+    let mut ode = Osc { nev: 0 };
+    let mut integ = Dopri5::default();
+    let (mut t, mut y) = (0.0, start());
+    let stop = dop853(&mut integ, &mut ode, &mut t, &mut y, 100.0, 1e-12, true, 5);
+    assert_eq!(stop, Stop::Budget);
+    assert_eq!(integ.stats.steps + integ.stats.rejected, 5);
+    assert!(t > 0.0 && t < 100.0 && exact_error(t, &y) < 1e-10);
+}
