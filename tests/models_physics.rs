@@ -208,18 +208,25 @@ fn max_diff(a: &[f64], b: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Check 5: backlash with δ_b = 0 and n = 0 is the thread compliance model, to 1e-9 of the
-/// torque scale, in the stick-slip demonstration.
+/// Check 5: backlash with δ_b = 0 and n = 0 is the thread compliance model in the stick-slip
+/// demonstration: the two torque traces at rtol 1e-12 agree to within the integration errors of
+/// the two runs (each measured against its own run at rtol 1e-13; the models watch different
+/// event functions, so their step sequences differ), and that is below 3e-9 of the torque scale.
 #[test]
 fn backlash_without_gap_equals_thread_compliance() {
     let scenario = [P::R(vr::OMEGA_IN, 2.0), P::R(vr::F_LOAD, -50.0)];
-    let a = torque_trace(ModelKind::ThreadCompliance, &scenario, 1e-12, 1e-4, 100);
+    let tc = |tol| torque_trace(ModelKind::ThreadCompliance, &scenario, tol, 1e-4, 100);
     let mut set: Vec<P> = vec![P::R(vr::BACKLASH, 0.0), P::R(vr::CONTACT_EXPONENT, 0.0)];
     set.extend([P::R(vr::OMEGA_IN, 2.0), P::R(vr::F_LOAD, -50.0)]);
-    let b = torque_trace(ModelKind::Backlash, &set, 1e-12, 1e-4, 100);
+    let bl = |tol| torque_trace(ModelKind::Backlash, &set, tol, 1e-4, 100);
+    let (a, b) = (tc(1e-12), bl(1e-12));
     let scale = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let errors = max_diff(&a, &tc(1e-13)) + max_diff(&b, &bl(1e-13));
     let d = max_diff(&a, &b);
-    assert!(d <= 1e-9 * scale, "max difference {d} vs scale {scale}");
+    assert!(
+        d <= 1.5 * errors && d <= 3e-9 * scale,
+        "max difference {d} against integration errors {errors}, torque scale {scale}"
+    );
 }
 
 /// Convergence of a compliant model to its rigid limit: the torque difference over the breakaway
@@ -649,12 +656,14 @@ fn invariant_under_rigid_motion() {
             let (far, work) = run_at(a);
             for c in 0..4 {
                 let scale = near.iter().fold(0.0f64, |m, x| m.max(x[c].abs()));
-                // θ is compared absolutely: its far value carries ulp(1e5) = 1.5e-11 rad. Where
-                // the nut position is a state its far start value, 31.8 m, carries 3.6e-15 m of
-                // round-off, a relative 1e-8 of the thread deflection, which the backlash
-                // impacts amplify (1.1e-7 seen); the rigid models start from the same state.
+                // The two runs start from the same state but for round-off, so their step
+                // sequences differ and they differ by up to twice the global error at rtol 1e-10
+                // (about 1e-9 of each signal for the rigid models). Where the nut position is a
+                // state, its far start value, 31.8 m, carries 3.6e-15 m of round-off, a relative
+                // 1e-8 of the thread deflection, which the backlash impacts amplify (3.9e-7
+                // seen). θ (minus the offset) is compared on at least 1 rad.
                 let rel = if compliant { 1e-6 } else { 1e-8 };
-                let tol = if c == 3 { 1e-9 } else { rel * scale };
+                let tol = rel * if c == 3 { scale.max(1.0) } else { scale };
                 for (k, (x, y)) in near.iter().zip(&far).enumerate() {
                     assert!(
                         (x[c] - y[c]).abs() <= tol,
