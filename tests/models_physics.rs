@@ -680,3 +680,39 @@ fn invariant_under_rigid_motion() {
         }
     }
 }
+
+/// Stiff compliant threads in stick-slip, where the screw-support and nut-bearing friction
+/// stop together while the threads stick (their velocities are tied then): the drive runs
+/// through 50 ms of stick-slip at every tolerance and stiffness without a mode error, and keeps
+/// its energy balance. (A mode that let one of two tied groups "slip" on the sign of round-off
+/// ended in "no consistent friction mode" at k_c = 1e10.)
+#[test]
+fn stiff_threads_stick_slip_with_tied_friction_groups() {
+    for k_c in [1e8, 1e9, 1e10, 1e11] {
+        for tol in [1e-5, 1e-8, 1e-10] {
+            let kind = ModelKind::ThreadCompliance;
+            let set = [
+                P::R(vr::OMEGA_IN, 2.0),
+                P::R(vr::F_LOAD, -50.0),
+                P::R(vr::K_C, k_c),
+            ];
+            let par = Par { k_c, ..DEF };
+            let mut inst = instance(kind, &set, tol).expect("init");
+            let e0 = stored(kind, &inst, &par, 0.0);
+            run(&mut inst, 1e-3, 50, |inst| {
+                let e = stored(kind, inst, &par, 2.0 * inst.time());
+                let w = r(inst, vr::W_INPUT);
+                let d = r(inst, vr::E_DISSIPATED);
+                // the balance is integrated to the tolerance: 1e3 tol of the input work
+                assert!(
+                    (w - (e - e0) - d).abs() <= (1e3 * tol).max(1e-6) * w.abs(),
+                    "k_c {k_c}, tol {tol}, t {}: W {w} vs dE + D {}",
+                    inst.time(),
+                    e - e0 + d
+                );
+            })
+            .unwrap_or_else(|e| panic!("k_c {k_c}, tol {tol}: {e:?}"));
+            assert!(i(&inst, vr::EVENTS) > 100, "k_c {k_c}: stick-slip expected");
+        }
+    }
+}

@@ -1414,6 +1414,17 @@ impl Kernel {
             }
         }
         for g in 0..md.ng {
+            if mode.slip[g] != 0 && nstuck > 0 {
+                // A group whose motion the stuck groups already block cannot slip: its velocity
+                // is held at zero with theirs (the projection below would zero it), and its
+                // acceleration is zero but for round-off, whose sign means nothing. Such a stick
+                // is the statically indeterminate candidate, with g implied.
+                let mut with_g = *mode;
+                with_g.slip[g] = 0;
+                if self.stuck_rank(&with_g).0 == rank {
+                    return None;
+                }
+            }
             if mode.slip[g] != 0 && at_zero[g] {
                 let ud = sgn(mode.slip[g]) * md.group_velocity(g, &s.pdd);
                 // The group whose breakaway was just located has u̇ = 0 to round-off there;
@@ -1581,6 +1592,39 @@ impl Kernel {
                 at_zero[g] = true;
             } else {
                 fixed[g] = if u > 0.0 { 1 } else { -1 };
+            }
+        }
+        // A group whose slip velocity is a combination of those at zero is at zero too (but
+        // for round-off): with the threads stuck, the screw-support and nut-bearing velocities
+        // of a compliant model are tied, and stop together. Deciding one of them on the sign
+        // of its round-off residue gave kinematically inconsistent modes.
+        loop {
+            let mut zero_set = Mode {
+                slip: [1; NG],
+                flank: 0,
+                side: 0,
+                implied: 0,
+            };
+            for g in 0..md.ng {
+                if at_zero[g] {
+                    zero_set.slip[g] = 0;
+                }
+            }
+            let (rank, _) = self.stuck_rank(&zero_set);
+            let mut grew = false;
+            for g in 0..md.ng {
+                if !at_zero[g] && rank > 0 {
+                    let mut with_g = zero_set;
+                    with_g.slip[g] = 0;
+                    if self.stuck_rank(&with_g).0 == rank {
+                        at_zero[g] = true;
+                        fixed[g] = 0;
+                        grew = true;
+                    }
+                }
+            }
+            if !grew {
+                break;
             }
         }
         // A stuck group whose own breakaway fired must not stay stuck (the crossing has
