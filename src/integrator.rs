@@ -4,10 +4,11 @@
 //! the Illinois root finder that locates event functions on the dense output.
 //!
 //! Why two methods: at tight tolerances the 5th-order DOPRI5 takes many small steps, and its
-//! global error per unit of rtol is large; the 8th-order DOP853 needs fewer right-hand-side
-//! evaluations there and is more accurate at the same rtol (see [`DOP853_BELOW`]). The method is
-//! chosen from rtol alone, so the state kept between calls ([`Dopri5`]: step size, error memory,
-//! counters) is the same for both and nothing more is serialized with an FMU state.
+//! global error per unit of rtol is large; the 8th-order DOP853 needs about as many or fewer
+//! right-hand-side evaluations there and is far more accurate at the same rtol (see
+//! [`DOP853_BELOW`]). The method is chosen from rtol alone, so the state kept between calls
+//! ([`Integrator`]: step size, error memory, counters) is the same for both and nothing more is
+//! serialized with an FMU state.
 //!
 //! Written by hand rather than taken from a crate: the integrator has to stop at the first
 //! sign change of a *mode-dependent* set of event functions, return the state just past it, and
@@ -22,16 +23,20 @@ mod dop853;
 #[cfg(test)]
 mod tests;
 
-/// At rtol ≤ this, [`Dopri5::advance_carried`] integrates with DOP853 ([`dop853`]) instead of
-/// DOPRI5. Disabled (0: never) for now. Measured on the basic stick-slip (10 s, ω_in 2 rad/s,
-/// F_load −50 N): DOP853 halves the right-hand-side evaluations (at rtol 1e-10, 2.8 M instead of
-/// 5.6 M) and is 6× more accurate in one 10 s doStep (|Δθ(10 s)| 4.0e-10 rad instead of
-/// 2.5e-9), but with 1 ms doSteps it is *less* accurate than DOPRI5 (6.6e-9 rad at rtol 1e-10,
-/// 1.3e-9 at 1e-12 where DOPRI5 gives 2.3e-11, 1.9e-6 at 1e-9): after a breakaway its error
-/// estimate accepts too large a first step (e.g. 1.4e-4 s with err 0.08 right after 4.2e-4 s
-/// gave 2e9, where the next step of 1.4e-4 s gives 6e4; with one big doStep the step there is
-/// 2e-5 s). Enable it once that is understood.
-pub const DOP853_BELOW: f64 = 0.0;
+/// At rtol ≤ this (the FMU's default 1e-8 among them), [`Integrator::advance_carried`]
+/// integrates with DOP853 ([`dop853`]); above it, with DOPRI5. Measured on the basic stick-slip
+/// (10 s, ω_in 2 rad/s, F_load −50 N, 1 ms doSteps; |Δθ(10 s)| against a run at 1e-13), DOPRI5
+/// against DOP853:
+///
+/// | rtol | RHS evaluations | \|Δθ(10 s)\|, rad |
+/// |---|---|---|
+/// | 1e-6 | 1.21 M against 1.43 M | 2.8e-5 against 4.9e-7 |
+/// | 1e-8 | 2.46 M against 2.60 M | 2.2e-7 against 3.6e-10 |
+/// | 1e-10 | 5.56 M against 4.86 M | 2.4e-9 against 3.4e-12 |
+///
+/// At the same rtol DOP853 is 50 to 700 times more accurate for about the same work; at looser
+/// tolerances (rtol 1e-4: 0.61 M against 0.93 M evaluations) DOPRI5 is the cheaper of the two.
+pub const DOP853_BELOW: f64 = 1e-6;
 
 /// A step's interpolant, y(t) for t within the step.
 trait Interpolant {
@@ -66,7 +71,7 @@ pub struct Stats {
     pub event_evals: u64,
 }
 
-/// The first stage and the event values at the state where a call of [`Dopri5::advance`]
+/// The first stage and the event values at the state where a call of [`Integrator::advance`]
 /// reached `t_end`, carried to the next call: the next communication step starts at that very
 /// state, and when its right-hand side is the same function there (same mode, same excitation
 /// values at that instant: the caller decides, see `Simulation::advance`), f(t, y) and the event
@@ -128,14 +133,14 @@ pub enum Stop {
     Budget,
 }
 
-/// Integrator state kept between calls: step size and the error of the last step. The name is
-/// historical: [`Dopri5::advance_carried`] integrates with DOPRI5 above [`DOP853_BELOW`] and with
-/// DOP853 at and below it (rtol decides; the fields mean the same for both).
+/// Integrator state kept between calls: step size and the error of the last step.
+/// [`Integrator::advance_carried`] integrates with DOPRI5 above [`DOP853_BELOW`] and with DOP853
+/// at and below it (rtol decides; the fields mean the same for both).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Dopri5 {
+pub struct Integrator {
     /// Step size to try next (0: choose one)
     pub h: f64,
-    /// Error norm of the last accepted step (PI controller memory)
+    /// Error norm of the last accepted step (memory of DOPRI5's PI controller)
     pub err_old: f64,
     /// Counters
     pub stats: Stats,
@@ -217,7 +222,7 @@ pub fn event_tolerance(t: f64) -> f64 {
     1e-15f64.max(8.0 * f64::EPSILON * t.abs())
 }
 
-impl Dopri5 {
+impl Integrator {
     fn norm<O: Ode>(ode: &O, rtol: f64, y0: &[f64; NY], y1: &[f64; NY], e: &[f64; NY]) -> f64 {
         let n = ode.dim();
         let mut s = 0.0;
@@ -269,6 +274,11 @@ impl Dopri5 {
             der2 += ((k2[i] - k1[i]) / sc).powi(2);
         }
         let der2 = der2.sqrt() / h;
+        if !der2.is_finite() {
+            // the trial stage blew up (e.g. exp of a speed far beyond the mode's domain): the
+            // guess was far too large
+            return (0.01 * h).max(1e-12).min(hmax);
+        }
         let der12 = der2.max(dnf.sqrt());
         let h1 = if der12 <= 1e-15 {
             (h * 1e-3).max(1e-6)
@@ -305,7 +315,7 @@ impl Dopri5 {
         )
     }
 
-    /// [`Dopri5::advance`], starting from `carry` when it holds exactly (t, y) (the caller
+    /// [`Integrator::advance`], starting from `carry` when it holds exactly (t, y) (the caller
     /// guarantees that the right-hand side and event functions are those `carry` was made with),
     /// and leaving in it the first stage and event values at `t_end` when that is reached by a
     /// step (otherwise it is left invalid).

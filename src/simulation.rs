@@ -2,7 +2,7 @@
 //! event loop of a communication step (integrate to the first event, decide the new mode,
 //! restart, until the communication point).
 
-use crate::integrator::{Carry, Dopri5, Ode, Stats, Stop};
+use crate::integrator::{Carry, Integrator, Ode, Stats, Stop};
 use crate::kernel::data::ModelData;
 use crate::kernel::{EventKind, Excitation, Kernel, KernelError, Mode, ModeInfo, Outputs, NEV, NY};
 
@@ -61,7 +61,7 @@ pub struct Simulation {
     /// Current mode and its event functions
     pub info: ModeInfo,
     /// Integrator (step size memory, counters)
-    pub integ: Dopri5,
+    pub integ: Integrator,
     /// Time
     pub t: f64,
     /// Events located since the start
@@ -150,8 +150,17 @@ impl Simulation {
         let mode = kernel
             .decide(t, &mut y, None, None, exc)
             .map_err(StepError::Kernel)?;
-        let mut sim =
-            Simulation::restore(kernel.md, t, y, mode, Dopri5::default(), 0, true, 0.0, exc);
+        let mut sim = Simulation::restore(
+            kernel.md,
+            t,
+            y,
+            mode,
+            Integrator::default(),
+            0,
+            true,
+            0.0,
+            exc,
+        );
         sim.rebase(exc);
         Ok(sim)
     }
@@ -164,7 +173,7 @@ impl Simulation {
         t: f64,
         y: [f64; NY],
         mode: Mode,
-        integ: Dopri5,
+        integ: Integrator,
         events: u64,
         fresh: bool,
         offset: f64,

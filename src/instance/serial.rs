@@ -7,7 +7,7 @@
 //! it builds anything, reads nothing out of bounds, and re-validates the parameters.
 
 use super::{Instance, Values, NV};
-use crate::integrator::{Dopri5, Stats};
+use crate::integrator::{Integrator, Stats};
 use crate::kernel::data::NG;
 use crate::kernel::{Mode, NY};
 use crate::model::{defs, ModelKind};
@@ -284,7 +284,7 @@ pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
                 mode.implied
             ));
         }
-        let mut integ = Dopri5 {
+        let mut integ = Integrator {
             h: r.finite("step size")?,
             err_old: r.finite("error norm")?,
             stats: Stats::default(),

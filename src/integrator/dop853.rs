@@ -1,6 +1,6 @@
 //! DOP853: the explicit Runge–Kutta method 8(5,3) of Dormand & Prince with its 7th-order dense
 //! output (Hairer, Nørsett & Wanner, *Solving ODEs I*, II.10, the `dop853.f` code), used by
-//! [`Dopri5::advance_carried`] at tight tolerances (rtol ≤ [`super::DOP853_BELOW`]).
+//! [`Integrator::advance_carried`] at tight tolerances (rtol ≤ [`super::DOP853_BELOW`]).
 //!
 //! Why it is here: at rtol 1e-10 the 5th-order DOPRI5 needs many more right-hand-side
 //! evaluations per simulated second than an 8th-order method, and its global error is much
@@ -11,8 +11,8 @@
 //! The semantics are those of the DOPRI5 path: stop at the first event, located with
 //! [`illinois`](super::illinois) on the dense output, the state returned at the right end of
 //! the bracket; the same error scales, step limit, truncation of the last step, carry and
-//! `fresh` flag. The error estimate and the step size controller are those of `dop853.f`
-//! (no PI term).
+//! `fresh` flag. The step size controller is that of `dop853.f` (no PI term); the error estimate
+//! is its 5th-order embedded one alone (see `step`).
 //!
 //! Coefficients: `dop853.f` (E. Hairer, G. Wanner, version of 2004), as reproduced digit for
 //! digit in SciPy's `scipy/integrate/_ivp/dop853_coefficients.py` (stage numbers here are
@@ -21,7 +21,7 @@
 // The coefficients are written with the 30 digits of dop853.f.
 #![allow(clippy::excessive_precision)]
 
-use super::{event_tolerance, Carry, Dopri5, Interpolant, Ode, Stop};
+use super::{event_tolerance, Carry, Integrator, Interpolant, Ode, Stop};
 use crate::kernel::{NEV, NY};
 
 const C2: f64 = 0.526001519587677318785587544488e-01;
@@ -48,9 +48,6 @@ const B11: f64 = 2.01365400804030348374776537501e-1;
 const B12: f64 = 4.47106157277725905176885569043e-2;
 
 // 3rd-order error estimate: b − bhh (bhh on stages 1, 9, 12)
-const BHH1: f64 = 0.244094488188976377952755905512e+00;
-const BHH2: f64 = 0.733846688281611857341361741547e+00;
-const BHH3: f64 = 0.220588235294117647058823529412e-01;
 
 // 5th-order error estimate
 const ER1: f64 = 0.1312004499419488073250102996e-01;
@@ -301,7 +298,6 @@ pub(super) fn step<O: Ode>(
     }
     ode.rhs(t1, &yt, &mut k[11]);
     let mut err5 = 0.0;
-    let mut err3 = 0.0;
     for i in 0..n {
         let b = B1 * k[0][i]
             + B6 * k[5][i]
@@ -313,7 +309,6 @@ pub(super) fn step<O: Ode>(
             + B12 * k[11][i];
         y1[i] = y[i] + h * b;
         let sc = rtol * (ode.scale(i) + y[i].abs().max(y1[i].abs()));
-        let e3 = b - BHH1 * k[0][i] - BHH2 * k[8][i] - BHH3 * k[11][i];
         let e5 = ER1 * k[0][i]
             + ER6 * k[5][i]
             + ER7 * k[6][i]
@@ -322,14 +317,16 @@ pub(super) fn step<O: Ode>(
             + ER10 * k[9][i]
             + ER11 * k[10][i]
             + ER12 * k[11][i];
-        err3 += (e3 / sc) * (e3 / sc);
         err5 += (e5 / sc) * (e5 / sc);
     }
-    let mut deno = err5 + 0.01 * err3;
-    if deno <= 0.0 {
-        deno = 1.0;
-    }
-    h * err5 * (1.0 / (n as f64 * deno)).sqrt()
+    // The 5th-order embedded estimate alone (dop853.f's err5; `dop853.f` divides it by
+    // √(1 + 0.01 err3/err5), err3 its 3rd-order estimate). That combination accepted, right
+    // after a breakaway near a communication point, steps whose error was 1e5 times the
+    // tolerance (a 1.4e-4 s step at err 0.08 whose successor of the same size gave 6e4): the
+    // basic stick-slip with 1 ms doSteps ended 6.6e-9 rad off at rtol 1e-10 and 1.9e-6 rad at
+    // 1e-9, where one 10 s doStep gave 4e-10. With err5 alone: 3.4e-12 at 1e-10 and 3.9e-12 at
+    // 1e-9, the same with 1 ms doSteps and one 10 s doStep, at 1.7 times the RHS evaluations.
+    h * (err5 / n as f64).sqrt()
 }
 
 /// The dense output of an accepted step (y → y1 over [t0, t0 + h], `k[12]` = f(t0 + h, y1)):
@@ -405,8 +402,8 @@ pub(super) fn dense<O: Ode>(
     d
 }
 
-impl Dopri5 {
-    /// The DOP853 path of [`Dopri5::advance_carried`] (same arguments and semantics).
+impl Integrator {
+    /// The DOP853 path of [`Integrator::advance_carried`] (same arguments and semantics).
     #[allow(clippy::too_many_arguments)]
     pub(super) fn advance_dop853<O: Ode>(
         &mut self,

@@ -39,7 +39,7 @@ fn start() -> [f64; NY] {
 /// The DOP853 path of `advance` (whatever `DOP853_BELOW` is).
 #[allow(clippy::too_many_arguments)]
 fn dop853(
-    integ: &mut Dopri5,
+    integ: &mut Integrator,
     ode: &mut Osc,
     t: &mut f64,
     y: &mut [f64; NY],
@@ -136,7 +136,7 @@ fn dop853_dense_output_is_of_order_7() {
 fn dop853_locates_an_event() {
     let rtol = 1e-12;
     let mut ode = Osc { nev: 2 };
-    let mut integ = Dopri5::default();
+    let mut integ = Integrator::default();
     let mut t = 0.0;
     let mut y = start();
     let stop = dop853(
@@ -164,7 +164,7 @@ fn dop853_locates_an_event() {
 fn dop853_carry_is_a_fresh_evaluation() {
     let rtol = 1e-11;
     let mut ode = Osc { nev: 2 };
-    let mut integ = Dopri5::default();
+    let mut integ = Integrator::default();
     let mut carry = Carry::default();
     let (mut t, mut y) = (0.0, start());
     let stop = integ.advance_dop853(
@@ -217,7 +217,7 @@ fn dop853_carry_is_a_fresh_evaluation() {
 fn dop853_is_accurate_over_ten_periods() {
     let rtol = 1e-12;
     let mut ode = Osc { nev: 0 };
-    let mut integ = Dopri5::default();
+    let mut integ = Integrator::default();
     let (mut t, mut y) = (0.0, start());
     let t_end = 20.0 * PI;
     let stop = dop853(
@@ -234,7 +234,7 @@ fn dop853_is_accurate_over_ten_periods() {
 #[test]
 fn dop853_step_limit() {
     let mut ode = Osc { nev: 0 };
-    let mut integ = Dopri5::default();
+    let mut integ = Integrator::default();
     let (mut t, mut y) = (0.0, start());
     let stop = dop853(&mut integ, &mut ode, &mut t, &mut y, 100.0, 1e-12, true, 5);
     assert_eq!(stop, Stop::Budget);
