@@ -1197,7 +1197,7 @@ fn states_of(kind: ModelKind) -> Vec<(&'static str, Vec<u8>)> {
     out
 }
 
-/// Issue 4.4: the bytes start with the magic `LSFMUST\0`, the format version (2), the model
+/// Issue 4.4: the bytes start with the magic `LSFMUST\0`, the format version (3), the model
 /// identifier, and end with the FNV-1a checksum of everything before; an intact state
 /// deserializes and restores.
 #[test]
@@ -1205,7 +1205,7 @@ fn serialized_states_carry_magic_version_model_and_checksum() {
     for m in MODELS {
         for (what, bytes) in states_of(m.kind) {
             assert_eq!(&bytes[..8], b"LSFMUST\0", "{} {what}", m.identifier);
-            assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().expect("4")), 2);
+            assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().expect("4")), 3);
             let n = u16::from_le_bytes(bytes[12..14].try_into().expect("2")) as usize;
             assert_eq!(&bytes[14..14 + n], m.identifier.as_bytes());
             let body = bytes.len() - 8;
@@ -1309,7 +1309,7 @@ fn foreign_versioned_and_padded_states_are_rejected() {
     }
     let (kind, bytes) = &all[0];
     let i = Inst::new(*kind);
-    for version in [0u32, 1, 3, 7, u32::MAX] {
+    for version in [0u32, 1, 2, 4, 7, u32::MAX] {
         let mut b = bytes.clone();
         b[8..12].copy_from_slice(&version.to_le_bytes());
         let b = fix_checksum(b);
@@ -1391,6 +1391,41 @@ fn crafted_states_with_valid_checksums_are_validated() {
             assert_rejected(&i, &fix_checksum(b), "stopTime", &format!("{ctx} stop {x}"));
         }
     }
+}
+
+/// The angle offset of the integrator's positions (`Simulation::rebase`) is a whole number of
+/// radians and its anchors are pairs of finite numbers or both NaN: a crafted state with a
+/// fractional offset or half an anchor is refused, naming the field.
+#[test]
+fn crafted_angle_offsets_are_validated() {
+    let kind = ModelKind::Basic;
+    let mut inst = Instance::new(kind);
+    inst.set_real(vr::OMEGA_IN, 50.0, Phase::Instantiated)
+        .expect("omega_in");
+    inst.enter_initialization().expect("enter");
+    inst.exit_initialization().expect("exit");
+    for k in 0..40 {
+        inst.do_step(k as f64 * 1e-3, 1e-3).expect("step");
+    }
+    let offset_at = {
+        let fresh_len = Instance::new(kind).to_bytes().len();
+        // after the error norm: 4 counters, t, events, fresh
+        offsets(kind, fresh_len).2 + 8 + 32 + 8 + 8 + 1
+    };
+    let good = inst.to_bytes();
+    let offset = f64::from_le_bytes(good[offset_at..offset_at + 8].try_into().expect("8"));
+    assert!(offset >= 1.0 && offset.fract() == 0.0, "offset {offset} after 2 rad of travel");
+    for (at, value, field) in [
+        (offset_at, offset + 0.5, "angle offset"),
+        (offset_at + 8, f64::NAN, "angle anchor"),
+        (offset_at + 16, f64::INFINITY, "angle anchor"),
+    ] {
+        let mut b = good.clone();
+        b[at..at + 8].copy_from_slice(&value.to_le_bytes());
+        let e = Instance::from_bytes(kind, &fix_checksum(b)).expect_err(field);
+        assert!(e.message().contains(field), "{field}: {e:?}");
+    }
+    assert!(Instance::from_bytes(kind, &good).is_ok());
 }
 
 /// The fuzz target's regression input: the state that hung fmi2DoStep (negative error norm)

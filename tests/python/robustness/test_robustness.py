@@ -293,7 +293,7 @@ def test_damaged_states_are_rejected(lib, models):
             assert lib.fmi2DoStep(i.c, k * 1e-3, 1e-3, 0) == OK
         data = i.serialize(i.snapshot())
         blobs[ident] = data
-        assert data[:8] == b"LSFMUST\0" and struct.unpack("<I", data[8:12]) == (2,)
+        assert data[:8] == b"LSFMUST\0" and struct.unpack("<I", data[8:12]) == (3,)
         (n,) = struct.unpack("<H", data[12:14])
         assert data[14:14 + n] == ident.encode()
         assert i.deserialize(data) == OK
@@ -304,14 +304,14 @@ def test_damaged_states_are_rejected(lib, models):
             b[pos] ^= 1 << (pos % 8)
             assert i.deserialize(bytes(b)) == ERROR, (ident, pos)
         b = bytearray(data)
-        b[8:12] = struct.pack("<I", 3)
+        b[8:12] = struct.pack("<I", 2)
         h = 0xCBF29CE484222325
         for x in b[:-8]:
             h = ((h ^ x) * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
         b[-8:] = struct.pack("<Q", h)
         i.log.clear()
         assert i.deserialize(bytes(b)) == ERROR
-        assert i.has_error("format version 3"), i.log
+        assert i.has_error("format version 2"), i.log
         i.free()
     idents = list(blobs)
     for a, b in zip(idents, idents[1:] + idents[:1]):
