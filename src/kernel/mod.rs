@@ -75,9 +75,15 @@ pub struct ModeInfo {
     pub f_coulomb: [f64; NQ],
     /// Sign of the thread slip velocity held by the mode (0: threads stuck)
     pub s_thread: f64,
-    /// In a frozen mode: the breakaway function of event i as an affine function of the
-    /// excitation (see [`FrozenTrial`]); unused otherwise
-    pub trials: [FrozenTrial; NEV],
+    /// In a frozen mode: the breakaway function of group g in direction ±1 as an affine
+    /// function of the excitation (see [`FrozenTrial`]), at slot [`trial_slot`]; unused otherwise
+    pub trials: [FrozenTrial; 2 * NG],
+}
+
+/// Slot of the breakaway function of group `g` in direction `dir` in [`ModeInfo::trials`].
+#[inline]
+pub fn trial_slot(g: usize, dir: i8) -> usize {
+    2 * g + usize::from(dir < 0)
 }
 
 /// What the all-slipping closed form gives besides the accelerations.
@@ -929,6 +935,29 @@ impl Kernel {
         ud * s.det / d0
     }
 
+    /// det0: the mode's system with the thread friction coefficient set to zero, so that the
+    /// Painlevé function det/det0 is A/A(μ = 0) (dimensionless, 1 without friction); 1 where
+    /// the threads do not slip on a rigid pair.
+    fn det0(&self, t: f64, y: &[f64; NY], mode: &Mode, exc: &Excitation) -> f64 {
+        let md = &self.md;
+        if !(self.is_rigid() && mode.slip[md.group_of[md.thread]] != 0) {
+            return 1.0;
+        }
+        let mut k0 = self.clone();
+        k0.md.tustin = data::Tustin {
+            mu_rest: 0.0,
+            mu_drop: 0.0,
+            mu_visc: 0.0,
+            v0: 1.0,
+        };
+        let det0 = k0.solve(t, y, mode, exc).det;
+        if det0 == 0.0 {
+            1.0
+        } else {
+            det0
+        }
+    }
+
     /// The event functions of a mode, and the determinant normaliser.
     pub fn mode_info(&self, t: f64, y: &[f64; NY], mode: Mode, exc: &Excitation) -> ModeInfo {
         let mut ev = [EventKind::Flank; NEV];
@@ -941,7 +970,6 @@ impl Kernel {
         };
         let md = &self.md;
         let gt = md.group_of[md.thread];
-        let rigid = self.is_rigid();
         if mode.implied != 0 {
             push(EventKind::Indeterminate);
         }
@@ -981,22 +1009,7 @@ impl Kernel {
                 }
             }
         }
-        // det0: the same system with the thread friction coefficient set to zero, so that the
-        // Painlevé function det/det0 is A/A(μ = 0) (dimensionless, 1 without friction).
-        let mut det0 = 1.0;
-        if rigid && mode.slip[gt] != 0 {
-            let mut k0 = self.clone();
-            k0.md.tustin = data::Tustin {
-                mu_rest: 0.0,
-                mu_drop: 0.0,
-                mu_visc: 0.0,
-                v0: 1.0,
-            };
-            det0 = k0.solve(t, y, &mode, exc).det;
-            if det0 == 0.0 {
-                det0 = 1.0;
-            }
-        }
+        let det0 = self.det0(t, y, &mode, exc);
         let md = &self.md;
         let frozen = self.stuck_rank(&mode).0 == md.d;
         let slipping = (0..md.ng).all(|g| mode.slip[g] != 0);
@@ -1012,11 +1025,11 @@ impl Kernel {
             }
         }
         let s_thread = md.alpha[md.thread].signum() * sgn(mode.slip[md.group_of[md.thread]]);
-        let mut trials = [FrozenTrial::default(); NEV];
+        let mut trials = [FrozenTrial::default(); 2 * NG];
         if frozen {
-            for (trial, e) in trials.iter_mut().zip(&ev[..k]) {
+            for e in &ev[..k] {
                 if let EventKind::Breakaway(g, dir) = *e {
-                    *trial = self.frozen_trial(t, y, &mode, g, dir, exc);
+                    trials[trial_slot(g, dir)] = self.frozen_trial(t, y, &mode, g, dir, exc);
                 }
             }
         }
@@ -1074,7 +1087,7 @@ impl Kernel {
                 EventKind::Breakaway(g, dir) => {
                     -sgn(dir)
                         * if info.frozen {
-                            info.trials[i].eval(exc.theta_i(t).0, exc.load(t))
+                            info.trials[trial_slot(g, dir)].eval(exc.theta_i(t).0, exc.load(t))
                         } else {
                             self.breakaway(t, y, mode, g, dir, exc)
                         }
@@ -1407,8 +1420,7 @@ impl Kernel {
                 if sgn(mode.flank) * s.normal < -tiny_n {
                     return None;
                 }
-                let info = self.mode_info(t, y, *mode, exc);
-                if s.det / info.det0 <= 0.0 {
+                if s.det / self.det0(t, y, mode, exc) <= 0.0 {
                     return None;
                 }
             }
@@ -1449,13 +1461,20 @@ impl Kernel {
             }
         }
         let nabs = if rigid && mode.slip[gt] == 0 {
-            // stuck threads: the flank is that of the admissible stuck N (informative only)
-            let n = self.stick_normal(t, y, mode, exc).0;
-            mode.flank = if n < 0.0 && md.preload == 0.0 { -1 } else { 1 };
-            if md.preload > 0.0 && n <= 0.0 {
-                return None; // lift-off while stuck
+            if md.preload > 0.0 {
+                // the main half must stay pressed while stuck: the admissible stuck N
+                let n = self.stick_normal(t, y, mode, exc).0;
+                if n <= 0.0 {
+                    return None; // lift-off while stuck
+                }
+                n
+            } else {
+                // Stuck threads without preload: the flank of the mode is informative only (the
+                // stuck N is reported by the outputs; leaving the stick tries both flanks), so
+                // the κ search of `stick_normal` (a dozen solves, at every stick event) is not
+                // needed here. N of this solve stands in for the tie-break.
+                s.normal.abs()
             }
-            n.abs()
         } else {
             s.normal.abs()
         };
@@ -1974,7 +1993,7 @@ mod tests {
                     if !info.frozen {
                         continue;
                     }
-                    for (i, e) in info.events[..info.nev].iter().enumerate() {
+                    for e in &info.events[..info.nev] {
                         let EventKind::Breakaway(g, dir) = *e else {
                             continue;
                         };
@@ -1996,7 +2015,8 @@ mod tests {
                             big = big.max(1e-3 * forces / m_min);
                         }
                         for (&t, &x) in ts.iter().zip(&exact) {
-                            let c = info.trials[i].eval(exc.theta_i(t).0, exc.load(t));
+                            let c =
+                                info.trials[trial_slot(g, dir)].eval(exc.theta_i(t).0, exc.load(t));
                             assert!(
                                 (c - x).abs() <= 1e-9 * big,
                                 "{kind:?} flank {flank} {e:?} at t = {t}: {c} vs {x}"
