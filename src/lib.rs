@@ -6,7 +6,8 @@
 //! - [`instance`]: one simulation instance in safe Rust (variables, `doStep`, FMU state);
 //! - [`model`]: the models as data (variable table, coordinates, mass matrix, forces, contact);
 //! - [`kernel`]: the generic non-smooth solver (modes, accelerations, events, mode decisions);
-//! - [`integrator`]: Dormand–Prince 5(4) with dense output and the bracketing root finder.
+//! - [`integrator`]: Dormand–Prince 8(5,3) and 5(4) with dense output and the bracketing root
+//!   finder.
 //!
 //! [`model_description`] renders `modelDescription.xml` from the table, for the packaging step.
 

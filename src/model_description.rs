@@ -1051,7 +1051,8 @@ pub fn render_documentation(kind: ModelKind) -> String {
          For a group with velocity u, u̇₊ is the acceleration if it slipped forward with its \
          breakaway forces opposing forward motion, u̇₋ likewise backward. The events below are \
          located inside a communication step on the dense output of the integrator (Dormand–Prince \
-         5(4)) by a bracketing root finder; the integrator restarts at each event with the new \
+         8(5,3) at tolerances of 1e-6 and below, the default 1e-8 included; Dormand–Prince 5(4) \
+         above) by a bracketing root finder; the integrator restarts at each event with the new \
          mode, and no step integrates across a discontinuity of the right-hand side. Output \
          <code>events</code> counts them.</p>\n",
     );

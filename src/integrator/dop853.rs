@@ -470,7 +470,9 @@ impl Integrator {
             let t1 = if last { t_end } else { t0 + h };
             let err = step(ode, rtol, t0, t1, h, y, &mut k, &mut y1);
             self.stats.rhs += 11;
-            let fac11 = err.powf(1.0 / 8.0);
+            // err^(1/8) as three square roots: the same number to an ulp, and a tenth of the
+            // cost of the general powf (which was 6 % of the stick-slip profile).
+            let fac11 = err.sqrt().sqrt().sqrt();
             if err.is_nan() || err > 1.0 {
                 // rejected (also when err is NaN: halve)
                 self.stats.rejected += 1;

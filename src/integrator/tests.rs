@@ -241,3 +241,41 @@ fn dop853_step_limit() {
     assert_eq!(integ.stats.steps + integ.stats.rejected, 5);
     assert!(t > 0.0 && t < 100.0 && exact_error(t, &y) < 1e-10);
 }
+
+/// Illinois keeps its contract (f(a) ≥ 0 > f(b), b − a ≤ tol, the root inside) on smooth
+/// decreasing functions, and closes the bracket in a few evaluations on an affine function,
+/// whose root the first secant hits exactly (a breakaway function at rest is affine in t; it
+/// took 40 bisections before).
+#[test]
+fn illinois_brackets_roots_and_closes_on_affine_functions() {
+    let tol = 8.0 * f64::EPSILON;
+    let cases: [(&dyn Fn(f64) -> f64, f64); 3] = [
+        (&|x: f64| 0.375 - x, 0.375),
+        (&|x: f64| (0.3 - x).powi(3), 0.3),
+        (&|x: f64| (-(x * 4.0)).exp() - 0.5, 0.25 * 2f64.ln()),
+    ];
+    for (k, (f, root)) in cases.iter().enumerate() {
+        let mut n = 0;
+        let (a, b) = illinois(
+            |x| {
+                n += 1;
+                f(x)
+            },
+            (0.0, f(0.0)),
+            (1.0, f(1.0)),
+            tol,
+            200,
+        );
+        assert!(
+            f(a) >= 0.0 && f(b) < 0.0 && b - a <= tol,
+            "case {k}: ({a}, {b})"
+        );
+        assert!(
+            a - tol <= *root && *root <= b + tol,
+            "case {k}: root {root} not in ({a}, {b})"
+        );
+        if k == 0 {
+            assert!(n <= 3, "affine function: {n} evaluations");
+        }
+    }
+}
