@@ -10,8 +10,9 @@
 //! ```
 //!
 //! The scipy section compares the basic stick-slip with the peer at the same rtol, then runs the
-//! FMU at tighter tolerances until its error at 10 s is no larger than the peer's and quotes the
-//! time ratio at equal or better accuracy.
+//! FMU from loose to tight tolerances until its error at 10 s is no larger than the peer's and
+//! quotes the time ratio at equal or better accuracy. Errors are against the FMU at rtol 1e-11,
+//! cross-checked against scipy at 1e-13 (the reference uncertainty printed).
 //!
 //! What it loads: the library built with the cargo feature `bench-counters` (exported counters
 //! and a counting global allocator), `cargo build --release --lib --features bench-counters
@@ -57,6 +58,9 @@ use std::time::Instant;
 #[path = "../tests/common/ffi.rs"]
 mod ffi;
 use ffi::{callbacks, Api, Capture, Comp, Vr, CO_SIMULATION, OK};
+
+/// Tolerance of the reference run of the accuracy comparison (see its use).
+const REF_RTOL: f64 = 1e-11;
 
 // --------------------------------------------------------------------- value references used
 
@@ -1019,9 +1023,13 @@ fn real_main() -> Result<(), String> {
     if want("scipy") {
         let guid = guids.get("LeadScrewBasic");
         println!();
-        println!("accuracy of the basic stick-slip (omega_in 2 rad/s, F_load -50 N, 10 s) against the FMU at rtol 1e-13 (one 10 s doStep; grid: 1 ms doSteps at 1e-13)");
-        let reference = trajectory(&api, guid, 1e-13, 10.0, 10.0)?;
-        let ref_grid = trajectory(&api, guid, 1e-13, 1e-3, 10.0)?;
+        // The reference is the FMU at rtol 1e-11, not at 1e-13: there its 22 M evaluations
+        // accumulate round-off, and θ(10 s) lands 1.7e-11 rad off the runs at 3.2e-10 … 1e-11,
+        // which agree with each other to 2e-12 and with scipy at 1e-13 (both printed below as
+        // cross-checks).
+        println!("accuracy of the basic stick-slip (omega_in 2 rad/s, F_load -50 N, 10 s) against the FMU at rtol {REF_RTOL:e} (one 10 s doStep; grid: 1 ms doSteps at {REF_RTOL:e})");
+        let reference = trajectory(&api, guid, REF_RTOL, 10.0, 10.0)?;
+        let ref_grid = trajectory(&api, guid, REF_RTOL, 1e-3, 10.0)?;
         let big = trajectory(&api, guid, o.rtol, 10.0, 10.0)?;
         let small = trajectory(&api, guid, o.rtol, 1e-3, 10.0)?;
         let big_wall = rows
@@ -1082,6 +1090,13 @@ fn real_main() -> Result<(), String> {
                 peer_ref.nfev.to_string(),
                 &peer_ref.traj,
             );
+            let fmu13 = trajectory(&api, guid, 1e-13, 10.0, 10.0)?;
+            line(
+                "FMU one 10 s doStep, rtol 1e-13 (round-off of 22 M evaluations)",
+                None,
+                "-".into(),
+                &fmu13,
+            );
             if let Some(bw) = big_wall {
                 println!(
                     "time ratio scipy / FMU (one 10 s doStep, both rtol {:e}): {:.0}×",
@@ -1096,12 +1111,14 @@ fn real_main() -> Result<(), String> {
                     peer.wall / sw
                 );
             }
-            // Equal or better accuracy: the FMU at tighter tolerances until its error at 10 s is
-            // no larger than the peer's.
+            // Equal or better accuracy: the loosest FMU tolerance whose error at 10 s is no larger
+            // than the peer's.
             let peer_err = (peer.traj.theta - reference.theta).abs();
-            let mut rtol = o.rtol;
-            while (big.theta - reference.theta).abs() > peer_err && rtol > 1e-13 {
-                rtol = (rtol / 10f64.sqrt()).max(1e-13);
+            println!(
+                "reference uncertainty (|θ(10 s)| of the reference against scipy at 1e-13): {:.2e} rad",
+                (peer_ref.traj.theta - reference.theta).abs()
+            );
+            for rtol in [1e-8, 3.2e-9, 1e-9, 3.2e-10, 1e-10, 3.2e-11] {
                 let run = Run {
                     scenario: "one big step",
                     model: "LeadScrewBasic",
