@@ -503,7 +503,7 @@ impl Instance {
                 "fmi2DoStep: the instance is not initialized".into(),
             ));
         };
-        sim.t = t_start;
+        // (sim.t is the FMU's time already: t_start)
         let max_steps = u64::try_from(self.values.int[vr::MAX_STEPS as usize])
             .unwrap_or(1)
             .max(1);

@@ -44,10 +44,11 @@ impl Ode for InMode<'_> {
     }
 }
 
-/// `exc` with θ_i counted from `offset`.
-fn shifted(exc: &Excitation, offset: f64) -> Excitation {
+/// `exc` with θ_i counted from `offset` and time from `t_origin`.
+fn shifted(exc: &Excitation, offset: f64, t_origin: f64) -> Excitation {
     let mut e = *exc;
     e.theta[0] -= offset;
+    e.t0 -= t_origin;
     e
 }
 
@@ -80,6 +81,11 @@ pub struct Simulation {
     /// Pairs (θ_i, θ_i − offset as the kernel saw it) at the start and the end of the last
     /// communication step; see [`Simulation::local`]
     pub anchors: [(f64, f64); 2],
+    /// The time, s, that the integrator and the kernel count from (see [`Simulation::rebase`])
+    pub t_origin: f64,
+    /// The time of the state since `t_origin`, s: exact, while `t` = t_origin + tau is rounded
+    /// to the ulp of t (the kernel must see the time the state belongs to)
+    pub tau: f64,
     /// What the right-hand side depended on when `carry` was made: the mode, and the excitation
     /// values θ_i, θ̇_i, R at `carry.t` (bits)
     carry_key: CarryKey,
@@ -159,6 +165,7 @@ impl Simulation {
             0,
             true,
             0.0,
+            0.0,
             exc,
         );
         sim.rebase(exc);
@@ -177,6 +184,7 @@ impl Simulation {
         events: u64,
         fresh: bool,
         offset: f64,
+        t_origin: f64,
         exc: &Excitation,
     ) -> Simulation {
         let kernel = Kernel::new(md);
@@ -196,7 +204,8 @@ impl Simulation {
             scale[d + k] = kernel.md.scale[i] * VELOCITY_SCALE_PER_S;
             k += 1;
         }
-        let info = kernel.mode_info(t, &y, mode, &shifted(exc, offset));
+        let tau = t - t_origin;
+        let info = kernel.mode_info(tau, &y, mode, &shifted(exc, offset, t_origin));
         Simulation {
             kernel,
             y,
@@ -211,6 +220,8 @@ impl Simulation {
             carry_key: CarryKey::default(),
             offset,
             anchors: [(f64::NAN, f64::NAN); 2],
+            t_origin,
+            tau,
         }
     }
 
@@ -219,7 +230,23 @@ impl Simulation {
         self.kernel.md.r_m * self.kernel.md.tan_l
     }
 
-    /// The excitation as the kernel sees it: θ_i counted from `offset`.
+    /// The time of the state as the kernel sees it.
+    fn tl(&self) -> f64 {
+        self.tau
+    }
+
+    /// A kernel error with its time made absolute again.
+    fn absolute(&self, mut e: KernelError) -> StepError {
+        match &mut e {
+            KernelError::Painleve { t, .. }
+            | KernelError::LiftOff { t, .. }
+            | KernelError::Ambiguous { t, .. }
+            | KernelError::NoMode { t } => *t += self.t_origin,
+        }
+        StepError::Kernel(e)
+    }
+
+    /// The excitation as the kernel sees it: θ_i counted from `offset`, time from `t_origin`.
     ///
     /// A speed drive hands each step the θ_i at which the last one ended; the kernel then
     /// continues from the value it had there in its own frame (an anchor), not from θ_i −
@@ -227,7 +254,7 @@ impl Simulation {
     /// bit for bit the one at the end of the last, and the first stage carried across the
     /// communication point stays valid.
     pub fn local(&self, exc: &Excitation) -> Excitation {
-        let mut e = shifted(exc, self.offset);
+        let mut e = shifted(exc, self.offset, self.t_origin);
         for (abs, local) in self.anchors {
             if abs.to_bits() == exc.theta[0].to_bits() {
                 e.theta[0] = local;
@@ -251,12 +278,37 @@ impl Simulation {
     /// lead rounds at the ulp of a fraction of a millimetre.
     /// The mode's cached data (the frozen breakaway functions are affine in θ_i) is rebuilt in
     /// the new frame; `exc` is the excitation in absolute angles.
+    ///
+    /// Time, likewise: a stage time t0 + c h carries the round-off of t, which the motor angle
+    /// θ_i(t) = θ_i0 + ω τ turns into ω ulp(t) of angle (at t = 4 s, 50 rad/s: 4e-14 rad, the
+    /// noise that made the nut-compliance model's steady sliding cost grow 20-fold from 1 s to
+    /// 4 s). When the state is more than 1 s past `t_origin`, the origin moves to the state's
+    /// time, and the state's own time since the origin, `tau`, is kept exactly (t = t_origin +
+    /// tau is rounded to the ulp of t; deciding a mode at an event at the rounded time put the
+    /// excitation 1e-12 s off the state, and the stiff models then found no consistent mode).
     pub fn rebase(&mut self, exc: &Excitation) {
-        let th = self.y[0];
-        if th.abs() <= 1.0 || !th.is_finite() {
-            return;
+        let mut moved = false;
+        if self.tau > 1.0 && self.t.is_finite() {
+            self.t_origin = self.t;
+            self.tau = 0.0;
+            moved = true;
         }
-        let a = th.round();
+        let th = self.y[0];
+        if th.abs() > 1.0 && th.is_finite() {
+            self.shift_angle(th.round());
+            moved = true;
+        }
+        if moved {
+            let mode = self.info.mode;
+            self.info = self
+                .kernel
+                .mode_info(self.tl(), &self.y, mode, &self.local(exc));
+        }
+    }
+
+    /// Moves `a` (a whole number of radians) from θ in `y` into `offset`.
+    fn shift_angle(&mut self, a: f64) {
+        let th = self.y[0];
         self.y[0] = th - a;
         let md = &self.kernel.md;
         if md.d == md.n {
@@ -267,10 +319,6 @@ impl Simulation {
         for (_, local) in &mut self.anchors {
             *local -= a;
         }
-        let mode = self.info.mode;
-        self.info = self
-            .kernel
-            .mode_info(self.t, &self.y, mode, &self.local(exc));
     }
 
     /// Integrator counters.
@@ -314,16 +362,24 @@ impl Simulation {
                     exc,
                     scale: self.scale,
                 };
-                self.integ.advance_carried(
+                let mut t_loc = self.tl();
+                let stop = self.integ.advance_carried(
                     &mut ode,
-                    &mut self.t,
+                    &mut t_loc,
                     &mut self.y,
-                    t_end,
+                    t_end - self.t_origin,
                     rtol,
                     self.fresh,
                     limit,
                     &mut self.carry,
-                )
+                );
+                self.tau = t_loc;
+                self.t = if stop == Stop::Reached {
+                    t_end
+                } else {
+                    self.t_origin + t_loc
+                };
+                stop
             };
             self.fresh = false;
             match stop {
@@ -331,9 +387,11 @@ impl Simulation {
                     if self.carry.valid {
                         self.carry_key = CarryKey::new(&self.info, exc, self.carry.t);
                     }
+                    // (the instance hands the next step θ_i(t_end) of the absolute excitation)
+                    let t_end_loc = t_end - self.t_origin;
                     self.anchors = [
                         (abs_exc.theta[0], exc.theta[0]),
-                        (abs_exc.theta_i(t_end).0, exc.theta_i(t_end).0),
+                        (abs_exc.theta_i(t_end).0, exc.theta_i(t_end_loc).0),
                     ];
                     return Ok(());
                 }
@@ -343,14 +401,15 @@ impl Simulation {
                     // with it: the step size collapses before the Painlevé function reaches
                     // zero. That is the kinematic constraint instability, not a numerical failure.
                     let mut g = [0.0; NEV];
-                    self.kernel.events(self.t, &self.y, &self.info, exc, &mut g);
+                    self.kernel
+                        .events(self.tl(), &self.y, &self.info, exc, &mut g);
                     let near_singular = self.info.events[..self.info.nev]
                         .iter()
                         .zip(&g)
                         .any(|(e, v)| *e == EventKind::Painleve && v.abs() < 0.05);
                     if near_singular {
-                        return Err(StepError::Kernel(self.kernel.painleve(
-                            self.t,
+                        return Err(self.absolute(self.kernel.painleve(
+                            self.tl(),
                             &self.y,
                             &self.info.mode,
                             exc,
@@ -389,8 +448,8 @@ impl Simulation {
         let k = &self.kernel;
         match kind {
             EventKind::Painleve => {
-                return Err(StepError::Kernel(k.painleve(
-                    self.t,
+                return Err(self.absolute(k.painleve(
+                    self.tl(),
                     &self.y,
                     &self.info.mode,
                     exc,
@@ -398,19 +457,21 @@ impl Simulation {
                 )))
             }
             EventKind::LiftOff => {
-                return Err(StepError::Kernel(KernelError::LiftOff {
-                    t: self.t,
-                    load: exc.load(self.t),
+                return Err(self.absolute(KernelError::LiftOff {
+                    t: self.tl(),
+                    load: exc.load(self.tl()),
                     preload: k.md.preload,
                 }))
             }
             _ => {}
         }
         let prev = self.info.mode;
-        let mode = k
-            .decide(self.t, &mut self.y, Some(&prev), Some(kind), exc)
-            .map_err(StepError::Kernel)?;
-        self.info = k.mode_info(self.t, &self.y, mode, exc);
+        let tl = self.tl();
+        let mode = match k.decide(tl, &mut self.y, Some(&prev), Some(kind), exc) {
+            Ok(m) => m,
+            Err(e) => return Err(self.absolute(e)),
+        };
+        self.info = self.kernel.mode_info(tl, &self.y, mode, exc);
         self.fresh = true;
         if let Some(log) = &mut self.log {
             log.push(format!(
@@ -424,7 +485,7 @@ impl Simulation {
     /// The outputs at the current state.
     pub fn outputs(&self, exc: &Excitation) -> Outputs {
         let mut o = self.kernel.outputs_in(
-            self.t,
+            self.tl(),
             &self.y,
             &self.info.mode,
             Some(&self.info),
@@ -444,7 +505,7 @@ impl Simulation {
     pub fn derivative(&self, exc: &Excitation) -> [f64; NY] {
         let mut dy = [0.0; NY];
         self.kernel
-            .rhs(self.t, &self.y, &self.info, &self.local(exc), &mut dy);
+            .rhs(self.tl(), &self.y, &self.info, &self.local(exc), &mut dy);
         dy
     }
 
@@ -461,8 +522,8 @@ impl Simulation {
         let m = &self.info.mode;
         let local = self.local(exc);
         let (mut p, mut q) = (
-            self.kernel.outputs(self.t + eps, &yp, m, &local),
-            self.kernel.outputs(self.t - eps, &ym, m, &local),
+            self.kernel.outputs(self.tl() + eps, &yp, m, &local),
+            self.kernel.outputs(self.tl() - eps, &ym, m, &local),
         );
         self.add_offset(&mut p);
         self.add_offset(&mut q);

@@ -716,3 +716,63 @@ fn stiff_threads_stick_slip_with_tied_friction_groups() {
         }
     }
 }
+
+/// Every model is autonomous but for its inputs: started at t0 = 1e4 s (a long run) instead of
+/// 0, with the same inputs, the drive does the same, to the same tolerances as the rigid-motion
+/// test, with about the same integration work. (Stage times t0 + c h carry the round-off of
+/// t0, which the motor angle θ_i = θ_i0 + ω (t − t_step) turns into ω ulp(t0) of angle noise:
+/// the integrator counts time from a recent origin, see `Simulation::rebase`.)
+#[test]
+fn invariant_under_time_shift() {
+    for &kind in ModelKind::ALL {
+        for (omega, n) in [(2.0, 30), (20.0, 150)] {
+            let run_at = |t0: f64| {
+                let mut inst = Instance::new(kind);
+                inst.setup_experiment(Some(1e-10), t0, None).expect("setup");
+                for (v, x) in [(vr::OMEGA_IN, omega), (vr::F_LOAD, -50.0)] {
+                    inst.set_real(v, x, Phase::Instantiated).expect("set");
+                }
+                if kind == ModelKind::Antibacklash {
+                    inst.set_real(vr::DELTA_N, 1e-2, Phase::Instantiated)
+                        .expect("set");
+                }
+                inst.enter_initialization().expect("enter");
+                inst.exit_initialization().expect("exit");
+                let mut trace = Vec::new();
+                for k in 0..n {
+                    inst.do_step(t0 + k as f64 * 1e-3, 1e-3).expect("step");
+                    trace.push([
+                        r(&inst, vr::TAU_COUPLING),
+                        r(&inst, vr::N),
+                        r(&inst, vr::OMEGA),
+                        r(&inst, vr::THETA),
+                    ]);
+                }
+                let s = inst.simulation().expect("initialized").stats();
+                (trace, s.steps + s.rejected)
+            };
+            let (near, work0) = run_at(0.0);
+            let (far, work) = run_at(1e4);
+            for c in 0..4 {
+                let scale = near.iter().fold(0.0f64, |m, x| m.max(x[c].abs()));
+                // The master's grid at 1e4 s resolves time to ulp(1e4) = 1.8e-12 s, so each
+                // 1 ms interval differs from its twin at t = 0 by up to 2e-9 (relative), which
+                // the start-up transients amplify (8.7e-8 seen for the antibacklash nut).
+                let rel = 1e-6;
+                let tol = rel * if c == 3 { scale.max(1.0) } else { scale };
+                for (k, (x, y)) in near.iter().zip(&far).enumerate() {
+                    assert!(
+                        (x[c] - y[c]).abs() <= tol,
+                        "{kind:?} omega_in {omega}, step {k}, output {c}: {} from t = 0, {} from t = 1e4 s",
+                        x[c],
+                        y[c]
+                    );
+                }
+            }
+            assert!(
+                (work as f64) < 1.5 * work0 as f64,
+                "{kind:?} omega_in {omega}: {work} integrator steps from t = 1e4 s against {work0} from 0"
+            );
+        }
+    }
+}

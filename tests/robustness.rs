@@ -1414,7 +1414,10 @@ fn crafted_angle_offsets_are_validated() {
     };
     let good = inst.to_bytes();
     let offset = f64::from_le_bytes(good[offset_at..offset_at + 8].try_into().expect("8"));
-    assert!(offset >= 1.0 && offset.fract() == 0.0, "offset {offset} after 2 rad of travel");
+    assert!(
+        offset >= 1.0 && offset.fract() == 0.0,
+        "offset {offset} after 2 rad of travel"
+    );
     for (at, value, field) in [
         (offset_at, offset + 0.5, "angle offset"),
         (offset_at + 8, f64::NAN, "angle anchor"),

@@ -15,7 +15,8 @@ use crate::simulation::Simulation;
 
 const MAGIC: &[u8; 8] = b"LSFMUST\0";
 /// Format version; bump it whenever the layout or the meaning of a field changes (2: the
-/// variable table gained `max_steps`; 3: the angle offset of the integrator's positions).
+/// variable table gained `max_steps`; 3: the angle offset of the integrator's positions and its
+/// time origin).
 pub const VERSION: u32 = 3;
 
 fn fnv1a(data: &[u8]) -> u64 {
@@ -171,6 +172,8 @@ pub fn to_bytes(inst: &Instance) -> Vec<u8> {
             w.f(a);
             w.f(l);
         }
+        w.f(sim.t_origin);
+        w.f(sim.tau);
     }
     let sum = fnv1a(&w.0);
     w.u64(sum);
@@ -322,6 +325,8 @@ pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
                 ));
             }
         }
+        let t_origin = r.finite("time origin")?;
+        let tau = r.finite("time since the origin")?;
         let md = defs::build(kind, &inst.values)?;
         for g in md.ng..NG {
             if mode.slip[g] != 0 {
@@ -331,8 +336,10 @@ pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
             }
         }
         let exc = inst.excitation(t);
-        let mut sim = Simulation::restore(md, t, y, mode, integ, events, fresh, offset, &exc);
+        let mut sim =
+            Simulation::restore(md, t, y, mode, integ, events, fresh, offset, t_origin, &exc);
         sim.anchors = anchors;
+        sim.tau = tau;
         if inst.event_logging {
             sim.log = Some(Vec::new());
         }
