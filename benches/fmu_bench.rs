@@ -3,7 +3,7 @@
 //! allocations inside `fmi2DoStep`; and the scipy peer of the basic model's stick-slip.
 //!
 //! ```text
-//! cargo bench --bench fmu_bench                          # everything (about 20 minutes on 2 cores)
+//! cargo bench --bench fmu_bench                          # everything (about 15 minutes on 2 cores)
 //! cargo bench --bench fmu_bench -- --no-scipy --reps 3   # without the Python peer
 //! cargo bench --bench fmu_bench -- --only sweep --threads 2
 //! venv/bin/python benches/scipy_peer.py --rtol 1e-10     # the peer alone

@@ -331,7 +331,7 @@ impl Simulation {
     /// `max_steps` bounds the work: integrator steps (accepted and rejected) per second of the
     /// interval, and at least `max_steps`, so that no parameter set (an absurdly stiff damper, a
     /// huge input derivative) keeps the master waiting for hours. It counts steps, not seconds,
-    /// so it is deterministic. The stick-slip demonstration needs about 110,000 steps per second
+    /// so it is deterministic. The stick-slip demonstration needs about 40,000 steps per second
     /// at tolerance 1e-10.
     pub fn advance(
         &mut self,
