@@ -23,6 +23,7 @@ the step), step by step, for h = 1 ms, 0.5 ms, 0.25 ms.
 """
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -195,3 +196,12 @@ def main(argv=None):
 
 if __name__ == "__main__":
     main()
+    # pythonfmu 0.7.0's FMUs (the motor and the controller) finalize their embedded interpreter
+    # from the shared library's destructor at process exit and read memory that is freed by
+    # then (valgrind: invalid read in finalizePythonInterpreter of DCMotor.so, a block allocated
+    # by its pythonfmu::createInstance); depending on the heap layout that aborts the process
+    # ("corrupted double-linked list") after all the work is done. Everything is written and
+    # every instance freed at this point, so leave without running the library destructors.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
