@@ -234,6 +234,66 @@ impl Integrator {
         (s / n as f64).sqrt()
     }
 
+    /// The start of a call of either method: f(t, y) and the event functions at the state (from
+    /// `carry` when it holds exactly this state, which it then gives up), the events clamped at
+    /// zero (a function that starts a mode marginally negative, consistent to round-off, counts
+    /// as zero: falling further is an event).
+    fn begin<O: Ode>(
+        &mut self,
+        ode: &mut O,
+        t: f64,
+        y: &[f64; NY],
+        carry: &mut Carry,
+    ) -> ([f64; NY], [f64; NEV]) {
+        let nev = ode.nev();
+        let reuse = carry.holds(t, y);
+        carry.valid = false;
+        let mut k1 = [0.0; NY];
+        if reuse {
+            k1 = carry.k1;
+        } else {
+            ode.rhs(t, y, &mut k1);
+            self.stats.rhs += 1;
+        }
+        let mut g_old = [0.0; NEV];
+        if nev > 0 {
+            if reuse {
+                g_old = carry.g;
+            } else {
+                ode.events(t, y, &mut g_old);
+                self.stats.event_evals += 1;
+            }
+            for g in &mut g_old[..nev] {
+                *g = g.max(0.0);
+            }
+        }
+        (k1, g_old)
+    }
+
+    /// The size of the next step from `t` towards `t_end` and whether it is the last (truncated
+    /// to end exactly there), or why there is none: `t_end` reached (then `t` is set to it), the
+    /// step size below round-off (also a NaN one, which would otherwise loop for ever), or the
+    /// step limit.
+    fn next_step(&self, t: &mut f64, t_end: f64, step_limit: u64) -> Result<(f64, bool), Stop> {
+        let remaining = t_end - *t;
+        if remaining <= event_tolerance(t_end) * 0.5 {
+            *t = t_end;
+            return Err(Stop::Reached);
+        }
+        let mut h = self.h;
+        let last = h >= remaining * 0.999_999;
+        if last {
+            h = remaining;
+        }
+        if h.is_nan() || h < 16.0 * f64::EPSILON * t.abs().max(1.0) || !t.is_finite() {
+            return Err(Stop::StepTooSmall);
+        }
+        if self.stats.steps + self.stats.rejected >= step_limit {
+            return Err(Stop::Budget);
+        }
+        Ok((h, last))
+    }
+
     /// Initial step size (Hairer's `hinit`) for a method of order 1/`expo`: two extra
     /// right-hand-side evaluations.
     #[allow(clippy::too_many_arguments)]
@@ -336,29 +396,7 @@ impl Integrator {
         }
         let n = ode.dim();
         let nev = ode.nev();
-        let reuse = carry.holds(*t, y);
-        carry.valid = false;
-        let mut k1 = [0.0; NY];
-        if reuse {
-            k1 = carry.k1;
-        } else {
-            ode.rhs(*t, y, &mut k1);
-            self.stats.rhs += 1;
-        }
-        let mut g_old = [0.0; NEV];
-        if nev > 0 {
-            if reuse {
-                g_old = carry.g;
-            } else {
-                ode.events(*t, y, &mut g_old);
-                self.stats.event_evals += 1;
-            }
-            // A function that starts a mode marginally negative (consistent to round-off) counts
-            // as zero: falling further is an event.
-            for g in &mut g_old[..nev] {
-                *g = g.max(0.0);
-            }
-        }
+        let (mut k1, mut g_old) = self.begin(ode, *t, y, carry);
         if fresh || self.h <= 0.0 || !self.h.is_finite() {
             let span = t_end - *t;
             self.h = self.initial_step(ode, *t, y, &k1, rtol, span.max(0.0), 0.2);
@@ -373,23 +411,10 @@ impl Integrator {
         let mut g_new = [0.0; NEV];
         let mut reject = false;
         loop {
-            let remaining = t_end - *t;
-            if remaining <= event_tolerance(t_end) * 0.5 {
-                *t = t_end;
-                return Stop::Reached;
-            }
-            let mut h = self.h;
-            let last = h >= remaining * 0.999_999;
-            if last {
-                h = remaining;
-            }
-            // (also a NaN step size, which would otherwise loop for ever)
-            if h.is_nan() || h < 16.0 * f64::EPSILON * t.abs().max(1.0) || !t.is_finite() {
-                return Stop::StepTooSmall;
-            }
-            if self.stats.steps + self.stats.rejected >= step_limit {
-                return Stop::Budget;
-            }
+            let (h, last) = match self.next_step(t, t_end, step_limit) {
+                Ok(step) => step,
+                Err(stop) => return stop,
+            };
             let t0 = *t;
             for i in 0..n {
                 yt[i] = y[i] + h * A21 * k1[i];

@@ -21,7 +21,7 @@
 // The coefficients are written with the 30 digits of dop853.f.
 #![allow(clippy::excessive_precision)]
 
-use super::{event_tolerance, Carry, Integrator, Interpolant, Ode, Stop};
+use super::{Carry, Integrator, Interpolant, Ode, Stop};
 use crate::kernel::{NEV, NY};
 
 const C2: f64 = 0.526001519587677318785587544488e-01;
@@ -417,29 +417,9 @@ impl Integrator {
         carry: &mut Carry,
     ) -> Stop {
         let nev = ode.nev();
-        let reuse = carry.holds(*t, y);
-        carry.valid = false;
         let mut k: Stages = [[0.0; NY]; 16];
-        if reuse {
-            k[0] = carry.k1;
-        } else {
-            ode.rhs(*t, y, &mut k[0]);
-            self.stats.rhs += 1;
-        }
-        let mut g_old = [0.0; NEV];
-        if nev > 0 {
-            if reuse {
-                g_old = carry.g;
-            } else {
-                ode.events(*t, y, &mut g_old);
-                self.stats.event_evals += 1;
-            }
-            // A function that starts a mode marginally negative (consistent to round-off) counts
-            // as zero: falling further is an event.
-            for g in &mut g_old[..nev] {
-                *g = g.max(0.0);
-            }
-        }
+        let (k1, mut g_old) = self.begin(ode, *t, y, carry);
+        k[0] = k1;
         if fresh || self.h <= 0.0 || !self.h.is_finite() {
             let span = t_end - *t;
             self.h = self.initial_step(ode, *t, y, &k[0], rtol, span.max(0.0), 1.0 / 8.0);
@@ -449,23 +429,10 @@ impl Integrator {
         let mut g_new = [0.0; NEV];
         let mut reject = false;
         loop {
-            let remaining = t_end - *t;
-            if remaining <= event_tolerance(t_end) * 0.5 {
-                *t = t_end;
-                return Stop::Reached;
-            }
-            let mut h = self.h;
-            let last = h >= remaining * 0.999_999;
-            if last {
-                h = remaining;
-            }
-            // (also a NaN step size, which would otherwise loop for ever)
-            if h.is_nan() || h < 16.0 * f64::EPSILON * t.abs().max(1.0) || !t.is_finite() {
-                return Stop::StepTooSmall;
-            }
-            if self.stats.steps + self.stats.rejected >= step_limit {
-                return Stop::Budget;
-            }
+            let (h, last) = match self.next_step(t, t_end, step_limit) {
+                Ok(step) => step,
+                Err(stop) => return stop,
+            };
             let t0 = *t;
             let t1 = if last { t_end } else { t0 + h };
             let err = step(ode, rtol, t0, t1, h, y, &mut k, &mut y1);
