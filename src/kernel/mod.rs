@@ -650,28 +650,17 @@ impl Kernel {
         exc: &Excitation,
         dy: &mut [f64; NY],
     ) {
-        match (self.md.n, self.md.d) {
-            (2, 1) => {
-                self.slipping::<2, 1>(t, y, info, exc, Some(dy));
-            }
-            (2, 2) => {
-                self.slipping::<2, 2>(t, y, info, exc, Some(dy));
-            }
-            (3, 2) => {
-                self.slipping::<3, 2>(t, y, info, exc, Some(dy));
-            }
-            (3, 3) => {
-                self.slipping::<3, 3>(t, y, info, exc, Some(dy));
-            }
-            _ => {
-                // no model has another shape; the general solve serves any
-                let d = self.md.d;
-                let s = self.solve(t, y, &info.mode, exc);
-                dy[..d].copy_from_slice(&y[d..2 * d]);
-                dy[d..2 * d].copy_from_slice(&s.pdd[..d]);
-                dy[2 * d] = s.p_diss;
-                dy[2 * d + 1] = s.p_in;
-            }
+        if self
+            .slipping_shaped(t, y, info, exc, Some(&mut *dy))
+            .is_none()
+        {
+            // no model has another shape; the general solve serves any
+            let d = self.md.d;
+            let s = self.solve(t, y, &info.mode, exc);
+            dy[..d].copy_from_slice(&y[d..2 * d]);
+            dy[d..2 * d].copy_from_slice(&s.pdd[..d]);
+            dy[2 * d] = s.p_diss;
+            dy[2 * d + 1] = s.p_in;
         }
     }
 
@@ -687,13 +676,27 @@ impl Kernel {
         info: &ModeInfo,
         exc: &Excitation,
     ) -> Option<SlipContact> {
-        match (self.md.n, self.md.d) {
-            (2, 1) => Some(self.slipping::<2, 1>(t, y, info, exc, None)),
-            (2, 2) => Some(self.slipping::<2, 2>(t, y, info, exc, None)),
-            (3, 2) => Some(self.slipping::<3, 2>(t, y, info, exc, None)),
-            (3, 3) => Some(self.slipping::<3, 3>(t, y, info, exc, None)),
-            _ => None,
-        }
+        self.slipping_shaped(t, y, info, exc, None)
+    }
+
+    /// [`Kernel::slipping`] for the shape (n, d) of this model, `None` for a shape without an
+    /// instance (no model has one).
+    #[inline(always)]
+    fn slipping_shaped(
+        &self,
+        t: f64,
+        y: &[f64; NY],
+        info: &ModeInfo,
+        exc: &Excitation,
+        dy: Option<&mut [f64; NY]>,
+    ) -> Option<SlipContact> {
+        Some(match (self.md.n, self.md.d) {
+            (2, 1) => self.slipping::<2, 1>(t, y, info, exc, dy),
+            (2, 2) => self.slipping::<2, 2>(t, y, info, exc, dy),
+            (3, 2) => self.slipping::<3, 2>(t, y, info, exc, dy),
+            (3, 3) => self.slipping::<3, 3>(t, y, info, exc, dy),
+            _ => return None,
+        })
     }
 
     /// The all-slipping closed form for a model with `N` coordinates and `D` independent ones
