@@ -69,7 +69,7 @@ pub struct ModeInfo {
     pub det0: f64,
     /// The stuck groups hold every degree of freedom: the drive is at rest, p̈ = 0.
     pub frozen: bool,
-    /// No group is stuck: the right-hand side takes the streamlined path `rhs_slipping`.
+    /// No group is stuck: the right-hand side takes the closed form (`Kernel::slipping`).
     pub slipping: bool,
     /// Σ −g_j F_j^max s_j over the slipping Coulomb elements (constant in the mode)
     pub f_coulomb: [f64; NQ],
@@ -625,8 +625,16 @@ impl Kernel {
             dy[2 * d + 1] = self.md.k_coupling * (th_i - q[THETA]) * om_i;
             return;
         }
-        if info.slipping {
-            self.rhs_slipping(t, y, info, exc, dy);
+        // Every group slipping: the same equations as `solve_with` (and a unit test holds the two
+        // together), without its generality: the Coulomb forces come precomputed with the mode,
+        // and N has its closed form. This is the path of nearly every integrator stage, so it
+        // is kept short, and compiled once per shape (n, d) of the models (`slipping::<N, D>`),
+        // so that its loops have fixed lengths.
+        if info.slipping
+            && self
+                .slipping_shaped(t, y, info, exc, Some(&mut *dy))
+                .is_some()
+        {
             return;
         }
         let s = self.solve(t, y, &info.mode, exc);
@@ -636,35 +644,7 @@ impl Kernel {
         dy[2 * d + 1] = s.p_in;
     }
 
-    /// The right-hand side when every group slips: the same equations as `solve_with` (and a
-    /// unit test holds the two together), without its generality: the Coulomb forces come
-    /// precomputed with the mode, and N has its closed form. This is the path of nearly every
-    /// integrator stage, so it is kept short, and compiled once per shape (n, d) of the models
-    /// (`slipping::<N, D>`), so that its loops have fixed lengths.
-    #[inline]
-    fn rhs_slipping(
-        &self,
-        t: f64,
-        y: &[f64; NY],
-        info: &ModeInfo,
-        exc: &Excitation,
-        dy: &mut [f64; NY],
-    ) {
-        if self
-            .slipping_shaped(t, y, info, exc, Some(&mut *dy))
-            .is_none()
-        {
-            // no model has another shape; the general solve serves any
-            let d = self.md.d;
-            let s = self.solve(t, y, &info.mode, exc);
-            dy[..d].copy_from_slice(&y[d..2 * d]);
-            dy[d..2 * d].copy_from_slice(&s.pdd[..d]);
-            dy[2 * d] = s.p_diss;
-            dy[2 * d + 1] = s.p_in;
-        }
-    }
-
-    /// The closed form of `rhs_slipping` without the accelerations: N, the Painlevé
+    /// The closed form of the slipping right-hand side without the accelerations: N, the Painlevé
     /// determinant A, v_s and μ of an all-slipping mode (the event functions Flank, LiftOff and
     /// Painlevé read them at every step, the outputs at every communication point), or `None`
     /// for a shape that has no fast path.
