@@ -294,6 +294,47 @@ impl Integrator {
         Ok((h, last))
     }
 
+    /// The end of an accepted step of either method at (t, y) with its f and event values:
+    /// the next step size from the controller's proposal `hnew` (no larger than this one right
+    /// after a rejection), and, for the last step of the call, the carry for the next call.
+    /// Returns whether `t_end` is reached.
+    #[allow(clippy::too_many_arguments)]
+    fn accepted(
+        &mut self,
+        mut hnew: f64,
+        h: f64,
+        err: f64,
+        reject: &mut bool,
+        last: bool,
+        t: &mut f64,
+        t_end: f64,
+        y: &[f64; NY],
+        k1: &[f64; NY],
+        g: &[f64; NEV],
+        carry: &mut Carry,
+    ) -> bool {
+        if *reject {
+            hnew = hnew.min(h);
+            *reject = false;
+        }
+        self.err_old = err.max(1e-4);
+        if !last {
+            self.h = hnew;
+            return false;
+        }
+        // keep the controller's proposal, not the truncated last step
+        self.h = hnew.max(self.h.min(hnew * 2.0));
+        *t = t_end;
+        *carry = Carry {
+            valid: true,
+            t: *t,
+            y: *y,
+            k1: *k1,
+            g: *g,
+        };
+        true
+    }
+
     /// Initial step size (Hairer's `hinit`) for a method of order 1/`expo`: two extra
     /// right-hand-side evaluations.
     #[allow(clippy::too_many_arguments)]
@@ -515,25 +556,19 @@ impl Integrator {
             g_old = g_new;
             let mut fac = fac11 / self.err_old.powf(0.04);
             fac = (fac / 0.9).clamp(0.1, 5.0);
-            let mut hnew = h / fac;
-            if reject {
-                hnew = hnew.min(h);
-                reject = false;
-            }
-            self.err_old = err.max(1e-4);
-            if !last {
-                self.h = hnew;
-            } else {
-                // keep the controller's proposal, not the truncated last step
-                self.h = hnew.max(self.h.min(hnew * 2.0));
-                *t = t_end;
-                *carry = Carry {
-                    valid: true,
-                    t: *t,
-                    y: *y,
-                    k1,
-                    g: g_old,
-                };
+            if self.accepted(
+                h / fac,
+                h,
+                err,
+                &mut reject,
+                last,
+                t,
+                t_end,
+                y,
+                &k1,
+                &g_old,
+                carry,
+            ) {
                 return Stop::Reached;
             }
         }

@@ -487,25 +487,19 @@ impl Integrator {
             k[0] = k[12];
             g_old = g_new;
             let fac = (fac11 / SAFE).clamp(1.0 / FAC2, 1.0 / FAC1);
-            let mut hnew = h / fac;
-            if reject {
-                hnew = hnew.min(h);
-                reject = false;
-            }
-            self.err_old = err.max(1e-4);
-            if !last {
-                self.h = hnew;
-            } else {
-                // keep the controller's proposal, not the truncated last step
-                self.h = hnew.max(self.h.min(hnew * 2.0));
-                *t = t_end;
-                *carry = Carry {
-                    valid: true,
-                    t: *t,
-                    y: *y,
-                    k1: k[0],
-                    g: g_old,
-                };
+            if self.accepted(
+                h / fac,
+                h,
+                err,
+                &mut reject,
+                last,
+                t,
+                t_end,
+                y,
+                &k[0],
+                &g_old,
+                carry,
+            ) {
                 return Stop::Reached;
             }
         }
