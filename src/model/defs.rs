@@ -198,7 +198,10 @@ pub fn build(kind: ModelKind, v: &Values) -> Result<ModelData, String> {
             data.damping[2] = c2;
             data.v_n[2] = -r_m * sl;
             data.v_t[2] = -r_m * cl;
-            data.scale[2] = compliant_scale;
+            // an angle: the nut rotation that moves the flank by the deflection scale (1e-6 m
+            // over r_m = 5 mm: 2e-4 rad), not 1e-6 rad, which would ask for its velocity at
+            // 1e-13 rad/s (rtol 1e-10), the round-off floor of the coupling torque's noise
+            data.scale[2] = compliant_scale / r_m;
             data.law = ContactLaw::Rigid {
                 w: [lead_per_rad, -1.0, -lead_per_rad],
             };
