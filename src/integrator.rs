@@ -288,7 +288,7 @@ impl Integrator {
         if h.is_nan() || h < 16.0 * f64::EPSILON * t.abs().max(1.0) || !t.is_finite() {
             return Err(Stop::StepTooSmall);
         }
-        if self.stats.steps + self.stats.rejected >= step_limit {
+        if self.stats.steps.saturating_add(self.stats.rejected) >= step_limit {
             return Err(Stop::Budget);
         }
         Ok((h, last))

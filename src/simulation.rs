@@ -346,7 +346,12 @@ impl Simulation {
         let exc = &local;
         let span = (t_end - self.t).max(0.0);
         let allowed = (max_steps as f64 * span.max(1.0)).min(1e15) as u64;
-        let limit = self.integ.stats.steps + self.integ.stats.rejected + allowed;
+        let limit = self
+            .integ
+            .stats
+            .steps
+            .saturating_add(self.integ.stats.rejected)
+            .saturating_add(allowed);
         let mut same_time = 0u32;
         let mut last_event_t = f64::NAN;
         // The carried first stage serves only if f is the same function at its state: same

@@ -1394,8 +1394,9 @@ fn crafted_states_with_valid_checksums_are_validated() {
 }
 
 /// The angle offset of the integrator's positions (`Simulation::rebase`) is a whole number of
-/// radians and its anchors are pairs of finite numbers or both NaN: a crafted state with a
-/// fractional offset or half an anchor is refused, naming the field.
+/// radians, its anchors are pairs of finite numbers or both NaN, and the time origin plus the
+/// time since it is the simulation time: a crafted state that breaks one is refused, naming the
+/// field.
 #[test]
 fn crafted_angle_offsets_are_validated() {
     let kind = ModelKind::Basic;
@@ -1422,6 +1423,9 @@ fn crafted_angle_offsets_are_validated() {
         (offset_at, offset + 0.5, "angle offset"),
         (offset_at + 8, f64::NAN, "angle anchor"),
         (offset_at + 16, f64::INFINITY, "angle anchor"),
+        // after the offset and the two anchors: the time origin and the time since it
+        (offset_at + 40, 0.25, "time origin"),
+        (offset_at + 48, 1e-3, "time since the origin"),
     ] {
         let mut b = good.clone();
         b[at..at + 8].copy_from_slice(&value.to_le_bytes());
@@ -1429,6 +1433,28 @@ fn crafted_angle_offsets_are_validated() {
         assert!(e.message().contains(field), "{field}: {e:?}");
     }
     assert!(Instance::from_bytes(kind, &good).is_ok());
+}
+
+/// The fuzz target's regression input of this format: a state whose step counter is near the
+/// top of u64 overflowed the work limit of the next fmi2DoStep (a panic with overflow checks, a
+/// wrapped limit without). Counters beyond 2^62 are refused, naming the counter.
+#[test]
+fn fuzz_regression_counter_overflow() {
+    let kind = ModelKind::Basic;
+    let mut inst = Instance::new(kind);
+    inst.set_real(vr::OMEGA_IN, 2.0, Phase::Instantiated)
+        .expect("omega_in");
+    inst.enter_initialization().expect("enter");
+    inst.exit_initialization().expect("exit");
+    inst.do_step(0.0, 1e-3).expect("step");
+    let fresh_len = Instance::new(kind).to_bytes().len();
+    // after the error norm: the counters of RHS evaluations, steps, rejected steps, event
+    // evaluations
+    let steps_at = offsets(kind, fresh_len).2 + 8 + 8;
+    let mut b = inst.to_bytes();
+    b[steps_at..steps_at + 8].copy_from_slice(&(u64::MAX - 3).to_le_bytes());
+    let e = Instance::from_bytes(kind, &fix_checksum(b)).expect_err("huge step counter");
+    assert!(e.message().contains("integrator steps"), "{e:?}");
 }
 
 /// The fuzz target's regression input: the state that hung fmi2DoStep (negative error norm)

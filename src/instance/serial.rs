@@ -19,6 +19,9 @@ const MAGIC: &[u8; 8] = b"LSFMUST\0";
 /// time origin).
 pub const VERSION: u32 = 3;
 
+/// Largest counter value a state may carry (see `from_bytes`).
+const COUNTER_MAX: u64 = 1 << 62;
+
 fn fnv1a(data: &[u8]) -> u64 {
     let mut h = 0xcbf2_9ce4_8422_2325u64;
     for b in data {
@@ -307,6 +310,20 @@ pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
         };
         let t = r.finite("simulation time")?;
         let events = r.u64()?;
+        // The counters only grow by small amounts per step: anything near the top of u64 is
+        // not a state this FMU wrote (2^62 steps take millennia), and would overflow.
+        let s = integ.stats;
+        for (name, x) in [
+            ("RHS evaluations", s.rhs),
+            ("integrator steps", s.steps),
+            ("rejected steps", s.rejected),
+            ("event evaluations", s.event_evals),
+            ("events", events),
+        ] {
+            if x > COUNTER_MAX {
+                return Err(format!("counter of {name} = {x} is beyond 2^62"));
+            }
+        }
         let fresh = r.b()?;
         let offset = r.finite("angle offset")?;
         if offset.fract() != 0.0 {
@@ -327,6 +344,11 @@ pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
         }
         let t_origin = r.finite("time origin")?;
         let tau = r.finite("time since the origin")?;
+        if (t_origin + tau - t).abs() > 8.0 * f64::EPSILON * t.abs().max(1.0) {
+            return Err(format!(
+                "time origin {t_origin} s + time since the origin {tau} s is not the simulation time {t} s"
+            ));
+        }
         let md = defs::build(kind, &inst.values)?;
         for g in md.ng..NG {
             if mode.slip[g] != 0 {
