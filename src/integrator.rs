@@ -237,12 +237,18 @@ impl Integrator {
     /// The start of a call of either method: f(t, y) and the event functions at the state (from
     /// `carry` when it holds exactly this state, which it then gives up), the events clamped at
     /// zero (a function that starts a mode marginally negative, consistent to round-off, counts
-    /// as zero: falling further is an event).
+    /// as zero: falling further is an event); and, when the right-hand side is `fresh` (or there
+    /// is no usable step size), the initial step of a method of order 1/`expo`.
+    #[allow(clippy::too_many_arguments)]
     fn begin<O: Ode>(
         &mut self,
         ode: &mut O,
         t: f64,
         y: &[f64; NY],
+        t_end: f64,
+        rtol: f64,
+        fresh: bool,
+        expo: f64,
         carry: &mut Carry,
     ) -> ([f64; NY], [f64; NEV]) {
         let nev = ode.nev();
@@ -266,6 +272,11 @@ impl Integrator {
             for g in &mut g_old[..nev] {
                 *g = g.max(0.0);
             }
+        }
+        if fresh || self.h <= 0.0 || !self.h.is_finite() {
+            let span = (t_end - t).max(0.0);
+            self.h = self.initial_step(ode, t, y, &k1, rtol, span, expo);
+            self.err_old = 1e-4;
         }
         (k1, g_old)
     }
@@ -437,12 +448,7 @@ impl Integrator {
         }
         let n = ode.dim();
         let nev = ode.nev();
-        let (mut k1, mut g_old) = self.begin(ode, *t, y, carry);
-        if fresh || self.h <= 0.0 || !self.h.is_finite() {
-            let span = t_end - *t;
-            self.h = self.initial_step(ode, *t, y, &k1, rtol, span.max(0.0), 0.2);
-            self.err_old = 1e-4;
-        }
+        let (mut k1, mut g_old) = self.begin(ode, *t, y, t_end, rtol, fresh, 0.2, carry);
         let (mut k2, mut k3, mut k4, mut k5, mut k6, mut k7) = (
             [0.0; NY], [0.0; NY], [0.0; NY], [0.0; NY], [0.0; NY], [0.0; NY],
         );

@@ -418,13 +418,8 @@ impl Integrator {
     ) -> Stop {
         let nev = ode.nev();
         let mut k: Stages = [[0.0; NY]; 16];
-        let (k1, mut g_old) = self.begin(ode, *t, y, carry);
+        let (k1, mut g_old) = self.begin(ode, *t, y, t_end, rtol, fresh, 1.0 / 8.0, carry);
         k[0] = k1;
-        if fresh || self.h <= 0.0 || !self.h.is_finite() {
-            let span = t_end - *t;
-            self.h = self.initial_step(ode, *t, y, &k[0], rtol, span.max(0.0), 1.0 / 8.0);
-            self.err_old = 1e-4;
-        }
         let mut y1 = [0.0; NY];
         let mut g_new = [0.0; NEV];
         let mut reject = false;
