@@ -806,30 +806,42 @@ impl Kernel {
         let md = &self.md;
         let mut m = *mode;
         m.implied = 0;
-        let s = if self.is_rigid() && g == md.group_of[md.thread] {
-            // the mode's flank first: it is the consistent one almost always
-            let first = if md.preload > 0.0 || mode.flank >= 0 {
-                1
-            } else {
-                -1
-            };
-            m.flank = first;
-            let sp = self.solve_with(t, y, &m, exc, Some((g, f64::from(dir))));
-            if sgn(first) * sp.normal >= 0.0 || md.preload > 0.0 {
-                sp
-            } else {
-                m.flank = -first;
-                let sm = self.solve_with(t, y, &m, exc, Some((g, f64::from(dir))));
-                if sgn(-first) * sm.normal >= 0.0 {
-                    sm
+        let s = match self.trial_flanks(mode, g) {
+            Some((flanks, n)) => {
+                m.flank = flanks[0];
+                let sp = self.solve_with(t, y, &m, exc, Some((g, f64::from(dir))));
+                if sgn(flanks[0]) * sp.normal >= 0.0 || n == 1 {
+                    sp
                 } else {
-                    sp // neither flank consistent: the Painlevé regime, decided elsewhere
+                    m.flank = flanks[1];
+                    let sm = self.solve_with(t, y, &m, exc, Some((g, f64::from(dir))));
+                    if sgn(flanks[1]) * sm.normal >= 0.0 {
+                        sm
+                    } else {
+                        sp // neither flank consistent: the Painlevé regime, decided elsewhere
+                    }
                 }
             }
-        } else {
-            self.solve_with(t, y, &m, exc, Some((g, f64::from(dir))))
+            None => self.solve_with(t, y, &m, exc, Some((g, f64::from(dir)))),
         };
         (md.group_velocity(g, &s.pdd), s)
+    }
+
+    /// The flanks a breakaway trial of group `g` tries, in order, and how many: for the thread
+    /// group of a rigid pair the mode's flank first (it is the consistent one almost always),
+    /// the other only without preload (the antibacklash nut has only its main flank); `None`
+    /// where the trial keeps the mode's flank.
+    fn trial_flanks(&self, mode: &Mode, g: usize) -> Option<([i8; 2], usize)> {
+        let md = &self.md;
+        if !(self.is_rigid() && g == md.group_of[md.thread]) {
+            return None;
+        }
+        let first = if md.preload > 0.0 || mode.flank >= 0 {
+            1
+        } else {
+            -1
+        };
+        Some(([first, -first], if md.preload > 0.0 { 1 } else { 2 }))
     }
 
     /// The affine form of `breakaway` for a frozen mode (see [`FrozenTrial`]), based at the
@@ -852,28 +864,18 @@ impl Kernel {
             load: [r, 0.0],
         };
         let points = [at(th0, r0), at(th0 + 1.0, r0), at(th0, r0 + 1.0)];
-        let mut m = *mode;
-        m.implied = 0;
+        let mut base = *mode;
+        base.implied = 0;
+        let (flanks, n) = self.trial_flanks(mode, g).unwrap_or(([mode.flank; 2], 1));
         let mut ft = FrozenTrial {
             base: [th0, r0],
-            flanks: 1,
-            sign: [sgn(mode.flank); 2],
+            flanks: n,
+            sign: [sgn(flanks[0]), sgn(flanks[1])],
             ..Default::default()
         };
-        if self.is_rigid() && g == md.group_of[md.thread] {
-            // as `trial`: the mode's flank first, the other only without preload
-            let first = if md.preload > 0.0 || mode.flank >= 0 {
-                1
-            } else {
-                -1
-            };
-            ft.sign = [sgn(first), -sgn(first)];
-            ft.flanks = if md.preload > 0.0 { 1 } else { 2 };
-        }
-        for k in 0..ft.flanks {
-            if ft.flanks == 2 || self.is_rigid() && g == md.group_of[md.thread] {
-                m.flank = ft.sign[k] as i8;
-            }
+        for k in 0..n {
+            let mut m = base;
+            m.flank = flanks[k];
             let mut u = [0.0; 3];
             let mut nf = [0.0; 3];
             for (p, e) in points.iter().enumerate() {
@@ -887,9 +889,7 @@ impl Kernel {
             ft.ud[k] = [u[0], u[1] - u[0], u[2] - u[0]];
             ft.normal[k] = [nf[0], nf[1] - nf[0], nf[2] - nf[0]];
         }
-        let mut m0 = *mode;
-        m0.implied = 0;
-        ft.d0 = self.solve_with(t, y, &m0, &points[0], Some((g, 0.0))).det;
+        ft.d0 = self.solve_with(t, y, &base, &points[0], Some((g, 0.0))).det;
         ft
     }
 
