@@ -133,6 +133,22 @@ pub enum Stop {
     Budget,
 }
 
+/// Number of restart hints an [`Integrator`] keeps ([`Integrator::hints`]).
+pub const HINTS: usize = 16;
+
+/// How a call of [`Integrator::advance_carried`] starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Start {
+    /// The right-hand side is that of the previous call: the step size carries on.
+    Continue,
+    /// The right-hand side is new (the start, a restored state): the step size is chosen anew
+    /// (Hairer's `hinit`).
+    Fresh,
+    /// The right-hand side is new after an event of the kind numbered `slot` (< [`HINTS`]): the
+    /// first step is the hint left by the last restart of that kind, `hinit` where there is none.
+    After(usize),
+}
+
 /// Integrator state kept between calls: step size and the error of the last step.
 /// [`Integrator::advance_carried`] integrates with DOPRI5 above [`DOP853_BELOW`] and with DOP853
 /// at and below it (rtol decides; the fields mean the same for both).
@@ -142,6 +158,12 @@ pub struct Integrator {
     pub h: f64,
     /// Error norm of the last accepted step (memory of DOPRI5's PI controller)
     pub err_old: f64,
+    /// Step size to start with after an event of each kind (0: none yet): the first accepted
+    /// step of the last restart of that kind, scaled by the controller's verdict on it. In a
+    /// stick-slip cycle every breakaway starts the same slip, and `hinit` guessed its first
+    /// step 10 to 200 times too large (the Stribeck term acts on a time scale v_s / acceleration
+    /// that a second-derivative estimate does not see): six rejected steps per breakaway.
+    pub hints: [f64; HINTS],
     /// Counters
     pub stats: Stats,
 }
@@ -238,7 +260,9 @@ impl Integrator {
     /// `carry` when it holds exactly this state, which it then gives up), the events clamped at
     /// zero (a function that starts a mode marginally negative, consistent to round-off, counts
     /// as zero: falling further is an event); and, when the right-hand side is `fresh` (or there
-    /// is no usable step size), the initial step of a method of order 1/`expo`.
+    /// is no usable step size), the initial step of a method of order 1/`expo`: the hint of
+    /// the restart's kind where there is one. Returns f, the event values, and the hint slot the
+    /// first accepted step is to update.
     #[allow(clippy::too_many_arguments)]
     fn begin<O: Ode>(
         &mut self,
@@ -247,10 +271,10 @@ impl Integrator {
         y: &[f64; NY],
         t_end: f64,
         rtol: f64,
-        fresh: bool,
+        start: Start,
         expo: f64,
         carry: &mut Carry,
-    ) -> ([f64; NY], [f64; NEV]) {
+    ) -> ([f64; NY], [f64; NEV], Option<usize>) {
         let nev = ode.nev();
         let reuse = carry.holds(t, y);
         carry.valid = false;
@@ -273,12 +297,34 @@ impl Integrator {
                 *g = g.max(0.0);
             }
         }
-        if fresh || self.h <= 0.0 || !self.h.is_finite() {
+        let slot = match start {
+            Start::After(slot) if slot < HINTS => Some(slot),
+            _ => None,
+        };
+        if start != Start::Continue || self.h <= 0.0 || !self.h.is_finite() {
             let span = (t_end - t).max(0.0);
-            self.h = self.initial_step(ode, t, y, &k1, rtol, span, expo);
+            let hint = slot.map_or(0.0, |s| self.hints[s]);
+            self.h = if hint > 0.0 && hint.is_finite() {
+                hint.min(span)
+            } else {
+                self.initial_step(ode, t, y, &k1, rtol, span, expo)
+            };
             self.err_old = 1e-4;
         }
-        (k1, g_old)
+        (k1, g_old, slot)
+    }
+
+    /// The first accepted step after a restart (`record` = its hint slot, then cleared): the
+    /// hint becomes this step size times the controller's factor for it, 0.9 / err^expo
+    /// (`fac11` = err^expo) within [0.5, 2], so that repeated restarts of one kind settle on a
+    /// first step that is accepted with some margin. A step truncated to end the call says
+    /// nothing about the size it could have had and leaves the hint alone.
+    fn remember(&mut self, record: &mut Option<usize>, h: f64, fac11: f64, last: bool) {
+        if let Some(slot) = record.take() {
+            if !last {
+                self.hints[slot] = h * (0.9 / fac11).clamp(0.5, 2.0);
+            }
+        }
     }
 
     /// The size of the next step from `t` towards `t_end` and whether it is the last (truncated
@@ -403,7 +449,8 @@ impl Integrator {
     }
 
     /// Integrates from (t, y) towards `t_end`, stopping at the first event. `fresh`: the
-    /// right-hand side changed (start or new mode), so the step size is chosen anew.
+    /// right-hand side changed (start or new mode), so the step size is chosen anew
+    /// ([`Start::Fresh`]; [`Start::Continue`] otherwise).
     #[allow(clippy::too_many_arguments)]
     pub fn advance<O: Ode>(
         &mut self,
@@ -421,7 +468,7 @@ impl Integrator {
             y,
             t_end,
             rtol,
-            fresh,
+            if fresh { Start::Fresh } else { Start::Continue },
             step_limit,
             &mut Carry::default(),
         )
@@ -439,16 +486,17 @@ impl Integrator {
         y: &mut [f64; NY],
         t_end: f64,
         rtol: f64,
-        fresh: bool,
+        start: Start,
         step_limit: u64,
         carry: &mut Carry,
     ) -> Stop {
         if rtol <= DOP853_BELOW {
-            return self.advance_dop853(ode, t, y, t_end, rtol, fresh, step_limit, carry);
+            return self.advance_dop853(ode, t, y, t_end, rtol, start, step_limit, carry);
         }
         let n = ode.dim();
         let nev = ode.nev();
-        let (mut k1, mut g_old) = self.begin(ode, *t, y, t_end, rtol, fresh, 0.2, carry);
+        let (mut k1, mut g_old, mut record) =
+            self.begin(ode, *t, y, t_end, rtol, start, 0.2, carry);
         let (mut k2, mut k3, mut k4, mut k5, mut k6, mut k7) = (
             [0.0; NY], [0.0; NY], [0.0; NY], [0.0; NY], [0.0; NY], [0.0; NY],
         );
@@ -511,6 +559,7 @@ impl Integrator {
                 continue;
             }
             // Accepted: look for events.
+            self.remember(&mut record, h, fac11, last);
             let mut dense = Dense {
                 t0,
                 h,

@@ -2,7 +2,10 @@
 //! event loop of a communication step (integrate to the first event, decide the new mode,
 //! restart, until the communication point).
 
-use crate::integrator::{Carry, Integrator, Ode, Stats, Stop};
+use crate::integrator::{Carry, Integrator, Ode, Start, Stats, Stop, HINTS};
+
+// every kind of event has a restart hint
+const _: () = assert!(crate::kernel::EventKind::SLOTS <= HINTS);
 use crate::kernel::data::ModelData;
 use crate::kernel::{EventKind, Excitation, Kernel, KernelError, Mode, ModeInfo, Outputs, NEV, NY};
 
@@ -359,7 +362,14 @@ impl Simulation {
         if self.carry.valid && CarryKey::new(&self.info, exc, self.carry.t) != self.carry_key {
             self.carry.valid = false;
         }
+        // the kind of the event that made the right-hand side fresh (its restart hint)
+        let mut after: Option<usize> = None;
         loop {
+            let start = match (self.fresh, after.take()) {
+                (false, _) => Start::Continue,
+                (true, None) => Start::Fresh,
+                (true, Some(slot)) => Start::After(slot),
+            };
             let stop = {
                 let mut ode = InMode {
                     kernel: &self.kernel,
@@ -374,7 +384,7 @@ impl Simulation {
                     &mut self.y,
                     t_end - self.t_origin,
                     rtol,
-                    self.fresh,
+                    start,
                     limit,
                     &mut self.carry,
                 );
@@ -444,6 +454,7 @@ impl Simulation {
                     }
                     last_event_t = self.t;
                     self.handle(kind, exc)?;
+                    after = Some(kind.restart_slot());
                 }
             }
         }

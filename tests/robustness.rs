@@ -1197,7 +1197,7 @@ fn states_of(kind: ModelKind) -> Vec<(&'static str, Vec<u8>)> {
     out
 }
 
-/// Issue 4.4: the bytes start with the magic `LSFMUST\0`, the format version (3), the model
+/// Issue 4.4: the bytes start with the magic `LSFMUST\0`, the format version (4), the model
 /// identifier, and end with the FNV-1a checksum of everything before; an intact state
 /// deserializes and restores.
 #[test]
@@ -1205,7 +1205,7 @@ fn serialized_states_carry_magic_version_model_and_checksum() {
     for m in MODELS {
         for (what, bytes) in states_of(m.kind) {
             assert_eq!(&bytes[..8], b"LSFMUST\0", "{} {what}", m.identifier);
-            assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().expect("4")), 3);
+            assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().expect("4")), 4);
             let n = u16::from_le_bytes(bytes[12..14].try_into().expect("2")) as usize;
             assert_eq!(&bytes[14..14 + n], m.identifier.as_bytes());
             let body = bytes.len() - 8;
@@ -1309,7 +1309,7 @@ fn foreign_versioned_and_padded_states_are_rejected() {
     }
     let (kind, bytes) = &all[0];
     let i = Inst::new(*kind);
-    for version in [0u32, 1, 2, 4, 7, u32::MAX] {
+    for version in [0u32, 1, 2, 3, 5, 7, u32::MAX] {
         let mut b = bytes.clone();
         b[8..12].copy_from_slice(&version.to_le_bytes());
         let b = fix_checksum(b);
@@ -1348,6 +1348,9 @@ fn offsets(kind: ModelKind, fresh_len: usize) -> (usize, usize, usize) {
     (tol, has_stop, err_old)
 }
 
+/// Bytes of the integrator's restart hints, which follow its error norm.
+const HINT_BYTES: usize = 8 * leadscrew_fmu::integrator::HINTS;
+
 /// Issue 4.4, the deserializer's own checks behind a valid checksum (bugs found by the fuzz
 /// target `deserialize`, fixed in `src/instance/serial.rs`): a negative error norm of the step
 /// controller made the next fmi2DoStep loop forever (NaN step size); a stopTime that is NaN or
@@ -1381,6 +1384,21 @@ fn crafted_states_with_valid_checksums_are_validated() {
             };
             assert_rejected(&i, &patch(err_old, x), why, &format!("{ctx} err_old {x}"));
         }
+        // the restart hints (a negative one would be a negative first step; 0 is none)
+        let hint = err_old + 8;
+        assert_eq!(i.deserialize(&patch(hint + 8, 0.0)).0, OK, "{ctx}");
+        assert_eq!(i.deserialize(&patch(hint + 8, 2e-5)).0, OK, "{ctx}");
+        for x in [-1e-5, f64::NAN, f64::INFINITY] {
+            let why = if x.is_finite() {
+                "restart hint"
+            } else {
+                "not finite"
+            };
+            for k in [0, leadscrew_fmu::integrator::HINTS - 1] {
+                let at = hint + 8 * k;
+                assert_rejected(&i, &patch(at, x), why, &format!("{ctx} hint {k} {x}"));
+            }
+        }
         for x in [0.0, 1.0, -1e-6, f64::NAN] {
             assert_rejected(&i, &patch(tol, x), "tolerance", &format!("{ctx} tol {x}"));
         }
@@ -1411,7 +1429,7 @@ fn crafted_angle_offsets_are_validated() {
     let offset_at = {
         let fresh_len = Instance::new(kind).to_bytes().len();
         // after the error norm: 4 counters, t, events, fresh
-        offsets(kind, fresh_len).2 + 8 + 32 + 8 + 8 + 1
+        offsets(kind, fresh_len).2 + 8 + HINT_BYTES + 32 + 8 + 8 + 1
     };
     let good = inst.to_bytes();
     let offset = f64::from_le_bytes(good[offset_at..offset_at + 8].try_into().expect("8"));
@@ -1448,9 +1466,9 @@ fn fuzz_regression_counter_overflow() {
     inst.exit_initialization().expect("exit");
     inst.do_step(0.0, 1e-3).expect("step");
     let fresh_len = Instance::new(kind).to_bytes().len();
-    // after the error norm: the counters of RHS evaluations, steps, rejected steps, event
-    // evaluations
-    let steps_at = offsets(kind, fresh_len).2 + 8 + 8;
+    // after the error norm and the restart hints: the counters of RHS evaluations, steps,
+    // rejected steps, event evaluations
+    let steps_at = offsets(kind, fresh_len).2 + 8 + HINT_BYTES + 8;
     let mut b = inst.to_bytes();
     b[steps_at..steps_at + 8].copy_from_slice(&(u64::MAX - 3).to_le_bytes());
     let e = Instance::from_bytes(kind, &fix_checksum(b)).expect_err("huge step counter");

@@ -7,7 +7,7 @@
 //! it builds anything, reads nothing out of bounds, and re-validates the parameters.
 
 use super::{Instance, Values, NV};
-use crate::integrator::{Integrator, Stats};
+use crate::integrator::{Integrator, Stats, HINTS};
 use crate::kernel::data::NG;
 use crate::kernel::{Mode, NY};
 use crate::model::{defs, ModelKind};
@@ -16,8 +16,8 @@ use crate::simulation::Simulation;
 const MAGIC: &[u8; 8] = b"LSFMUST\0";
 /// Format version; bump it whenever the layout or the meaning of a field changes (2: the
 /// variable table gained `max_steps`; 3: the angle offset of the integrator's positions and its
-/// time origin).
-pub const VERSION: u32 = 3;
+/// time origin; 4: the integrator's restart hints).
+pub const VERSION: u32 = 4;
 
 /// Largest counter value a state may carry (see `from_bytes`).
 const COUNTER_MAX: u64 = 1 << 62;
@@ -163,6 +163,9 @@ pub fn to_bytes(inst: &Instance) -> Vec<u8> {
         w.0.push(m.implied);
         w.f(sim.integ.h);
         w.f(sim.integ.err_old);
+        for h in sim.integ.hints {
+            w.f(h);
+        }
         let s = sim.integ.stats;
         for x in [s.rhs, s.steps, s.rejected, s.event_evals] {
             w.u64(x);
@@ -293,8 +296,16 @@ pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
         let mut integ = Integrator {
             h: r.finite("step size")?,
             err_old: r.finite("error norm")?,
+            hints: [0.0; HINTS],
             stats: Stats::default(),
         };
+        for h in &mut integ.hints {
+            *h = r.finite("restart hint")?;
+            // a negative hint would be a negative first step (0 means none)
+            if *h < 0.0 {
+                return Err(format!("restart hint {h} is negative"));
+            }
+        }
         if integ.h < 0.0 {
             return Err(format!("step size {} is negative", integ.h));
         }

@@ -11,7 +11,7 @@
 //! The semantics are those of the DOPRI5 path: stop at the first event, located with
 //! [`illinois`](super::illinois) on the dense output, the state returned at the right end of
 //! the bracket; the same error scales, step limit, truncation of the last step, carry and
-//! `fresh` flag. The step size controller is that of `dop853.f` (no PI term); the error estimate
+//! start (and restart hints). The step size controller is that of `dop853.f` (no PI term); the error estimate
 //! is its 5th-order embedded one alone (see `step`).
 //!
 //! Coefficients: `dop853.f` (E. Hairer, G. Wanner, version of 2004), as reproduced digit for
@@ -21,7 +21,7 @@
 // The coefficients are written with the 30 digits of dop853.f.
 #![allow(clippy::excessive_precision)]
 
-use super::{Carry, Integrator, Interpolant, Ode, Stop};
+use super::{Carry, Integrator, Interpolant, Ode, Start, Stop};
 use crate::kernel::{NEV, NY};
 
 const C2: f64 = 0.526001519587677318785587544488e-01;
@@ -412,13 +412,14 @@ impl Integrator {
         y: &mut [f64; NY],
         t_end: f64,
         rtol: f64,
-        fresh: bool,
+        start: Start,
         step_limit: u64,
         carry: &mut Carry,
     ) -> Stop {
         let nev = ode.nev();
         let mut k: Stages = [[0.0; NY]; 16];
-        let (k1, mut g_old) = self.begin(ode, *t, y, t_end, rtol, fresh, 1.0 / 8.0, carry);
+        let (k1, mut g_old, mut record) =
+            self.begin(ode, *t, y, t_end, rtol, start, 1.0 / 8.0, carry);
         k[0] = k1;
         let mut y1 = [0.0; NY];
         let mut g_new = [0.0; NEV];
@@ -448,6 +449,7 @@ impl Integrator {
                 continue;
             }
             // Accepted: stage 13, the first stage of the next step.
+            self.remember(&mut record, h, fac11, last);
             ode.rhs(t1, &y1, &mut k[12]);
             self.stats.rhs += 1;
             let mut first: Option<(usize, f64, f64)> = None;

@@ -54,7 +54,7 @@ fn dop853(
         y,
         t_end,
         rtol,
-        fresh,
+        if fresh { Start::Fresh } else { Start::Continue },
         step_limit,
         &mut Carry::default(),
     )
@@ -168,7 +168,14 @@ fn dop853_carry_is_a_fresh_evaluation() {
     let mut carry = Carry::default();
     let (mut t, mut y) = (0.0, start());
     let stop = integ.advance_dop853(
-        &mut ode, &mut t, &mut y, 1.3, rtol, true, 100_000, &mut carry,
+        &mut ode,
+        &mut t,
+        &mut y,
+        1.3,
+        rtol,
+        Start::Fresh,
+        100_000,
+        &mut carry,
     );
     assert_eq!(stop, Stop::Reached);
     assert_eq!(t, 1.3);
@@ -190,7 +197,14 @@ fn dop853_carry_is_a_fresh_evaluation() {
     // The next call from the carry and from scratch: the same trajectory, one evaluation less.
     let (mut integ2, mut t2, mut y2) = (integ, t, y);
     let stop = integ.advance_dop853(
-        &mut ode, &mut t, &mut y, 1.5, rtol, false, 100_000, &mut carry,
+        &mut ode,
+        &mut t,
+        &mut y,
+        1.5,
+        rtol,
+        Start::Continue,
+        100_000,
+        &mut carry,
     );
     let stop2 = integ2.advance_dop853(
         &mut ode,
@@ -198,7 +212,7 @@ fn dop853_carry_is_a_fresh_evaluation() {
         &mut y2,
         1.5,
         rtol,
-        false,
+        Start::Continue,
         100_000,
         &mut Carry::default(),
     );
@@ -277,5 +291,106 @@ fn illinois_brackets_roots_and_closes_on_affine_functions() {
         if k == 0 {
             assert!(n <= 3, "affine function: {n} evaluations");
         }
+    }
+}
+
+/// Restart hints, for both methods: a restart after an event of kind `slot` records the first
+/// accepted step (scaled by the controller's verdict, within [0.5, 2]) in that slot alone; the
+/// next restart of that kind takes the hint as its first step, without `hinit`'s trial
+/// evaluation; a fresh start neither reads nor writes hints; a first step truncated at the end
+/// of the call leaves the hint alone.
+#[test]
+fn restart_hints_start_the_next_restart_of_their_kind() {
+    for rtol in [1e-10, 1e-5] {
+        let mut integ = Integrator::default();
+        let (mut t, mut y) = (0.0, start());
+        let go = |integ: &mut Integrator, t: &mut f64, y: &mut [f64; NY], t_end, start, limit| {
+            integ.advance_carried(
+                &mut Osc { nev: 2 },
+                t,
+                y,
+                t_end,
+                rtol,
+                start,
+                limit,
+                &mut Carry::default(),
+            )
+        };
+        assert_eq!(
+            go(&mut integ, &mut t, &mut y, 0.5, Start::Fresh, 1000),
+            Stop::Reached
+        );
+        assert!(
+            integ.hints.iter().all(|h| *h == 0.0),
+            "fresh start wrote a hint"
+        );
+
+        // a restart of kind 3 whose first step is truncated (the call ends within it)
+        let t_short = t + 1e-9;
+        assert_eq!(
+            go(&mut integ, &mut t, &mut y, t_short, Start::After(3), 1000),
+            Stop::Reached
+        );
+        assert!(
+            integ.hints.iter().all(|h| *h == 0.0),
+            "truncated step wrote a hint"
+        );
+
+        // a restart of kind 3 that steps: its first accepted step becomes the hint
+        assert_eq!(
+            go(&mut integ, &mut t, &mut y, 1.0, Start::After(3), 1000),
+            Stop::Reached
+        );
+        let hint = integ.hints[3];
+        assert!(hint > 0.0, "rtol {rtol}: no hint");
+        assert!(integ
+            .hints
+            .iter()
+            .enumerate()
+            .all(|(k, h)| k == 3 || *h == 0.0));
+
+        // the next restart of kind 3 starts with exactly the hint: one attempted step moves
+        // t by it (accepted: the oscillator is as smooth as before)
+        let mut probe = integ;
+        let (mut tp, mut yp) = (t, y);
+        let limit = probe.stats.steps + probe.stats.rejected + 1;
+        assert_eq!(
+            go(&mut probe, &mut tp, &mut yp, 2.0, Start::After(3), limit),
+            Stop::Budget
+        );
+        assert_eq!(
+            probe.stats.rejected, integ.stats.rejected,
+            "rtol {rtol}: hint rejected"
+        );
+        assert!(
+            ((tp - t) - hint).abs() <= 4.0 * f64::EPSILON * t,
+            "rtol {rtol}: first step {} is not the hint {hint}",
+            tp - t
+        );
+        // one f(t, y) and the step's stages, no trial stage of hinit
+        let stages = if rtol <= DOP853_BELOW { 12 } else { 6 };
+        assert_eq!(probe.stats.rhs - integ.stats.rhs, 1 + stages, "rtol {rtol}");
+        // while a fresh start from the same state evaluates hinit's trial stage
+        let mut fresh = integ;
+        let (mut tf, mut yf) = (t, y);
+        let limit = fresh.stats.steps + fresh.stats.rejected + 1;
+        let _ = go(&mut fresh, &mut tf, &mut yf, 2.0, Start::Fresh, limit);
+        assert_eq!(fresh.stats.rhs - integ.stats.rhs, 2 + stages, "rtol {rtol}");
+        // and an unknown slot is a fresh start
+        let mut other = integ;
+        let (mut to, mut yo) = (t, y);
+        let _ = go(
+            &mut other,
+            &mut to,
+            &mut yo,
+            2.0,
+            Start::After(HINTS),
+            limit,
+        );
+        assert_eq!(other.stats.rhs, fresh.stats.rhs, "rtol {rtol}");
+        assert_eq!(other.hints, integ.hints);
+
+        // the hinted runs are as accurate as the rest
+        assert!(exact_error(t, &y) < 1e3 * rtol, "rtol {rtol}");
     }
 }

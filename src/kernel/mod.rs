@@ -56,6 +56,29 @@ pub enum EventKind {
     Indeterminate,
 }
 
+impl EventKind {
+    /// Number of distinct [`EventKind::restart_slot`]s.
+    pub const SLOTS: usize = 3 * NG + 7;
+
+    /// A number per kind of event, group and direction (< [`EventKind::SLOTS`]): the integrator
+    /// keeps the step size that suited the last restart after each (its restart hints), since
+    /// the events of one kind tend to start the same motion again (each breakaway of a
+    /// stick-slip cycle the same slip).
+    pub fn restart_slot(self) -> usize {
+        let g = |g: usize| g.min(NG - 1);
+        match self {
+            EventKind::SlipStop(i) => g(i),
+            EventKind::Breakaway(i, dir) => NG + 2 * g(i) + usize::from(dir < 0),
+            EventKind::Flank => 3 * NG,
+            EventKind::Contact(side) => 3 * NG + 1 + usize::from(side < 0),
+            EventKind::Unclamp => 3 * NG + 3,
+            EventKind::Indeterminate => 3 * NG + 4,
+            EventKind::Painleve => 3 * NG + 5,
+            EventKind::LiftOff => 3 * NG + 6,
+        }
+    }
+}
+
 /// A mode with its event functions and the constants the right-hand side needs.
 #[derive(Clone, Copy, Debug)]
 pub struct ModeInfo {
