@@ -776,3 +776,33 @@ fn invariant_under_time_shift() {
         }
     }
 }
+
+/// Accuracy through communication points, every model: 2 s of stick-slip (ω_in 2 rad/s,
+/// F_load −50 N, 490 to 12,800 events) in 1 ms doSteps at rtol 1e-10 ends within 1e-10 rad
+/// (2.5e-11 of θ) of the same run in one doStep at rtol 1e-12. DOP853 (rtol ≤ 1e-6) stays far
+/// inside its tolerance here, 2.5e-14 to 3.8e-11 rad; with dop853.f's error estimate unguarded
+/// (see `integrator/dop853.rs`, `step`) it accepted grossly wrong steps after breakaways near
+/// communication points, and the basic model ended 9.0e-10 rad off.
+#[test]
+fn accurate_through_communication_points() {
+    for &kind in ModelKind::ALL {
+        let mut set = vec![P::R(vr::OMEGA_IN, 2.0), P::R(vr::F_LOAD, -50.0)];
+        if kind == ModelKind::Antibacklash {
+            set.push(P::R(vr::DELTA_N, 1e-2));
+        }
+        let theta_after = |tol: f64, h: f64, n: usize| {
+            let mut inst = instance(kind, &set, tol).expect("init");
+            run(&mut inst, h, n, |_| {}).expect("steps");
+            let events = inst.simulation().expect("initialized").events;
+            (r(&inst, vr::THETA), events)
+        };
+        let (reference, events) = theta_after(1e-12, 2.0, 1);
+        let (theta, _) = theta_after(1e-10, 1e-3, 2000);
+        assert!(events > 400, "{kind:?}: {events} events is no stick-slip");
+        assert!(
+            (theta - reference).abs() <= 1e-10,
+            "{kind:?}: θ(2 s) = {theta} in 1 ms doSteps at rtol 1e-10, {reference} at 1e-12 ({} off)",
+            theta - reference
+        );
+    }
+}

@@ -11,8 +11,9 @@
 //! The semantics are those of the DOPRI5 path: stop at the first event, located with
 //! [`illinois`](super::illinois) on the dense output, the state returned at the right end of
 //! the bracket; the same error scales, step limit, truncation of the last step, carry and
-//! start (and restart hints). The step size controller is that of `dop853.f` (no PI term); the error estimate
-//! is its 5th-order embedded one alone (see `step`).
+//! start (and restart hints). The step size controller is that of `dop853.f` (no PI term); the
+//! error estimate is that of `dop853.f` too, with a guard against its failure on steps far too
+//! large (see `step`).
 //!
 //! Coefficients: `dop853.f` (E. Hairer, G. Wanner, version of 2004), as reproduced digit for
 //! digit in SciPy's `scipy/integrate/_ivp/dop853_coefficients.py` (stage numbers here are
@@ -196,6 +197,13 @@ const D: [[f64; 12]; 4] = [
     ],
 ];
 
+// The 3rd-order embedded solution (dop853.f's bhh1..3) of the error estimate, and the bound
+// on the 5th-order estimate that guards it (see `step`).
+const BHH1: f64 = 0.244094488188976377952755905512;
+const BHH2: f64 = 0.733846688281611857341361741547;
+const BHH3: f64 = 0.220588235294117647058823529412e-01;
+const GUARD: f64 = 10.0;
+
 // Step size control of dop853.f: h_new = h / fac, fac = err^(1/8) / safe within
 // [1/fac2, 1/fac1] (the step grows at most 6×, shrinks at most 3×).
 const SAFE: f64 = 0.9;
@@ -298,6 +306,7 @@ pub(super) fn step<O: Ode>(
     }
     ode.rhs(t1, &yt, &mut k[11]);
     let mut err5 = 0.0;
+    let mut err3 = 0.0;
     for i in 0..n {
         let b = B1 * k[0][i]
             + B6 * k[5][i]
@@ -318,15 +327,30 @@ pub(super) fn step<O: Ode>(
             + ER11 * k[10][i]
             + ER12 * k[11][i];
         err5 += (e5 / sc) * (e5 / sc);
+        let e3 = b - BHH1 * k[0][i] - BHH2 * k[8][i] - BHH3 * k[11][i];
+        err3 += (e3 / sc) * (e3 / sc);
     }
-    // The 5th-order embedded estimate alone (dop853.f's err5; `dop853.f` divides it by
-    // √(1 + 0.01 err3/err5), err3 its 3rd-order estimate). That combination accepted, right
-    // after a breakaway near a communication point, steps whose error was 1e5 times the
-    // tolerance (a 1.4e-4 s step at err 0.08 whose successor of the same size gave 6e4): the
-    // basic stick-slip with 1 ms doSteps ended 6.6e-9 rad off at rtol 1e-10 and 1.9e-6 rad at
-    // 1e-9, where one 10 s doStep gave 4e-10. With err5 alone: 3.4e-12 at 1e-10 and 3.9e-12 at
-    // 1e-9, the same with 1 ms doSteps and one 10 s doStep, at 1.7 times the RHS evaluations.
-    h * (err5 / n as f64).sqrt()
+    // dop853.f's error estimate: its 5th-order embedded estimate err5, divided by
+    // √(1 + 0.01 err3/err5), err3 its 3rd-order one: asymptotically err5²/err3 ~ h^8, the order
+    // of the solution propagated. That quotient is only an error estimate where both embedded
+    // estimates are in their asymptotic regime; far from it (a step far too large, as the first
+    // one after a breakaway can be) err3 grows faster than err5², the quotient comes out small
+    // and a grossly wrong step is accepted: a 1.4e-4 s step at an estimate of 0.08 whose
+    // successor of the same size gave 6e4. The basic stick-slip with 1 ms doSteps then ended
+    // 4.7e-9 rad off at rtol 1e-10 (one 10 s doStep 2.2e-10). So the 5th-order estimate, which
+    // is an upper bound of the error of the 8th-order solution wherever it is asymptotic, must
+    // also stay within GUARD times the tolerance. Measured on the stick-slip of every model
+    // (2 s, rtol 1e-10, |Δθ(2 s)| against rtol 1e-12): the estimate err5 alone needs 1.3 to 1.4
+    // times the RHS evaluations of this one for errors of 1e-15 to 5e-11 against its 4e-14 to
+    // 3e-11; GUARD = 30 saved another 10 to 20 % but let the threads-and-supports model (5.7)
+    // end 6e-8 rad off.
+    let deno = if err5 + 0.01 * err3 > 0.0 {
+        err5 + 0.01 * err3
+    } else {
+        1.0
+    };
+    let combined = h * err5 * (1.0 / (n as f64 * deno)).sqrt();
+    combined.max(h * (err5 / n as f64).sqrt() / GUARD)
 }
 
 /// The dense output of an accepted step (y → y1 over [t0, t0 + h], `k[12]` = f(t0 + h, y1)):
