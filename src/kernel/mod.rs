@@ -111,7 +111,7 @@ pub fn trial_slot(g: usize, dir: i8) -> usize {
 
 /// What the all-slipping closed form gives besides the accelerations.
 #[derive(Clone, Copy, Debug)]
-struct SlipContact {
+pub struct SlipContact {
     /// N
     normal: f64,
     /// A = w · M⁻¹ a_N for rigid contact (the Painlevé determinant), 1 for compliant contact
@@ -636,6 +636,20 @@ impl Kernel {
         exc: &Excitation,
         dy: &mut [f64; NY],
     ) {
+        self.rhs_contact(t, y, info, exc, dy);
+    }
+
+    /// [`Kernel::rhs`], returning the contact quantities of the all-slipping closed form when
+    /// that computed ẏ (for [`Kernel::events_with`] at the same state).
+    #[inline]
+    pub fn rhs_contact(
+        &self,
+        t: f64,
+        y: &[f64; NY],
+        info: &ModeInfo,
+        exc: &Excitation,
+        dy: &mut [f64; NY],
+    ) -> Option<SlipContact> {
         let d = self.md.d;
         if info.frozen {
             // at rest (velocities exactly zero): nothing moves, nothing dissipates, and the
@@ -646,25 +660,25 @@ impl Kernel {
             self.md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
             dy[..2 * d + 1].fill(0.0);
             dy[2 * d + 1] = self.md.k_coupling * (th_i - q[THETA]) * om_i;
-            return;
+            return None;
         }
         // Every group slipping: the same equations as `solve_with` (and a unit test holds the two
         // together), without its generality: the Coulomb forces come precomputed with the mode,
         // and N has its closed form. This is the path of nearly every integrator stage, so it
         // is kept short, and compiled once per shape (n, d) of the models (`slipping::<N, D>`),
         // so that its loops have fixed lengths.
-        if info.slipping
-            && self
-                .slipping_shaped(t, y, info, exc, Some(&mut *dy))
-                .is_some()
-        {
-            return;
+        if info.slipping {
+            let contact = self.slipping_shaped(t, y, info, exc, Some(&mut *dy));
+            if contact.is_some() {
+                return contact;
+            }
         }
         let s = self.solve(t, y, &info.mode, exc);
         dy[..d].copy_from_slice(&y[d..2 * d]);
         dy[d..2 * d].copy_from_slice(&s.pdd[..d]);
         dy[2 * d] = s.p_diss;
         dy[2 * d + 1] = s.p_in;
+        None
     }
 
     /// The closed form of the slipping right-hand side without the accelerations: N, the Painlevé
@@ -719,10 +733,19 @@ impl Kernel {
         let md = &self.md;
         let mut q = [0.0; N];
         let mut qd = [0.0; N];
-        for i in 0..N {
-            for k in 0..D {
-                q[i] += md.basis[k][i] * y[k];
-                qd[i] += md.basis[k][i] * y[D + k];
+        // Without a rigid constraint (N == D, known at compile time) the coordinates are the
+        // independent ones: B is the identity and Bᵀ M B = M diagonal (`ModelData::derive`), so
+        // the two products with B and the one with its inverse mass matrix reduce to copies and
+        // a scaling (the same numbers: the skipped terms are products with exact zeros).
+        if N == D {
+            q.copy_from_slice(&y[..N]);
+            qd.copy_from_slice(&y[D..D + N]);
+        } else {
+            for i in 0..N {
+                for k in 0..D {
+                    q[i] += md.basis[k][i] * y[k];
+                    qd[i] += md.basis[k][i] * y[D + k];
+                }
             }
         }
         let (th_i, om_i) = exc.theta_i(t);
@@ -791,19 +814,25 @@ impl Kernel {
         let Some(dy) = dy else {
             return contact;
         };
-        let mut bf = [0.0; D];
-        for k in 0..D {
-            for i in 0..N {
-                bf[k] += md.basis[k][i] * f[i];
-            }
-        }
         dy[..D].copy_from_slice(&y[D..2 * D]);
-        for k in 0..D {
-            let mut acc = 0.0;
-            for j in 0..D {
-                acc += md.mhat_inv[k][j] * bf[j];
+        if N == D {
+            for k in 0..D {
+                dy[D + k] = md.mhat_inv[k][k] * f[k];
             }
-            dy[D + k] = acc;
+        } else {
+            let mut bf = [0.0; D];
+            for k in 0..D {
+                for i in 0..N {
+                    bf[k] += md.basis[k][i] * f[i];
+                }
+            }
+            for k in 0..D {
+                let mut acc = 0.0;
+                for j in 0..D {
+                    acc += md.mhat_inv[k][j] * bf[j];
+                }
+                dy[D + k] = acc;
+            }
         }
         dy[2 * D] = p_diss;
         dy[2 * D + 1] = p_in;
@@ -1061,12 +1090,27 @@ impl Kernel {
         exc: &Excitation,
         out: &mut [f64; NEV],
     ) {
+        self.events_with(t, y, info, exc, out, None);
+    }
+
+    /// [`Kernel::events`], given the contact quantities that [`Kernel::rhs_contact`] returned at
+    /// this very state, if known (the integrator evaluates the event functions right after
+    /// f(t1, y1), so N and A need not be computed twice).
+    pub fn events_with(
+        &self,
+        t: f64,
+        y: &[f64; NY],
+        info: &ModeInfo,
+        exc: &Excitation,
+        out: &mut [f64; NEV],
+        known: Option<SlipContact>,
+    ) {
         let md = &self.md;
         let d = md.d;
         let mode = &info.mode;
         // N and det of the mode's own solve, computed once and only if asked for; an
         // all-slipping rigid mode has them in closed form (as its right-hand side does).
-        let mut main: Option<(f64, f64)> = None;
+        let mut main: Option<(f64, f64)> = known.map(|c| (c.normal, c.a));
         let mut get_main = |k: &Kernel| -> (f64, f64) {
             *main.get_or_insert_with(|| {
                 let fast = if info.slipping {
@@ -1678,73 +1722,85 @@ impl Kernel {
         let mut best: Option<(usize, Mode, f64)> = None;
         let mut tie: Option<Mode> = None;
         let total = 3usize.pow(ng as u32);
-        for code in 0..total {
-            let mut m = Mode {
-                slip: [0; NG],
-                flank,
-                side,
-                implied: 0,
-            };
-            let mut c = code;
-            let mut ok = true;
-            for g in 0..ng {
-                let ch = choices[c % 3];
-                c /= 3;
-                if at_zero[g] {
-                    m.slip[g] = ch;
-                } else if ch != 0 {
-                    ok = false; // enumerate a fixed group only once
-                } else {
-                    m.slip[g] = fixed[g];
-                }
-                if let Some((fg, fd)) = forced {
-                    if g == fg && m.slip[g] != fd {
-                        ok = false;
+        // The candidates by number of stuck groups, most first: the mode with the most stuck
+        // groups wins and ties are only among equals, so once a level has a consistent mode the
+        // levels below cannot change the outcome and are not tried (at a slip stop of the basic
+        // model, four slip candidates of five).
+        for level in (0..=ng).rev() {
+            if best.is_some() {
+                break;
+            }
+            for code in 0..total {
+                let mut m = Mode {
+                    slip: [0; NG],
+                    flank,
+                    side,
+                    implied: 0,
+                };
+                let mut c = code;
+                let mut ok = true;
+                for g in 0..ng {
+                    let ch = choices[c % 3];
+                    c /= 3;
+                    if at_zero[g] {
+                        m.slip[g] = ch;
+                    } else if ch != 0 {
+                        ok = false; // enumerate a fixed group only once
+                    } else {
+                        m.slip[g] = fixed[g];
+                    }
+                    if let Some((fg, fd)) = forced {
+                        if g == fg && m.slip[g] != fd {
+                            ok = false;
+                        }
                     }
                 }
-            }
-            if !ok {
-                continue;
-            }
-            let nstuck = m.slip[..ng].iter().filter(|&&s| s == 0).count();
-            let once = rigid && m.slip[gt] == 0;
-            for &fl in flanks.iter().take(if once { 1 } else { flanks.len() }) {
-                m.flank = fl;
-                let mut mm = m;
-                let Some(nabs) = self.consistent(t, y, &mut mm, &at_zero, forced, exc) else {
+                if !ok {
                     continue;
-                };
-                match &best {
-                    None => best = Some((nstuck, mm, nabs)),
-                    Some((bs, bm, bn)) => {
-                        if nstuck > *bs {
-                            best = Some((nstuck, mm, nabs));
-                            tie = None;
-                        } else if nstuck == *bs {
-                            let tiny_n = 1e-9 * (1.0 + exc.load(t).abs() + md.preload);
-                            if bm.slip == mm.slip && bm.flank != mm.flank {
-                                // two consistent N: Painlevé, unless both are zero (no load)
-                                if nabs > tiny_n && *bn > tiny_n {
-                                    return Err(self.painleve(
-                                        t,
-                                        y,
-                                        &mm,
-                                        exc,
-                                        "two consistent values",
-                                    ));
+                }
+                let nstuck = m.slip[..ng].iter().filter(|&&s| s == 0).count();
+                if nstuck != level {
+                    continue;
+                }
+                let once = rigid && m.slip[gt] == 0;
+                for &fl in flanks.iter().take(if once { 1 } else { flanks.len() }) {
+                    m.flank = fl;
+                    let mut mm = m;
+                    let Some(nabs) = self.consistent(t, y, &mut mm, &at_zero, forced, exc) else {
+                        continue;
+                    };
+                    match &best {
+                        None => best = Some((nstuck, mm, nabs)),
+                        Some((bs, bm, bn)) => {
+                            if nstuck > *bs {
+                                best = Some((nstuck, mm, nabs));
+                                tie = None;
+                            } else if nstuck == *bs {
+                                let tiny_n = 1e-9 * (1.0 + exc.load(t).abs() + md.preload);
+                                if bm.slip == mm.slip && bm.flank != mm.flank {
+                                    // two consistent N: Painlevé, unless both are zero (no load)
+                                    if nabs > tiny_n && *bn > tiny_n {
+                                        return Err(self.painleve(
+                                            t,
+                                            y,
+                                            &mm,
+                                            exc,
+                                            "two consistent values",
+                                        ));
+                                    }
+                                    // N ≈ 0 on both flanks: keep the flank, unless its change is the
+                                    // event that brought us here (then the crossing has happened)
+                                    let keep = match (prev, fired) {
+                                        (Some(p), Some(EventKind::Flank)) => -p.flank,
+                                        (Some(p), _) => p.flank,
+                                        (None, _) => 1,
+                                    };
+                                    if mm.flank == keep {
+                                        best = Some((nstuck, mm, nabs));
+                                    }
+                                } else if tie.is_none() {
+                                    tie = Some(mm);
                                 }
-                                // N ≈ 0 on both flanks: keep the flank, unless its change is the
-                                // event that brought us here (then the crossing has happened)
-                                let keep = match (prev, fired) {
-                                    (Some(p), Some(EventKind::Flank)) => -p.flank,
-                                    (Some(p), _) => p.flank,
-                                    (None, _) => 1,
-                                };
-                                if mm.flank == keep {
-                                    best = Some((nstuck, mm, nabs));
-                                }
-                            } else if tie.is_none() {
-                                tie = Some(mm);
                             }
                         }
                     }
