@@ -55,6 +55,15 @@ pub trait Ode {
     fn nev(&self) -> usize;
     /// Event functions at (t, y); an event is a change from ≥ 0 to < 0.
     fn events(&mut self, t: f64, y: &[f64; NY], g: &mut [f64; NEV]);
+    /// f(t, y) and, when there are event functions, their values at (t, y): the first stage of
+    /// the next step and the events at the end of an accepted one, where an ODE may share work
+    /// between the two. The values must be those of `rhs` and `events`, bit for bit.
+    fn rhs_events(&mut self, t: f64, y: &[f64; NY], dy: &mut [f64; NY], g: &mut [f64; NEV]) {
+        self.rhs(t, y, dy);
+        if self.nev() > 0 {
+            self.events(t, y, g);
+        }
+    }
     /// Absolute scale of state i: the error of state i is measured against
     /// rtol · (scale_i + |y_i|).
     fn scale(&self, i: usize) -> f64;
@@ -343,6 +352,13 @@ impl Integrator {
         let last = h >= remaining * 0.999_999;
         if last {
             h = remaining;
+        } else {
+            // As many equal steps to t_end as the proposal needs, instead of full steps and a
+            // short last one: the count is the same, but a short step's small error made the
+            // controller propose a much larger next step, rejected where the step size is held
+            // by stability (the compliant models in steady sliding: a rejection every 1.1
+            // doSteps of 1 ms in 5.8, every 1.3 in 5.7).
+            h = remaining / (remaining / h).ceil();
         }
         if h.is_nan() || h < 16.0 * f64::EPSILON * t.abs().max(1.0) || !t.is_finite() {
             return Err(Stop::StepTooSmall);

@@ -42,6 +42,13 @@ impl Ode for InMode<'_> {
     fn events(&mut self, t: f64, y: &[f64; NY], g: &mut [f64; NEV]) {
         self.kernel.events(t, y, self.info, self.exc, g);
     }
+    fn rhs_events(&mut self, t: f64, y: &[f64; NY], dy: &mut [f64; NY], g: &mut [f64; NEV]) {
+        // N and A of the slipping closed form serve both
+        let known = self.kernel.rhs_contact(t, y, self.info, self.exc, dy);
+        if self.info.nev > 0 {
+            self.kernel.events_with(t, y, self.info, self.exc, g, known);
+        }
+    }
     fn scale(&self, i: usize) -> f64 {
         self.scale[i]
     }

@@ -472,13 +472,12 @@ impl Integrator {
                 reject = true;
                 continue;
             }
-            // Accepted: stage 13, the first stage of the next step.
+            // Accepted: stage 13, the first stage of the next step, with the events there.
             self.remember(&mut record, h, fac11, last);
-            ode.rhs(t1, &y1, &mut k[12]);
+            ode.rhs_events(t1, &y1, &mut k[12], &mut g_new);
             self.stats.rhs += 1;
             let mut first: Option<(usize, f64, f64)> = None;
             if nev > 0 {
-                ode.events(t1, &y1, &mut g_new);
                 self.stats.event_evals += 1;
                 let mut interp: Option<Dense8> = None;
                 for i in 0..nev {

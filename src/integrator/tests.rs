@@ -349,8 +349,8 @@ fn restart_hints_start_the_next_restart_of_their_kind() {
             .enumerate()
             .all(|(k, h)| k == 3 || *h == 0.0));
 
-        // the next restart of kind 3 starts with exactly the hint: one attempted step moves
-        // t by it (accepted: the oscillator is as smooth as before)
+        // the next restart of kind 3 starts with the hint: one attempted step moves t by it
+        // (accepted: the oscillator is as smooth as before)
         let mut probe = integ;
         let (mut tp, mut yp) = (t, y);
         let limit = probe.stats.steps + probe.stats.rejected + 1;
@@ -362,9 +362,11 @@ fn restart_hints_start_the_next_restart_of_their_kind() {
             probe.stats.rejected, integ.stats.rejected,
             "rtol {rtol}: hint rejected"
         );
+        // (the hint, shortened to a whole number of equal steps to the end of the call)
+        let expected = (2.0 - t) / ((2.0 - t) / hint).ceil();
         assert!(
-            ((tp - t) - hint).abs() <= 4.0 * f64::EPSILON * t,
-            "rtol {rtol}: first step {} is not the hint {hint}",
+            ((tp - t) - expected).abs() <= 4.0 * f64::EPSILON * t,
+            "rtol {rtol}: first step {} is not the hint {hint} (evened to {expected})",
             tp - t
         );
         // one f(t, y) and the step's stages, no trial stage of hinit
