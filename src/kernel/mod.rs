@@ -1127,10 +1127,19 @@ impl Kernel {
                 )
             })
         };
-        let mut q = [0.0; NQ];
-        let mut qd = [0.0; NQ];
-        md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
-        let (delta, ddelta) = md.deflection(&q, &qd);
+        // the thread deflection and its rate, for the compliant laws' events only
+        let deflection = || {
+            let mut q = [0.0; NQ];
+            let mut qd = [0.0; NQ];
+            md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
+            md.deflection(&q, &qd)
+        };
+        let (delta, ddelta) = match md.law {
+            ContactLaw::Rigid { .. } => (0.0, 0.0),
+            // N of the linear law is its sign factor: the slipping closed form has it
+            ContactLaw::Linear { .. } if known.is_some() => (0.0, 0.0),
+            _ => deflection(),
+        };
         for (i, e) in info.events[..info.nev].iter().enumerate() {
             out[i] = match *e {
                 EventKind::SlipStop(g) => sgn(mode.slip[g]) * md.group_velocity(g, &y[d..2 * d]),
@@ -1142,8 +1151,10 @@ impl Kernel {
                             self.breakaway(t, y, mode, g, dir, exc)
                         }
                 }
-                EventKind::Flank => match md.law {
-                    ContactLaw::Rigid { .. } => sgn(mode.flank) * get_main(self).0,
+                EventKind::Flank => match (md.law, known) {
+                    (ContactLaw::Rigid { .. }, _) => sgn(mode.flank) * get_main(self).0,
+                    // kc δ + cc δ̇, as the closed form computed it (the same sums)
+                    (ContactLaw::Linear { .. }, Some(c)) => sgn(mode.flank) * c.normal,
                     _ => sgn(mode.flank) * self.contact_factor(delta, ddelta, mode.side),
                 },
                 EventKind::LiftOff => {
@@ -1944,6 +1955,7 @@ mod tests {
     /// model, every slip-direction combination and both flanks, at pseudo-random states.
     #[test]
     fn rhs_slipping_equals_general_solve() {
+        // (also: the event functions from the closed form's contact quantities)
         let mut seed = 0x9e37_79b9_7f4a_7c15u64;
         let mut rnd = move || {
             seed ^= seed << 13;
@@ -1980,7 +1992,23 @@ mod tests {
                         let info = k.mode_info(0.3, &y, mode, &exc);
                         assert!(info.slipping);
                         let mut fast = [0.0; NY];
-                        k.rhs(0.3, &y, &info, &exc, &mut fast);
+                        let known = k.rhs_contact(0.3, &y, &info, &exc, &mut fast);
+                        assert!(known.is_some(), "{kind:?}: no closed form");
+                        // the event functions given the closed form's N and A are those
+                        // computed from scratch, bit for bit
+                        let (mut ga, mut gb) = ([0.0; NEV], [0.0; NEV]);
+                        k.events_with(0.3, &y, &info, &exc, &mut ga, known);
+                        k.events(0.3, &y, &info, &exc, &mut gb);
+                        for i in 0..info.nev {
+                            assert_eq!(
+                                ga[i].to_bits(),
+                                gb[i].to_bits(),
+                                "{kind:?} {mode:?} event {:?}: {} vs {}",
+                                info.events[i],
+                                ga[i],
+                                gb[i]
+                            );
+                        }
                         let s = k.solve(0.3, &y, &mode, &exc);
                         let d = k.md.d;
                         let mut general = [0.0; NY];
