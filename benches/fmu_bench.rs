@@ -34,7 +34,8 @@
 //! said otherwise):
 //! - steady sliding: every model, omega_in = 50 rad/s, F_load = −50 N, 10 s, started sliding
 //!   (omega = 50 rad/s, the coupling wound to the closed-form steady torque, the nut moving
-//!   with the screw), so that the drive settles into sliding;
+//!   with the screw) and run 3 s untimed first (`STEADY_SETTLE`), so that the 10 s timed and
+//!   counted are sliding in steady state;
 //! - start-up (`--only startup`, not in the default set): the same from rest, a velocity step
 //!   of 50 rad/s that rings the coupling through velocity reversals and flank changes;
 //! - stick-slip: every model, omega_in = 2 rad/s, F_load = −50 N, 10 s;
@@ -173,6 +174,25 @@ struct Counters {
     event_evals: u64,
     events: u64,
 }
+
+impl Counters {
+    /// The counts since `earlier` (of the same instance).
+    fn since(self, earlier: Counters) -> Counters {
+        Counters {
+            rhs: self.rhs - earlier.rhs,
+            steps: self.steps - earlier.steps,
+            rejected: self.rejected - earlier.rejected,
+            event_evals: self.event_evals - earlier.event_evals,
+            events: self.events - earlier.events,
+        }
+    }
+}
+
+/// doSteps of 1 ms that the steady-sliding scenario runs, untimed and uncounted, before its
+/// timed 10 s: the start values (the closed-form steady torque, every deflection zero) ring the
+/// compliant models' slowest modes (5.7: 3 030 rad/s, damped at 7.8 /s), which take about
+/// 3 s to settle to round-off. The timed part is then sliding in steady state.
+const STEADY_SETTLE: usize = 3000;
 
 impl<'a> Fmu<'a> {
     /// Instantiates `guid`, sets the parameters and inputs, initializes at t = 0 with `rtol`.
@@ -339,6 +359,8 @@ struct Run {
     reals: Vec<(Vr, f64)>,
     h: f64,
     n: usize,
+    /// doSteps of size h before the timed ones, untimed and not counted (0: none)
+    settle: usize,
 }
 
 /// What one scenario measured.
@@ -394,6 +416,12 @@ fn measure(api: &Api, guids: &Guids, run: &Run, rtol: f64, reps: usize) -> Measu
             }
         };
         let a1 = api.allocations();
+        // the untimed, uncounted lead-in (its allocations count with the timed steps')
+        if let Err(e) = fmu.steps(run.settle, run.h) {
+            m.error = Some(format!("settling: {e}"));
+            return m;
+        }
+        let c0 = fmu.counters();
         // in chunks of a hundredth, so that a pathologically slow case can be cut short
         let chunk = (run.n / 100).max(1);
         let tail = if run.n >= 10 { run.n / 10 } else { 0 };
@@ -424,7 +452,7 @@ fn measure(api: &Api, guids: &Guids, run: &Run, rtol: f64, reps: usize) -> Measu
         let a2 = api.allocations();
         if let Err(e) = r {
             m.error = Some(e);
-            m.counters = fmu.counters();
+            m.counters = fmu.counters().since(c0);
             return m;
         }
         m.walls.push(wall);
@@ -432,7 +460,7 @@ fn measure(api: &Api, guids: &Guids, run: &Run, rtol: f64, reps: usize) -> Measu
             m.tails.push((t2 - t1).as_secs_f64());
         }
         if rep == 0 {
-            m.counters = fmu.counters();
+            m.counters = fmu.counters().since(c0);
             m.allocs_init = a1 - a0;
             m.allocs_step = a2 - a1;
         } else {
@@ -912,6 +940,7 @@ fn real_main() -> Result<(), String> {
                     reals,
                     h: 1e-3,
                     n: 10_000,
+                    settle: STEADY_SETTLE,
                 },
                 o.reps,
             );
@@ -926,6 +955,7 @@ fn real_main() -> Result<(), String> {
                     reals: sliding.clone(),
                     h: 1e-3,
                     n: 10_000,
+                    settle: 0,
                 },
                 o.reps,
             );
@@ -940,6 +970,7 @@ fn real_main() -> Result<(), String> {
                     reals: stick.clone(),
                     h: 1e-3,
                     n: 10_000,
+                    settle: 0,
                 },
                 o.reps,
             );
@@ -953,6 +984,7 @@ fn real_main() -> Result<(), String> {
                 reals: stick.clone(),
                 h: 10.0,
                 n: 1,
+                settle: 0,
             },
             o.reps,
         );
@@ -967,6 +999,7 @@ fn real_main() -> Result<(), String> {
                 reals,
                 h: 1e-3,
                 n: 1000,
+                settle: 0,
             },
             o.reps,
         );
@@ -1125,6 +1158,7 @@ fn real_main() -> Result<(), String> {
                     reals: vec![(VR_OMEGA_IN, 2.0), (VR_F_LOAD, -50.0)],
                     h: 10.0,
                     n: 1,
+                    settle: 0,
                 };
                 let m = measure(&api, &guids, &run, rtol, o.reps);
                 let t = trajectory(&api, guid, rtol, 10.0, 10.0)?;
