@@ -1151,7 +1151,12 @@ fn real_main() -> Result<(), String> {
                 "reference uncertainty (|θ(10 s)| of the reference against scipy at 1e-13): {:.2e} rad",
                 (peer_ref.traj.theta - reference.theta).abs()
             );
-            for rtol in [1e-8, 3.2e-9, 1e-9, 3.2e-10, 1e-10, 3.2e-11] {
+            // loose to tight, an eighth of a decade apart near the peer's error: the first
+            // rtol whose error is no larger than the peer's is the equal-accuracy point
+            for rtol in [
+                1e-8, 3.2e-9, 1e-9, 5.6e-10, 4.2e-10, 3.2e-10, 2.4e-10, 1.8e-10, 1.3e-10, 1e-10,
+                3.2e-11,
+            ] {
                 let run = Run {
                     scenario: "one big step",
                     model: "LeadScrewBasic",

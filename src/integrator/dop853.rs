@@ -12,8 +12,8 @@
 //! [`illinois`](super::illinois) on the dense output, the state returned at the right end of
 //! the bracket; the same error scales, step limit, truncation of the last step, carry and
 //! start (and restart hints). The step size controller is that of `dop853.f` (no PI term); the
-//! error estimate is that of `dop853.f` too, with a guard against its failure on steps far too
-//! large (see `step`).
+//! error estimate is the 5th-order embedded one against ten times the tolerance, with
+//! `dop853.f`'s combined estimate as a floor (see `step`).
 //!
 //! Coefficients: `dop853.f` (E. Hairer, G. Wanner, version of 2004), as reproduced digit for
 //! digit in SciPy's `scipy/integrate/_ivp/dop853_coefficients.py` (stage numbers here are
@@ -197,8 +197,8 @@ const D: [[f64; 12]; 4] = [
     ],
 ];
 
-// The 3rd-order embedded solution (dop853.f's bhh1..3) of the error estimate, and the bound
-// on the 5th-order estimate that guards it (see `step`).
+// The 3rd-order embedded solution (dop853.f's bhh1..3), and the multiple of the tolerance the
+// 5th-order estimate may use (see `step`).
 const BHH1: f64 = 0.244094488188976377952755905512;
 const BHH2: f64 = 0.733846688281611857341361741547;
 const BHH3: f64 = 0.220588235294117647058823529412e-01;
@@ -330,20 +330,26 @@ pub(super) fn step<O: Ode>(
         let e3 = b - BHH1 * k[0][i] - BHH2 * k[8][i] - BHH3 * k[11][i];
         err3 += (e3 / sc) * (e3 / sc);
     }
-    // dop853.f's error estimate: its 5th-order embedded estimate err5, divided by
+    // The error estimate. dop853.f's own is its 5th-order embedded estimate err5 divided by
     // √(1 + 0.01 err3/err5), err3 its 3rd-order one: asymptotically err5²/err3 ~ h^8, the order
-    // of the solution propagated. That quotient is only an error estimate where both embedded
+    // of the solution propagated. That quotient is only an estimate where both embedded
     // estimates are in their asymptotic regime; far from it (a step far too large, as the first
     // one after a breakaway can be) err3 grows faster than err5², the quotient comes out small
     // and a grossly wrong step is accepted: a 1.4e-4 s step at an estimate of 0.08 whose
     // successor of the same size gave 6e4. The basic stick-slip with 1 ms doSteps then ended
-    // 4.7e-9 rad off at rtol 1e-10 (one 10 s doStep 2.2e-10). So the 5th-order estimate, which
-    // is an upper bound of the error of the 8th-order solution wherever it is asymptotic, must
-    // also stay within GUARD times the tolerance. Measured on the stick-slip of every model
-    // (2 s, rtol 1e-10, |Δθ(2 s)| against rtol 1e-12): the estimate err5 alone needs 1.3 to 1.4
-    // times the RHS evaluations of this one for errors of 1e-15 to 5e-11 against its 4e-14 to
-    // 3e-11; GUARD = 30 saved another 10 to 20 % but let the threads-and-supports model (5.7)
-    // end 6e-8 rad off.
+    // 4.7e-9 rad off at rtol 1e-10 (one 10 s doStep 2.2e-10).
+    //
+    // So the estimate here is the larger of that quotient and err5 / GUARD: err5 estimates the
+    // error of the 5th-order embedded solution, an upper bound of the 8th-order one's wherever
+    // it is asymptotic, and it may use GUARD times the tolerance. In practice the second term
+    // decides 91 % (basic stick-slip) to 100 % (5.7 stick-slip, 5.7 steady sliding) of the
+    // steps: this is err5 against 10 × rtol, with dop853.f's quotient as a floor. Measured on
+    // the stick-slip of every model (2 s, rtol 1e-10, |Δθ(2 s)| against rtol 1e-12): err5
+    // against rtol itself needs 1.3 to 1.4 times the RHS evaluations for errors of 1e-15 to
+    // 5e-11 against 4e-14 to 3e-11 here; GUARD = 30 saved another 10 to 20 % but let the
+    // threads-and-supports model (5.7) end 6e-8 rad off. At rtol 1e-10 the basic stick-slip
+    // ends 2e-12 rad off, where scipy's DOP853 (dop853.f's quotient alone) at the same rtol
+    // ends 3e-11 off (`cargo bench --bench fmu_bench -- --only scipy`).
     let deno = if err5 + 0.01 * err3 > 0.0 {
         err5 + 0.01 * err3
     } else {
