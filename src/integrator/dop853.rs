@@ -251,7 +251,30 @@ pub(super) fn step<O: Ode>(
     k: &mut Stages,
     y1: &mut [f64; NY],
 ) -> f64 {
-    let n = ode.dim();
+    // The stage sums with the dimension as a constant, unrolled, for the three dimensions the
+    // models have (2 d + 2 states, d = 1, 2, 3): 18 % fewer instructions in them.
+    match ode.dim() {
+        4 => step_n::<O, 4>(ode, rtol, t0, t1, h, y, k, y1),
+        6 => step_n::<O, 6>(ode, rtol, t0, t1, h, y, k, y1),
+        8 => step_n::<O, 8>(ode, rtol, t0, t1, h, y, k, y1),
+        _ => step_n::<O, 0>(ode, rtol, t0, t1, h, y, k, y1),
+    }
+}
+
+/// [`step`] for an ODE of dimension `N` (0: the dimension `ode.dim()` at run time).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn step_n<O: Ode, const N: usize>(
+    ode: &mut O,
+    rtol: f64,
+    t0: f64,
+    t1: f64,
+    h: f64,
+    y: &[f64; NY],
+    k: &mut Stages,
+    y1: &mut [f64; NY],
+) -> f64 {
+    let n = if N == 0 { ode.dim() } else { N };
     let mut yt = [0.0; NY];
     macro_rules! stage {
         ($j:expr, $c:expr, $a0:ident * $s0:expr $(, $a:ident * $s:expr)*) => {
