@@ -32,7 +32,7 @@ impl Ode for InMode<'_> {
     fn dim(&self) -> usize {
         self.kernel.ny()
     }
-    #[inline]
+    #[inline(always)]
     fn rhs(&mut self, t: f64, y: &[f64; NY], dy: &mut [f64; NY]) {
         self.kernel.rhs(t, y, self.info, self.exc, dy);
     }

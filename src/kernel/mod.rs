@@ -641,7 +641,7 @@ impl Kernel {
 
     /// [`Kernel::rhs`], returning the contact quantities of the all-slipping closed form when
     /// that computed ẏ (for [`Kernel::events_with`] at the same state).
-    #[inline]
+    #[inline(always)]
     pub fn rhs_contact(
         &self,
         t: f64,
