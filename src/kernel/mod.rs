@@ -350,7 +350,7 @@ impl Kernel {
     }
 
     /// Compliant contact force N and its elastic part at deflection δ, δ̇ in `mode`.
-    #[inline]
+    #[inline(always)]
     fn contact_force(&self, delta: f64, ddelta: f64, mode: &Mode) -> (f64, f64) {
         match self.md.law {
             ContactLaw::Rigid { .. } => (0.0, 0.0),
