@@ -163,16 +163,23 @@ fn energy_conserved_without_friction_and_damping() {
     }
 }
 
+/// The stick-slip drive of these tests: ω_in 2 rad/s against F_load −50 N, the antibacklash
+/// nut preloaded to P = 1000 N (δ_n = 1e-2 m; with its default 100 N the main half lifts off
+/// at the first breakaway).
+fn stick_slip_drive(kind: ModelKind) -> Vec<P> {
+    let mut set = vec![P::R(vr::OMEGA_IN, 2.0), P::R(vr::F_LOAD, -50.0)];
+    if kind == ModelKind::Antibacklash {
+        set.push(P::R(vr::DELTA_N, 1e-2));
+    }
+    set
+}
+
 /// With friction and damping on, in the stick-slip demonstration: input work = ΔE + E_dissipated
 /// to 1e-6 relative, with E computed here from the outputs.
 #[test]
 fn energy_balance_with_friction_and_damping() {
     for kind in ALL_BUT_BASIC {
-        let mut set = vec![P::R(vr::OMEGA_IN, 2.0), P::R(vr::F_LOAD, -50.0)];
-        if kind == ModelKind::Antibacklash {
-            set.push(P::R(vr::DELTA_N, 1e-2));
-        }
-        let mut inst = instance(kind, &set, 1e-10).expect("init");
+        let mut inst = instance(kind, &stick_slip_drive(kind), 1e-10).expect("init");
         let e0 = stored(kind, &inst, &DEF, 0.0);
         run(&mut inst, 1e-3, 50, |inst| {
             let e = stored(kind, inst, &DEF, 2.0 * inst.time());
@@ -786,10 +793,7 @@ fn invariant_under_time_shift() {
 #[test]
 fn accurate_through_communication_points() {
     for &kind in ModelKind::ALL {
-        let mut set = vec![P::R(vr::OMEGA_IN, 2.0), P::R(vr::F_LOAD, -50.0)];
-        if kind == ModelKind::Antibacklash {
-            set.push(P::R(vr::DELTA_N, 1e-2));
-        }
+        let set = stick_slip_drive(kind);
         let theta_after = |tol: f64, h: f64, n: usize| {
             let mut inst = instance(kind, &set, tol).expect("init");
             run(&mut inst, h, n, |_| {}).expect("steps");
