@@ -356,8 +356,8 @@ impl Integrator {
             // As many equal steps to t_end as the proposal needs, instead of full steps and a
             // short last one: the count is the same, but a short step's small error made the
             // controller propose a much larger next step, rejected where the step size is held
-            // by stability (the compliant models in steady sliding: a rejection every 1.1
-            // doSteps of 1 ms in 5.8, every 1.3 in 5.7).
+            // by stability (the compliant models in steady sliding, rejected steps per 1 ms
+            // doStep: 5.8 1.16 -> 0.24, 5.7 0.94 -> 0.27).
             h = remaining / (remaining / h).ceil();
         }
         if h.is_nan() || h < 16.0 * f64::EPSILON * t.abs().max(1.0) || !t.is_finite() {

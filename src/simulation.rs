@@ -3,11 +3,11 @@
 //! restart, until the communication point).
 
 use crate::integrator::{Carry, Integrator, Ode, Start, Stats, Stop, HINTS};
-
-// every kind of event has a restart hint
-const _: () = assert!(crate::kernel::EventKind::SLOTS <= HINTS);
 use crate::kernel::data::ModelData;
 use crate::kernel::{EventKind, Excitation, Kernel, KernelError, Mode, ModeInfo, Outputs, NEV, NY};
+
+// every kind of event has a restart hint
+const _: () = assert!(EventKind::SLOTS <= HINTS);
 
 /// Events closer together than this many in one communication step, all at the same instant to
 /// the event tolerance, are a Zeno accumulation: reported, not simulated.

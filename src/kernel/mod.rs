@@ -1127,18 +1127,17 @@ impl Kernel {
                 )
             })
         };
-        // the thread deflection and its rate, for the compliant laws' events only
-        let deflection = || {
-            let mut q = [0.0; NQ];
-            let mut qd = [0.0; NQ];
-            md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
-            md.deflection(&q, &qd)
-        };
+        // The thread deflection and its rate, read by the compliant laws' events only (not at
+        // all where the linear law's N, its flank function, comes with `known`).
         let (delta, ddelta) = match md.law {
             ContactLaw::Rigid { .. } => (0.0, 0.0),
-            // N of the linear law is its sign factor: the slipping closed form has it
             ContactLaw::Linear { .. } if known.is_some() => (0.0, 0.0),
-            _ => deflection(),
+            _ => {
+                let mut q = [0.0; NQ];
+                let mut qd = [0.0; NQ];
+                md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
+                md.deflection(&q, &qd)
+            }
         };
         for (i, e) in info.events[..info.nev].iter().enumerate() {
             out[i] = match *e {
