@@ -58,6 +58,8 @@ use std::time::Instant;
 // capturing logger: shared with the tests.
 #[path = "../tests/common/ffi.rs"]
 mod ffi;
+#[path = "floor/dopri5_basic.rs"]
+mod floor;
 use ffi::{callbacks, Api, Capture, Comp, Vr, CO_SIMULATION, OK};
 
 /// Tolerance of the reference run of the accuracy comparison (see its use).
@@ -1107,6 +1109,43 @@ fn real_main() -> Result<(), String> {
             rhs_of("stick-slip"),
             &small,
         );
+        // The floor of the issue: a minimal DOPRI5 of the same model with events and no FMI
+        // layer (benches/floor), timed in this same run.
+        let mut floor_walls = Vec::new();
+        let mut floor_run = None;
+        for _ in 0..o.reps.max(1) {
+            let t0 = Instant::now();
+            let r = floor::simulate(2.0, -50.0, o.rtol, 10.0)?;
+            floor_walls.push(t0.elapsed().as_secs_f64());
+            floor_run = Some(r);
+        }
+        if let Some(f) = floor_run {
+            let fw = median(&floor_walls);
+            println!(
+                "| floor: minimal DOPRI5 without FMI (benches/floor), rtol {:e} | {fw:.4} | {} | {} | {:.2e} | {:.2e} | - | - |",
+                o.rtol,
+                f.rhs,
+                f.events,
+                (f.theta - reference.theta).abs(),
+                (f.omega - reference.omega).abs()
+            );
+            println!(
+                "floor per 0.1 s simulated (on average): {:.2} ms, {} RHS evaluations, {} steps",
+                fw * 10.0,
+                f.rhs / 100,
+                f.steps / 100
+            );
+            if let Some(bw) = big_wall {
+                println!(
+                    "time ratio FMU (one 10 s doStep) / floor, both rtol {:e}: {:.2} (RHS evaluations {:.2})",
+                    o.rtol,
+                    bw / fw,
+                    rows.iter()
+                        .find(|m| m.run.scenario == "one big step")
+                        .map_or(f64::NAN, |m| m.counters.rhs as f64 / f.rhs as f64)
+                );
+            }
+        }
         let script = root().join("benches/scipy_peer.py");
         if o.scipy && o.python.exists() {
             let peer = run_peer(&o.python, &script, o.rtol, o.reps.clamp(1, 3))?;
