@@ -100,19 +100,11 @@ fn compliant_threads(model: &str) -> bool {
 /// the default parameters (MODELS.md closed-form check 1, the flank of N chosen consistent; for
 /// the antibacklash nut (5.4) with its preload torque r_m (ξ1 + ξ2) P, P = 1000 N).
 fn steady_torque(model: &str, omega: f64, load: f64) -> f64 {
-    let (r_m, lambda, inertia, m, c, t0, c_x, f0) = (
-        0.005f64,
-        0.063_576_181_678_283_12f64,
-        2e-6,
-        5.0,
-        1e-4,
-        0.005,
-        10.0,
-        2.0,
-    );
+    use floor::{C, C_X, F0, I, LAMBDA, M, R_M, T0};
+    let (r_m, lambda, inertia, m, c, t0, c_x, f0) = (R_M, LAMBDA, I, M, C, T0, C_X, F0);
     let tl = lambda.tan();
     let v_s = r_m * omega / lambda.cos();
-    let mu = 0.2 + 0.08 * ((-v_s / 0.005).exp() - 1.0) + 0.002 * v_s;
+    let mu = floor::mu_of(v_s);
     let xi = |mu_s: f64| (mu_s - tl) / (1.0 + mu_s * tl);
     let torque = |x: f64| (c - r_m * r_m * tl * x * c_x) * omega + r_m * x * (load - f0) + t0;
     if model == "LeadScrewAntibacklash" {
@@ -141,7 +133,7 @@ fn sliding_start(model: &str, omega: f64, load: f64) -> Vec<(Vr, f64)> {
     let theta = -steady_torque(model, omega, load) / 100.0;
     let mut v = vec![(VR_THETA, theta), (VR_OMEGA, omega)];
     if compliant_threads(model) {
-        let lead = 0.005 * 0.063_576_181_678_283_12f64.tan();
+        let lead = floor::R_M * floor::LAMBDA.tan();
         v.push((VR_X, lead * theta));
         v.push((VR_V, lead * omega));
     }

@@ -10,19 +10,26 @@
 //! h · clamp(0.9 err^(-1/5), 0.2, 10), first step 1e-6 s after every start and event, events
 //! located by Illinois on the 4th-order dense output to 1e-15 s.
 
-const R_M: f64 = 0.005;
-const LAMBDA: f64 = 0.063_576_181_678_283_12;
-const I: f64 = 2e-6;
-const M: f64 = 5.0;
+// The FMU's default parameters (modelDescription/models.toml), which the benchmark's closed
+// forms (`steady_torque`, `sliding_start`) use too.
+pub const R_M: f64 = 0.005;
+pub const LAMBDA: f64 = 0.063_576_181_678_283_12;
+pub const I: f64 = 2e-6;
+pub const M: f64 = 5.0;
 const K: f64 = 100.0;
-const C: f64 = 1e-4;
-const T0: f64 = 0.005;
-const C_X: f64 = 10.0;
-const F0: f64 = 2.0;
+pub const C: f64 = 1e-4;
+pub const T0: f64 = 0.005;
+pub const C_X: f64 = 10.0;
+pub const F0: f64 = 2.0;
 const MU1: f64 = 0.2;
 const MU2: f64 = 0.08;
 const MU3: f64 = 0.002;
 const V0: f64 = 0.005;
+
+/// The thread friction coefficient at sliding speed `speed` = s v_s (s held by the mode), (5.1).
+pub fn mu_of(speed: f64) -> f64 {
+    MU1 + MU2 * ((-speed / V0).exp() - 1.0) + MU3 * speed
+}
 
 /// What one run of the floor gives.
 #[derive(Clone, Copy, Debug)]
@@ -62,13 +69,9 @@ impl Basic {
         }
     }
 
-    fn mu_of(speed: f64) -> f64 {
-        MU1 + MU2 * ((-speed / V0).exp() - 1.0) + MU3 * speed
-    }
-
     /// θ̈, N and the effective inertia while slipping in direction s on flank sigma.
     fn slip_terms(&self, theta: f64, omega: f64, t: f64, s: f64, sigma: f64) -> (f64, f64, f64) {
-        let mu = Self::mu_of(s * R_M * omega / self.cl);
+        let mu = mu_of(s * R_M * omega / self.cl);
         let mu_s = mu * s * sigma;
         let xi = (mu_s - self.tl) / (1.0 + mu_s * self.tl);
         let i_eff = I - R_M * R_M * self.tl * xi * M;
@@ -250,7 +253,7 @@ pub fn simulate(omega_in: f64, load: f64, rtol: f64, t_end: f64) -> Result<Floor
                     yt[i] += h * (0..j).map(|m| A[j - 1][m] * k[m][i]).sum::<f64>();
                 }
                 let c = [0.0, C2, C3, C4, C5, 1.0, 1.0][j];
-                k[j] = model.rhs(mode, if j >= 5 { t + h } else { t + c * h }, &yt);
+                k[j] = model.rhs(mode, t + c * h, &yt);
             }
             run.rhs += 6;
             let mut y1 = y;
@@ -347,9 +350,6 @@ pub fn simulate(omega_in: f64, load: f64, rtol: f64, t_end: f64) -> Result<Floor
             (Mode::Slip(s, sigma), 1) => Mode::Slip(s, -sigma),
             _ => return Err(format!("kinematic constraint instability at t = {t}")),
         };
-        if mode == Mode::Stick {
-            y[1] = 0.0;
-        }
     }
     run.theta = y[0];
     run.omega = y[1];
