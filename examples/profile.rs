@@ -14,7 +14,7 @@
 //! F_load is −50 N; the antibacklash nut runs with delta_n = 1e-2 m (as in the benchmark).
 
 use leadscrew_fmu::instance::{Instance, Phase};
-use leadscrew_fmu::model::{vr, ModelKind};
+use leadscrew_models::{vr, ModelKind};
 
 fn main() {
     let a: Vec<f64> = std::env::args()

@@ -1,5 +1,5 @@
 use leadscrew_fmu::instance::{Instance, Phase};
-use leadscrew_fmu::model::{vr, ModelKind};
+use leadscrew_models::{vr, ModelKind};
 
 fn main() {
     for kind in ModelKind::ALL {

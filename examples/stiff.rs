@@ -1,5 +1,5 @@
 use leadscrew_fmu::instance::{Instance, Phase};
-use leadscrew_fmu::model::{vr, ModelKind};
+use leadscrew_models::{vr, ModelKind};
 fn main() {
     for kc in [1e8, 1e9, 1e10] {
         let mut inst = Instance::new(ModelKind::ThreadCompliance);

@@ -33,7 +33,7 @@ import fmpy  # noqa: E402
 from fmpy.util import write_csv  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-TABLE = tomllib.loads((ROOT / "modelDescription" / "models.toml").read_text())
+TABLE = tomllib.loads((ROOT / "crates" / "models" / "models.toml").read_text())
 MODELS = [(m["identifier"], m["section"], m["title"]) for m in TABLE["model"]]
 
 OMEGA_IN = 2.0  # rad/s

@@ -3,11 +3,12 @@
 //! their serialization. The FFI layer (`fmi2`) owns the FMI state machine and the callbacks; it
 //! translates every C call into one call here and every [`FmuError`] into a status and a log line.
 
-use crate::kernel::data::{ElementRole, NQ, X};
-use crate::kernel::Excitation;
-use crate::model::table::{drive, Causality, Initial, Start, VarDef, VarType, Variability, MAX_VR};
-use crate::model::{defs, vr, ModelKind};
-use crate::simulation::Simulation;
+use leadscrew_kernel::data::{ElementRole, NQ, X};
+use leadscrew_kernel::simulation::Simulation;
+use leadscrew_kernel::Excitation;
+use leadscrew_models::table::{drive, Causality, Initial, VarDef, VarType, Variability};
+use leadscrew_models::values::Values;
+use leadscrew_models::{defs, vr, ModelKind};
 use std::collections::VecDeque;
 
 mod serial;
@@ -49,40 +50,6 @@ pub enum Phase {
     Initialization,
     /// After `fmi2ExitInitializationMode` (step complete)
     Stepping,
-}
-
-pub(crate) const NV: usize = MAX_VR as usize + 1;
-
-/// The values of all variables, indexed by value reference.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Values {
-    /// Reals
-    pub real: [f64; NV],
-    /// Integers and enumerations
-    pub int: [i32; NV],
-    /// Booleans
-    pub boolean: [bool; NV],
-}
-
-impl Values {
-    /// The start values of `kind`'s variables (zero where none is given).
-    pub fn start(kind: ModelKind) -> Values {
-        let mut v = Values {
-            real: [0.0; NV],
-            int: [0; NV],
-            boolean: [false; NV],
-        };
-        for d in kind.variables() {
-            let i = d.vr as usize;
-            match d.start {
-                Some(Start::Real(x)) => v.real[i] = x,
-                Some(Start::Integer(x)) => v.int[i] = x as i32,
-                Some(Start::Boolean(b)) => v.boolean[i] = b,
-                None => {}
-            }
-        }
-        v
-    }
 }
 
 /// One instance of one model.
@@ -523,7 +490,7 @@ impl Instance {
             let msg = format!("fmi2DoStep: {e}");
             // only part of the interval was computed: fmi2Discard, with fmi2LastSuccessfulTime
             return Err(match e {
-                crate::simulation::StepError::Budget(_) => FmuError::Discard(msg),
+                leadscrew_kernel::simulation::StepError::Budget(_) => FmuError::Discard(msg),
                 _ => FmuError::Error(msg),
             });
         }

@@ -3,7 +3,7 @@
 
 mod common;
 use common::*;
-use leadscrew_fmu::model::{vr, ModelKind};
+use leadscrew_models::{vr, ModelKind};
 
 const B: ModelKind = ModelKind::Basic;
 

@@ -15,7 +15,7 @@ use std::ffi::{c_char, c_int, c_void, CStr, CString};
 use std::path::PathBuf;
 use std::ptr;
 
-use leadscrew_fmu::model::ModelKind;
+use leadscrew_models::ModelKind;
 
 #[path = "common/ffi.rs"]
 mod ffi;
@@ -416,7 +416,7 @@ fn instantiate_refuses_what_it_cannot_serve() {
 
 #[test]
 fn every_model_instantiates_and_resources_are_not_needed() {
-    for m in leadscrew_fmu::model::table::MODELS {
+    for m in leadscrew_models::table::MODELS {
         let capture = Capture::default();
         let cb = callbacks(&capture);
         let guid = CString::new(m.guid).expect("guid");
@@ -927,7 +927,7 @@ fn instances_live_independently_on_threads() {
             std::thread::spawn(move || {
                 for n in 0..50 {
                     let name = format!("thread{k}-{n}");
-                    let kind = leadscrew_fmu::model::table::MODELS[(k + n) % 7].kind;
+                    let kind = leadscrew_models::table::MODELS[(k + n) % 7].kind;
                     let i = Inst::named(kind, &name, n % 2 == 0);
                     let a = api();
                     let mut x = [0.0];

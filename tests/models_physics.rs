@@ -5,7 +5,7 @@
 mod common;
 use common::*;
 use leadscrew_fmu::instance::{Instance, Phase};
-use leadscrew_fmu::model::{vr, ModelKind};
+use leadscrew_models::{vr, ModelKind};
 
 const ALL_BUT_BASIC: [ModelKind; 6] = [
     ModelKind::Antibacklash,

@@ -17,8 +17,8 @@ use std::ffi::{c_char, c_int, CStr, CString};
 use std::ptr;
 
 use leadscrew_fmu::instance::{Instance, Phase};
-use leadscrew_fmu::model::table::{Causality, Start, VarType, MODELS};
-use leadscrew_fmu::model::{vr, ModelKind};
+use leadscrew_models::table::{Causality, Start, VarType, MODELS};
+use leadscrew_models::{vr, ModelKind};
 
 #[path = "common/ffi.rs"]
 mod ffi;
@@ -1342,14 +1342,14 @@ fn offsets(kind: ModelKind, fresh_len: usize) -> (usize, usize, usize) {
     let tol = head + 13 * nv;
     let has_stop = tol + 16;
     let has_sim = has_stop + 1 + 8 + 8 + 1 + 24 + 3 + 8;
-    let ny = leadscrew_fmu::kernel::NY;
-    let ng = leadscrew_fmu::kernel::data::NG;
+    let ny = leadscrew_kernel::NY;
+    let ng = leadscrew_kernel::data::NG;
     let err_old = has_sim + 1 + 8 * ny + ng + 3 + 8;
     (tol, has_stop, err_old)
 }
 
 /// Bytes of the integrator's restart hints, which follow its error norm.
-const HINT_BYTES: usize = 8 * leadscrew_fmu::integrator::HINTS;
+const HINT_BYTES: usize = 8 * leadscrew_numerics::integrator::HINTS;
 
 /// Issue 4.4, the deserializer's own checks behind a valid checksum (bugs found by the fuzz
 /// target `deserialize`, fixed in `src/instance/serial.rs`): a negative error norm of the step
@@ -1394,7 +1394,7 @@ fn crafted_states_with_valid_checksums_are_validated() {
             } else {
                 "not finite"
             };
-            for k in [0, leadscrew_fmu::integrator::HINTS - 1] {
+            for k in [0, leadscrew_numerics::integrator::HINTS - 1] {
                 let at = hint + 8 * k;
                 assert_rejected(&i, &patch(at, x), why, &format!("{ctx} hint {k} {x}"));
             }

@@ -10,7 +10,7 @@
 //! h · clamp(0.9 err^(-1/5), 0.2, 10), first step 1e-6 s after every start and event, events
 //! located by Illinois on the 4th-order dense output to 1e-15 s.
 
-// The FMU's default parameters (modelDescription/models.toml), which the benchmark's closed
+// The FMU's default parameters (crates/models/models.toml), which the benchmark's closed
 // forms (`steady_torque`, `sliding_start`) use too.
 pub const R_M: f64 = 0.005;
 pub const LAMBDA: f64 = 0.063_576_181_678_283_12;

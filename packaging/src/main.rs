@@ -4,7 +4,7 @@
 //! every model of the table (or only the one named by `--only`), `target/fmu/<identifier>.fmu`:
 //! a zip (deflate) holding
 //!
-//! - `modelDescription.xml`, rendered from the table by `leadscrew_fmu::model_description::render`;
+//! - `modelDescription.xml`, rendered from the table by `packaging::model_description::render`;
 //! - `binaries/linux64/<identifier>.so`, a copy of `target/release/libleadscrew_fmu.so` (one
 //!   library serves every model; the GUID tells it which);
 //! - `documentation/index.html`, from `render_documentation`.
@@ -14,9 +14,9 @@
 //! the same inputs twice gives the same bytes. Every failure is a message on stderr and a
 //! non-zero exit status.
 
-use leadscrew_fmu::model::table::MODELS;
-use leadscrew_fmu::model::ModelKind;
-use leadscrew_fmu::model_description::{render, render_documentation};
+use leadscrew_models::table::MODELS;
+use leadscrew_models::ModelKind;
+use packaging::model_description::{render, render_documentation};
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};

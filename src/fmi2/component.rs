@@ -15,8 +15,8 @@ use std::ptr;
 use super::states::{Func, State};
 use super::types::{fmi2CallbackFunctions, fmi2Component, fmi2FMUstate, fmi2Status};
 use crate::instance::{FmuError, Instance, Phase, Report};
-use crate::model::table::LOG_CATEGORIES;
-use crate::model::ModelKind;
+use leadscrew_models::table::LOG_CATEGORIES;
+use leadscrew_models::ModelKind;
 
 /// Tag at the start of every [`Component`] (a best-effort check of the pointers we are given).
 const COMPONENT_MAGIC: u64 = 0x4c53_4655_2d43_4f4d; // "LSFU-COM"

@@ -19,8 +19,8 @@ use super::component::{
 use super::states::{Func, State};
 use super::types::*;
 use crate::instance::{FmuError, Instance, Phase, Report};
-use crate::model::table::MODELS;
-use crate::model::ModelKind;
+use leadscrew_models::table::MODELS;
+use leadscrew_models::ModelKind;
 
 /// `fmi2GetTypesPlatform`: "default".
 #[no_mangle]

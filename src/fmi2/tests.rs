@@ -12,8 +12,8 @@ use super::exports::*;
 use super::states::{Func, State, STATE_TABLE};
 use super::types::*;
 use crate::instance::{FmuError, Report};
-use crate::model::table::LOG_CATEGORIES;
-use crate::model::ModelKind;
+use leadscrew_models::table::LOG_CATEGORIES;
+use leadscrew_models::ModelKind;
 
 /// Log lines seen by [`capture`]: (status, category, message).
 type Log = Mutex<Vec<(c_int, String, String)>>;
@@ -171,7 +171,7 @@ fn lifecycle_through_the_rust_functions() {
             fmi2Status::fmi2OK
         );
         assert_eq!(fmi2EnterInitializationMode(c), fmi2Status::fmi2OK);
-        let vr = [crate::model::vr::THETA];
+        let vr = [leadscrew_models::vr::THETA];
         let mut x = [f64::NAN];
         assert_eq!(
             fmi2GetReal(c, vr.as_ptr(), 1, x.as_mut_ptr()),

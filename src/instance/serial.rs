@@ -6,12 +6,13 @@
 //! an FNV-1a 64-bit checksum of everything before it. Deserialization checks all of it before
 //! it builds anything, reads nothing out of bounds, and re-validates the parameters.
 
-use super::{Instance, Values, NV};
-use crate::integrator::{Integrator, Stats, HINTS};
-use crate::kernel::data::NG;
-use crate::kernel::{Mode, NY};
-use crate::model::{defs, ModelKind};
-use crate::simulation::Simulation;
+use super::Instance;
+use leadscrew_kernel::data::NG;
+use leadscrew_kernel::simulation::Simulation;
+use leadscrew_kernel::{Mode, NY};
+use leadscrew_models::values::{Values, NV};
+use leadscrew_models::{defs, ModelKind};
+use leadscrew_numerics::integrator::{Integrator, Stats, HINTS};
 
 const MAGIC: &[u8; 8] = b"LSFMUST\0";
 /// Format version; bump it whenever the layout or the meaning of a field changes (2: the

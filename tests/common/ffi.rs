@@ -35,7 +35,7 @@ use std::path::{Path, PathBuf};
 use std::ptr;
 use std::sync::{Mutex, OnceLock};
 
-use leadscrew_fmu::model::ModelKind;
+use leadscrew_models::ModelKind;
 use libloading::Library;
 
 // ------------------------------------------------------------------------------------ C types

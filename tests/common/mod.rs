@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use leadscrew_fmu::instance::{FmuError, Instance, Phase};
-use leadscrew_fmu::model::{vr, ModelKind};
+use leadscrew_models::{vr, ModelKind};
 
 /// A parameter or start value to set before initialization.
 pub enum P {
@@ -74,4 +74,4 @@ pub fn energy_basic(inst: &Instance, inertia: f64, mass: f64, k: f64, theta_i: f
 }
 
 #[allow(unused_imports)]
-pub use leadscrew_fmu::model::table::{configuration, drive};
+pub use leadscrew_models::table::{configuration, drive};

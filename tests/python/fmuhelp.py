@@ -1,5 +1,5 @@
 """Helpers shared by the pytest suite: where the packaged FMUs are, the variable table
-(modelDescription/models.toml, read here with tomllib, not from the FMU), the friction law of
+(crates/models/models.toml, read here with tomllib, not from the FMU), the friction law of
 MODELS.md, and a thin wrapper around fmpy's FMU2Slave that captures the FMU's log."""
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ except Exception:  # pragma: no cover - fmpy ships it for linux64
 
 ROOT = Path(__file__).resolve().parents[2]
 FMU_DIR = ROOT / "target" / "fmu"
-TABLE = tomllib.loads((ROOT / "modelDescription" / "models.toml").read_text())
+TABLE = tomllib.loads((ROOT / "crates" / "models" / "models.toml").read_text())
 
 MODELS = [m["identifier"] for m in TABLE["model"]]
 KIND = {m["identifier"]: m["kind"] for m in TABLE["model"]}

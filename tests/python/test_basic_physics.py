@@ -1,5 +1,5 @@
 """The basic model (book 5.3) through its packaged FMU, against expectations computed here from
-the formulas of MODELS.md and the defaults of modelDescription/models.toml; never against
+the formulas of MODELS.md and the defaults of crates/models/models.toml; never against
 numbers the FMU produced itself."""
 
 from __future__ import annotations

@@ -15,7 +15,7 @@ def test_validate_fmu_reports_no_problems(model):
 
 @pytest.mark.parametrize("model", MODELS)
 def test_model_description_matches_the_table(model):
-    """The packaged interface is the one of modelDescription/models.toml (names and value references)."""
+    """The packaged interface is the one of crates/models/models.toml (names and value references)."""
     md = read_model_description(str(fmu_path(model)))
     assert md.fmiVersion == "2.0"
     assert md.coSimulation is not None and md.coSimulation.modelIdentifier == model

@@ -8,7 +8,7 @@
 use std::io::Read as _;
 use std::path::{Path, PathBuf};
 
-use leadscrew_fmu::model::ModelKind;
+use leadscrew_models::ModelKind;
 
 use crate::ffi::{self, Api, Inst};
 

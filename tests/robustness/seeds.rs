@@ -4,7 +4,7 @@
 //! fuzz_seeds` rewrites the state seeds (after a change of the serialization format).
 
 use leadscrew_fmu::instance::{Instance, Phase};
-use leadscrew_fmu::model::{vr, ModelKind};
+use leadscrew_models::{vr, ModelKind};
 use std::path::PathBuf;
 
 /// The seed folder of fuzz target `target`.

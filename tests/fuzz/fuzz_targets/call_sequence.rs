@@ -28,7 +28,7 @@ use std::cell::RefCell;
 use std::ffi::{c_char, c_int, c_void, CStr};
 use std::ptr;
 
-use leadscrew_fmu::model::ModelKind;
+use leadscrew_models::ModelKind;
 use libfuzzer_sys::fuzz_target;
 
 // The C types and the 34 functions, declared as linked from the crate's rlib (`ffi::linked`):

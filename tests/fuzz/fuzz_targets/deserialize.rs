@@ -25,8 +25,8 @@
 #![no_main]
 
 use leadscrew_fmu::instance::Instance;
-use leadscrew_fmu::model::table::{Causality, Start};
-use leadscrew_fmu::model::ModelKind;
+use leadscrew_models::table::{Causality, Start};
+use leadscrew_models::ModelKind;
 use libfuzzer_sys::fuzz_target;
 
 /// FNV-1a 64, as `src/instance/serial.rs` computes the checksum.

@@ -23,7 +23,7 @@ from fmi2ctypes import (
 
 TABLE, STATES = parse_state_table()
 BACKLASH = "LeadScrewBacklash"
-# value references (the same in every model: modelDescription/models.toml)
+# value references (the same in every model: crates/models/models.toml)
 R_M, THETA_IN, OMEGA_IN, F_LOAD, THETA, MODE, IN_CONTACT = 1, 20, 21, 22, 30, 40, 66
 
 

@@ -3,9 +3,9 @@
 //! equation of 5.4 from MODELS.md, (5.44)/(5.45) as corrected in MODELS.md for 5.8, and the
 //! two-equation form of 5.6 derived in the comments below.
 
-use leadscrew_fmu::instance::Values;
-use leadscrew_fmu::kernel::{Excitation, Kernel, Mode, NY};
-use leadscrew_fmu::model::{defs, vr, ModelKind};
+use leadscrew_kernel::{Excitation, Kernel, Mode, NY};
+use leadscrew_models::values::Values;
+use leadscrew_models::{defs, vr, ModelKind};
 
 /// A small deterministic generator (xorshift), so that failures reproduce.
 struct Rng(u64);

@@ -8,7 +8,7 @@
 //! so a new model cannot be drawn without deciding which it has. Static, trusted markup; no
 //! scripts, no external resources.
 
-use crate::model::ModelKind;
+use leadscrew_models::ModelKind;
 use std::fmt::Write as _;
 
 /// What a model adds to the common drawing.

@@ -2,9 +2,9 @@
 //! event loop of a communication step (integrate to the first event, decide the new mode,
 //! restart, until the communication point).
 
-use crate::integrator::{Carry, Integrator, Ode, Start, Stats, Stop, HINTS};
-use crate::kernel::data::ModelData;
-use crate::kernel::{EventKind, Excitation, Kernel, KernelError, Mode, ModeInfo, Outputs, NEV, NY};
+use crate::data::ModelData;
+use crate::{EventKind, Excitation, Kernel, KernelError, Mode, ModeInfo, Outputs, NEV, NY};
+use leadscrew_numerics::integrator::{Carry, Integrator, Ode, Start, Stats, Stop, HINTS};
 
 // every kind of event has a restart hint
 const _: () = assert!(EventKind::SLOTS <= HINTS);
@@ -28,7 +28,7 @@ struct InMode<'a> {
     scale: [f64; NY],
 }
 
-impl Ode for InMode<'_> {
+impl Ode<NY, NEV> for InMode<'_> {
     fn dim(&self) -> usize {
         self.kernel.ny()
     }
@@ -84,7 +84,7 @@ pub struct Simulation {
     /// Event log (only when enabled)
     pub log: Option<Vec<String>>,
     /// f and the event functions at the end of the last communication step, for the next one
-    carry: Carry,
+    carry: Carry<NY, NEV>,
     /// The screw angle, rad (an integer), that the positions in `y` are counted from, with the
     /// nut moved along by the lead: see [`Simulation::rebase`]
     pub offset: f64,
@@ -207,7 +207,7 @@ impl Simulation {
         let mut scale = [1e-6; NY];
         let mut k = 0;
         for i in 0..kernel.md.n {
-            if d < kernel.md.n && i == crate::kernel::data::X {
+            if d < kernel.md.n && i == crate::data::X {
                 continue;
             }
             scale[k] = kernel.md.scale[i];
@@ -447,7 +447,7 @@ impl Simulation {
                     let kind = self.info.events[index];
                     self.events += 1;
                     if (self.t - last_event_t).abs()
-                        <= 2.0 * crate::integrator::event_tolerance(self.t)
+                        <= 2.0 * leadscrew_numerics::integrator::event_tolerance(self.t)
                     {
                         same_time += 1;
                         if same_time > ZENO_LIMIT {
@@ -520,8 +520,8 @@ impl Simulation {
 
     /// Absolute positions in the outputs of the kernel, which counts them from `offset`.
     fn add_offset(&self, o: &mut Outputs) {
-        o.q[crate::kernel::data::THETA] += self.offset;
-        o.q[crate::kernel::data::X] += self.lead() * self.offset;
+        o.q[crate::data::THETA] += self.offset;
+        o.q[crate::data::X] += self.lead() * self.offset;
     }
 
     /// The state derivative at the current state (for output derivatives).

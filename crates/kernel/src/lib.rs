@@ -8,11 +8,22 @@
 //! smooth and may be evaluated slightly beyond the mode's domain (as the trial stages of an
 //! adaptive step do); consistency is tested only where a mode is decided.
 
+#![forbid(unsafe_code)]
+// The numerics index several parallel fixed-size arrays in one loop (q, q̇, M, g_j, stages);
+// iterator chains would hide which index runs over what.
+#![allow(clippy::needless_range_loop)]
+
 pub mod data;
-pub mod linalg;
+pub mod simulation;
 
 use data::{ContactLaw, ElementLaw, ModelData, ND, NG, NQ, THETA, X};
-use linalg::System;
+
+/// Largest number of unknowns of one mode's linear system: the accelerations of the
+/// independent coordinates and the reactions of the stuck groups.
+pub const MAXN: usize = ND + NG;
+
+/// A mode's linear system.
+type System = leadscrew_numerics::linalg::System<MAXN>;
 
 /// Length of the integrator state: p, ṗ, dissipated energy, input work.
 pub const NY: usize = 2 * ND + 2;
@@ -151,7 +162,7 @@ pub struct FrozenTrial {
 impl FrozenTrial {
     /// The value `Kernel::breakaway` gives at excitation values θ_i = `th`, R = `load`.
     #[inline]
-    fn eval(&self, th: f64, load: f64) -> f64 {
+    pub fn eval(&self, th: f64, load: f64) -> f64 {
         let (dt, dr) = (th - self.base[0], load - self.base[1]);
         let at = |c: &[f64; 3]| c[0] + c[1] * dt + c[2] * dr;
         let k = if self.flanks == 1 || self.sign[0] * at(&self.normal[0]) >= 0.0 {
@@ -846,7 +857,7 @@ impl Kernel {
     /// consistent for it (MODELS.md: N is found by trying both signs); at N = 0 both give the
     /// same solution, so the trial acceleration is continuous across the switch. The
     /// antibacklash nut has only its main flank.
-    fn trial(
+    pub fn trial(
         &self,
         t: f64,
         y: &[f64; NY],
@@ -951,7 +962,7 @@ impl Kernel {
     /// is positive, and unlike u̇± it has no pole where that inertia vanishes: a drive that
     /// could only slip with a negative effective inertia (Painlevé) stays stuck until this force
     /// says it must break away, and is reported then.
-    fn breakaway(
+    pub fn breakaway(
         &self,
         t: f64,
         y: &[f64; NY],
@@ -1219,7 +1230,7 @@ impl Kernel {
                 best = sc;
                 fc
             };
-            crate::integrator::illinois(f, (-1.0, fa), (1.0, fb), 1e-13, 60);
+            leadscrew_numerics::integrator::illinois(f, (-1.0, fa), (1.0, fb), 1e-13, 60);
         }
         (best.normal, best.f_thread, best.n2)
     }
@@ -1941,181 +1952,5 @@ impl Kernel {
         let cl = 1.0 / (1.0 + md.tan_l * md.tan_l).sqrt();
         let sl = md.tan_l * cl;
         a * md.mass[THETA] * md.mass[X] / (cl + mu_s * sl)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::instance::Values;
-    use crate::model::{defs, ModelKind};
-
-    /// The streamlined right-hand side of slipping modes equals the general solve, for every
-    /// model, every slip-direction combination and both flanks, at pseudo-random states.
-    #[test]
-    fn rhs_slipping_equals_general_solve() {
-        // (also: the event functions from the closed form's contact quantities)
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
-        for &kind in ModelKind::ALL {
-            let mut v = Values::start(kind);
-            v.real[crate::model::vr::DELTA_N as usize] = 1e-2;
-            let k = Kernel::new(defs::build(kind, &v).expect("defaults are valid"));
-            let ng = k.md.ng;
-            for code in 0..(1usize << ng) {
-                for flank in [1i8, -1] {
-                    for side in [1i8, -1] {
-                        let mut mode = Mode {
-                            slip: [0; NG],
-                            flank,
-                            side,
-                            implied: 0,
-                        };
-                        for g in 0..ng {
-                            mode.slip[g] = if code & (1 << g) != 0 { 1 } else { -1 };
-                        }
-                        let mut y = [0.0; NY];
-                        for x in y.iter_mut() {
-                            *x = rnd() * 1e-3;
-                        }
-                        let exc = Excitation {
-                            t0: 0.0,
-                            theta: [rnd(), rnd() * 10.0, rnd()],
-                            load: [rnd() * 100.0, rnd()],
-                        };
-                        let info = k.mode_info(0.3, &y, mode, &exc);
-                        assert!(info.slipping);
-                        let mut fast = [0.0; NY];
-                        let known = k.rhs_contact(0.3, &y, &info, &exc, &mut fast);
-                        assert!(known.is_some(), "{kind:?}: no closed form");
-                        // the event functions given the closed form's N and A are those
-                        // computed from scratch, bit for bit
-                        let (mut ga, mut gb) = ([0.0; NEV], [0.0; NEV]);
-                        k.events_with(0.3, &y, &info, &exc, &mut ga, known);
-                        k.events(0.3, &y, &info, &exc, &mut gb);
-                        for i in 0..info.nev {
-                            assert_eq!(
-                                ga[i].to_bits(),
-                                gb[i].to_bits(),
-                                "{kind:?} {mode:?} event {:?}: {} vs {}",
-                                info.events[i],
-                                ga[i],
-                                gb[i]
-                            );
-                        }
-                        let s = k.solve(0.3, &y, &mode, &exc);
-                        let d = k.md.d;
-                        let mut general = [0.0; NY];
-                        general[..d].copy_from_slice(&y[d..2 * d]);
-                        general[d..2 * d].copy_from_slice(&s.pdd[..d]);
-                        general[2 * d] = s.p_diss;
-                        general[2 * d + 1] = s.p_in;
-                        // and the outputs from the same closed form
-                        let fo = k.outputs_in(0.3, &y, &mode, Some(&info), &exc);
-                        let go = k.outputs(0.3, &y, &mode, &exc);
-                        for (name, a, b) in [
-                            ("N", fo.normal, go.normal),
-                            ("F_friction", fo.f_thread, go.f_thread),
-                            ("N2", fo.n2, go.n2),
-                            ("v_slip", fo.v_s, go.v_s),
-                        ] {
-                            assert!(
-                                (a - b).abs() <= 1e-12 * b.abs().max(1e-9),
-                                "{kind:?} {mode:?} output {name}: {a} vs {b}"
-                            );
-                        }
-                        for i in 0..2 * d + 2 {
-                            let tol = 1e-12 * general[i].abs().max(1e-9);
-                            assert!(
-                                (fast[i] - general[i]).abs() <= tol,
-                                "{kind:?} {mode:?} component {i}: {} vs {}",
-                                fast[i],
-                                general[i]
-                            );
-                        }
-                    }
-                }
-            }
-        }
-    }
-
-    /// In a frozen mode the cached affine breakaway functions equal `breakaway` (two or three
-    /// linear solves) over a range of motor angles and loads, for every model and flank.
-    #[test]
-    fn frozen_trials_equal_breakaway() {
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
-        let mut checked = 0;
-        for &kind in ModelKind::ALL {
-            let mut v = Values::start(kind);
-            v.real[crate::model::vr::DELTA_N as usize] = 1e-2;
-            let k = Kernel::new(defs::build(kind, &v).expect("defaults are valid"));
-            let d = k.md.d;
-            for flank in [1i8, -1] {
-                for _ in 0..20 {
-                    let mode = Mode {
-                        slip: [0; NG],
-                        flank,
-                        side: flank,
-                        implied: 0,
-                    };
-                    let mut y = [0.0; NY];
-                    for x in y[..d].iter_mut() {
-                        *x = rnd() * 1e-2;
-                    }
-                    let exc = Excitation {
-                        t0: 0.0,
-                        theta: [rnd() * 0.1, rnd() * 10.0, rnd()],
-                        load: [rnd() * 200.0, rnd() * 100.0],
-                    };
-                    let info = k.mode_info(0.1, &y, mode, &exc);
-                    if !info.frozen {
-                        continue;
-                    }
-                    for e in &info.events[..info.nev] {
-                        let EventKind::Breakaway(g, dir) = *e else {
-                            continue;
-                        };
-                        let ts = [0.1, 0.0, 0.3, 0.7, 1.5];
-                        let exact: Vec<f64> = ts
-                            .iter()
-                            .map(|&t| k.breakaway(t, &y, &mode, g, dir, &exc))
-                            .collect();
-                        // the scale of round-off: the largest value, or the forces that the
-                        // trial sums, over the smallest inertia (a breakaway function that is
-                        // zero but for round-off)
-                        let mut big = exact.iter().fold(0.0f64, |a, b| a.max(b.abs()));
-                        let m_min = k.md.mass[..k.md.n].iter().fold(f64::MAX, |a, b| a.min(*b));
-                        for &t in &ts {
-                            let (_, sol) = k.trial(t, &y, &mode, g, dir, &exc);
-                            let forces = sol.normal.abs()
-                                + exc.load(t).abs()
-                                + (k.md.k_coupling * exc.theta_i(t).0).abs();
-                            big = big.max(1e-3 * forces / m_min);
-                        }
-                        for (&t, &x) in ts.iter().zip(&exact) {
-                            let c =
-                                info.trials[trial_slot(g, dir)].eval(exc.theta_i(t).0, exc.load(t));
-                            assert!(
-                                (c - x).abs() <= 1e-9 * big,
-                                "{kind:?} flank {flank} {e:?} at t = {t}: {c} vs {x}"
-                            );
-                            checked += 1;
-                        }
-                    }
-                }
-            }
-        }
-        assert!(checked > 500, "only {checked} comparisons");
     }
 }

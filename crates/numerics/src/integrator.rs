@@ -17,8 +17,6 @@
 //! call (`Vec` states), or have event handling that only stops without reporting the bracket, or
 //! cannot be driven one communication step at a time with fixed-size arrays.
 
-use crate::kernel::{NEV, NY};
-
 mod dop853;
 #[cfg(test)]
 mod tests;
@@ -41,12 +39,12 @@ mod tests;
 pub const DOP853_BELOW: f64 = 1e-6;
 
 /// A step's interpolant, y(t) for t within the step.
-trait Interpolant {
+trait Interpolant<const NY: usize> {
     fn eval(&self, t: f64, y: &mut [f64; NY]);
 }
 
 /// The ODE as the integrator sees it.
-pub trait Ode {
+pub trait Ode<const NY: usize, const NEV: usize> {
     /// Number of states in use (≤ NY).
     fn dim(&self) -> usize;
     /// ẏ = f(t, y).
@@ -89,7 +87,7 @@ pub struct Stats {
 /// functions need not be evaluated again (DOPRI5's first-same-as-last, across calls). The values
 /// are bit-for-bit those a fresh evaluation would give, so the trajectory does not change.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Carry {
+pub struct Carry<const NY: usize, const NEV: usize> {
     /// Whether the rest holds a state (cleared when used, and by anything that changes f)
     pub valid: bool,
     /// Time of the state
@@ -102,8 +100,8 @@ pub struct Carry {
     pub g: [f64; NEV],
 }
 
-impl Default for Carry {
-    fn default() -> Carry {
+impl<const NY: usize, const NEV: usize> Default for Carry<NY, NEV> {
+    fn default() -> Carry<NY, NEV> {
         Carry {
             valid: false,
             t: 0.0,
@@ -114,7 +112,7 @@ impl Default for Carry {
     }
 }
 
-impl Carry {
+impl<const NY: usize, const NEV: usize> Carry<NY, NEV> {
     /// Whether this holds exactly the state (t, y), bit for bit.
     fn holds(&self, t: f64, y: &[f64; NY]) -> bool {
         self.valid
@@ -220,21 +218,21 @@ const D7: f64 = 69997945.0 / 29380423.0;
 
 /// The interpolant of one accepted step: y(t0 + θ h).
 #[derive(Clone, Copy, Debug)]
-pub struct Dense {
+pub struct Dense<const NY: usize> {
     t0: f64,
     h: f64,
     n: usize,
     r: [[f64; NY]; 5],
 }
 
-impl Interpolant for Dense {
+impl<const NY: usize> Interpolant<NY> for Dense<NY> {
     #[inline]
     fn eval(&self, t: f64, y: &mut [f64; NY]) {
         Dense::eval(self, t, y)
     }
 }
 
-impl Dense {
+impl<const NY: usize> Dense<NY> {
     /// The interpolated state at time t (within the step).
     #[inline]
     pub fn eval(&self, t: f64, y: &mut [f64; NY]) {
@@ -256,7 +254,13 @@ pub fn event_tolerance(t: f64) -> f64 {
 }
 
 impl Integrator {
-    fn norm<O: Ode>(ode: &O, rtol: f64, y0: &[f64; NY], y1: &[f64; NY], e: &[f64; NY]) -> f64 {
+    fn norm<const NY: usize, const NEV: usize, O: Ode<NY, NEV>>(
+        ode: &O,
+        rtol: f64,
+        y0: &[f64; NY],
+        y1: &[f64; NY],
+        e: &[f64; NY],
+    ) -> f64 {
         let n = ode.dim();
         let mut s = 0.0;
         for i in 0..n {
@@ -275,7 +279,7 @@ impl Integrator {
     /// the restart's kind where there is one. Returns f, the event values, and the hint slot the
     /// first accepted step is to update.
     #[allow(clippy::too_many_arguments)]
-    fn begin<O: Ode>(
+    fn begin<const NY: usize, const NEV: usize, O: Ode<NY, NEV>>(
         &mut self,
         ode: &mut O,
         t: f64,
@@ -284,7 +288,7 @@ impl Integrator {
         rtol: f64,
         start: Start,
         expo: f64,
-        carry: &mut Carry,
+        carry: &mut Carry<NY, NEV>,
     ) -> ([f64; NY], [f64; NEV], Option<usize>) {
         let nev = ode.nev();
         let reuse = carry.holds(t, y);
@@ -374,7 +378,7 @@ impl Integrator {
     /// after a rejection), and, for the last step of the call, the carry for the next call.
     /// Returns whether `t_end` is reached.
     #[allow(clippy::too_many_arguments)]
-    fn accepted(
+    fn accepted<const NY: usize, const NEV: usize>(
         &mut self,
         mut hnew: f64,
         h: f64,
@@ -386,7 +390,7 @@ impl Integrator {
         y: &[f64; NY],
         k1: &[f64; NY],
         g: &[f64; NEV],
-        carry: &mut Carry,
+        carry: &mut Carry<NY, NEV>,
     ) -> bool {
         if *reject {
             hnew = hnew.min(h);
@@ -413,7 +417,7 @@ impl Integrator {
     /// Initial step size (Hairer's `hinit`) for a method of order 1/`expo`: two extra
     /// right-hand-side evaluations.
     #[allow(clippy::too_many_arguments)]
-    fn initial_step<O: Ode>(
+    fn initial_step<const NY: usize, const NEV: usize, O: Ode<NY, NEV>>(
         &mut self,
         ode: &mut O,
         t: f64,
@@ -470,7 +474,7 @@ impl Integrator {
     /// right-hand side changed (start or new mode), so the step size is chosen anew
     /// ([`Start::Fresh`]; [`Start::Continue`] otherwise).
     #[allow(clippy::too_many_arguments)]
-    pub fn advance<O: Ode>(
+    pub fn advance<const NY: usize, const NEV: usize, O: Ode<NY, NEV>>(
         &mut self,
         ode: &mut O,
         t: &mut f64,
@@ -497,7 +501,7 @@ impl Integrator {
     /// and leaving in it the first stage and event values at `t_end` when that is reached by a
     /// step (otherwise it is left invalid).
     #[allow(clippy::too_many_arguments)]
-    pub fn advance_carried<O: Ode>(
+    pub fn advance_carried<const NY: usize, const NEV: usize, O: Ode<NY, NEV>>(
         &mut self,
         ode: &mut O,
         t: &mut f64,
@@ -506,7 +510,7 @@ impl Integrator {
         rtol: f64,
         start: Start,
         step_limit: u64,
-        carry: &mut Carry,
+        carry: &mut Carry<NY, NEV>,
     ) -> Stop {
         if rtol <= DOP853_BELOW {
             return self.advance_dop853(ode, t, y, t_end, rtol, start, step_limit, carry);
@@ -650,7 +654,7 @@ impl Integrator {
     /// Illinois on event function `i` along the interpolant, between t0 (g ≥ 0) and t1 (g < 0).
     /// Returns the final bracket (a, b) with g(a) ≥ 0 > g(b) and b − a ≤ `event_tolerance`.
     #[allow(clippy::too_many_arguments)]
-    fn locate<O: Ode, D: Interpolant>(
+    fn locate<const NY: usize, const NEV: usize, O: Ode<NY, NEV>, D: Interpolant<NY>>(
         &mut self,
         ode: &mut O,
         dense: &D,

@@ -1,5 +1,5 @@
-//! Renders, from the variable table (the one source of truth, `modelDescription/models.toml` via
-//! `build.rs`), the two generated files of each FMU:
+//! Renders, from the variable table (the one source of truth, `crates/models/models.toml` via
+//! its build script), the two generated files of each FMU:
 //!
 //! - [`render`]: `modelDescription.xml` (FMI 2.0 Co-Simulation), with the unit definitions
 //!   ([`base_unit`] knows the SI exponents of every unit the table uses), the enumeration types,
@@ -16,12 +16,12 @@
 //! The packaging step (`packaging/`) calls these functions; `tests/model_description.rs` reads the
 //! packaged XML back and checks it against the table independently of this code.
 //!
-//! [`VARIABLES`]: crate::model::table::VARIABLES
+//! [`VARIABLES`]: leadscrew_models::table::VARIABLES
 
-use crate::model::table::{
+use leadscrew_models::table::{
     Causality, EnumDef, Initial, Start, VarDef, VarType, Variability, ENUMERATIONS, LOG_CATEGORIES,
 };
-use crate::model::ModelKind;
+use leadscrew_models::ModelKind;
 use std::collections::BTreeSet;
 use std::fmt::Write as _;
 
@@ -1170,7 +1170,7 @@ pub fn render_documentation(kind: ModelKind) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::table::VARIABLES;
+    use leadscrew_models::table::VARIABLES;
 
     #[test]
     fn every_unit_of_the_table_has_si_exponents() {

@@ -217,7 +217,7 @@ impl ModelData {
         }
         self.mhat_inv = [[0.0; ND]; ND];
         for col in 0..d {
-            let mut sys = super::linalg::System::new(d);
+            let mut sys = crate::System::new(d);
             for a in 0..d {
                 sys.a[a][..d].copy_from_slice(&mhat[a][..d]);
             }

@@ -4,12 +4,12 @@
 //! table's row, the FMI 2.0 rules (model structure, value references, units) are re-derived here,
 //! and the shared library inside each zip must be the one cargo built.
 
-use leadscrew_fmu::model::table::{
+use leadscrew_models::table::{
     Causality, Initial, ModelDef, Start, VarDef, VarType, Variability, ENUMERATIONS,
     LOG_CATEGORIES, MODELS,
 };
-use leadscrew_fmu::model::ModelKind;
-use leadscrew_fmu::model_description::{render, render_documentation};
+use leadscrew_models::ModelKind;
+use packaging::model_description::{render, render_documentation};
 use quick_xml::events::{BytesStart, Event};
 use quick_xml::Reader;
 use std::collections::{BTreeMap, BTreeSet};
@@ -107,8 +107,10 @@ fn parse(xml: &str) -> Elem {
 
 // ------------------------------------------------------------------------------ the FMU files
 
+/// The workspace root: the parent of the packaging crate.
 fn root_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    let here = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    here.parent().map(PathBuf::from).unwrap_or(here)
 }
 
 fn target_dir() -> PathBuf {

@@ -3,9 +3,9 @@
 //! parameter rules are checked here too, with messages naming the variable, its value and the
 //! rule.
 
-use super::table::{configuration, drive, vr, ModelKind};
-use crate::instance::Values;
-use crate::kernel::data::{
+use crate::table::{configuration, drive, vr, ModelKind};
+use crate::values::Values;
+use leadscrew_kernel::data::{
     ContactLaw, Element, ElementLaw, ElementRole, ModelData, Tustin, NE, NQ,
 };
 

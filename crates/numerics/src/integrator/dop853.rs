@@ -23,7 +23,6 @@
 #![allow(clippy::excessive_precision)]
 
 use super::{Carry, Integrator, Interpolant, Ode, Start, Stop};
-use crate::kernel::{NEV, NY};
 
 const C2: f64 = 0.526001519587677318785587544488e-01;
 const C3: f64 = 0.789002279381515978178381316732e-01;
@@ -212,18 +211,18 @@ const FAC2: f64 = 6.0;
 
 /// The stages of one step: `k[j]` is stage j + 1 of dop853 (k[0] = f(t0, y0), k[12] =
 /// f(t0 + h, y1), k[13..16] the dense output's extra stages).
-pub(super) type Stages = [[f64; NY]; 16];
+pub(super) type Stages<const NY: usize> = [[f64; NY]; 16];
 
 /// The 7th-order interpolant of one accepted step (dop853's `contd8`).
 #[derive(Clone, Copy, Debug)]
-pub(super) struct Dense8 {
+pub(super) struct Dense8<const NY: usize> {
     t0: f64,
     h: f64,
     n: usize,
     r: [[f64; NY]; 8],
 }
 
-impl Interpolant for Dense8 {
+impl<const NY: usize> Interpolant<NY> for Dense8<NY> {
     #[inline]
     fn eval(&self, t: f64, y: &mut [f64; NY]) {
         let s = (t - self.t0) / self.h;
@@ -241,37 +240,37 @@ impl Interpolant for Dense8 {
 /// t0 + h, or exactly t_end for a truncated last step. f(t1, y1) (stage 13) is not evaluated.
 #[allow(clippy::too_many_arguments)]
 #[inline]
-pub(super) fn step<O: Ode>(
+pub(super) fn step<const NY: usize, const NEV: usize, O: Ode<NY, NEV>>(
     ode: &mut O,
     rtol: f64,
     t0: f64,
     t1: f64,
     h: f64,
     y: &[f64; NY],
-    k: &mut Stages,
+    k: &mut Stages<NY>,
     y1: &mut [f64; NY],
 ) -> f64 {
     // The stage sums with the dimension as a constant, unrolled, for the three dimensions the
     // models have (2 d + 2 states, d = 1, 2, 3): 18 % fewer instructions in them.
     match ode.dim() {
-        4 => step_n::<O, 4>(ode, rtol, t0, t1, h, y, k, y1),
-        6 => step_n::<O, 6>(ode, rtol, t0, t1, h, y, k, y1),
-        8 => step_n::<O, 8>(ode, rtol, t0, t1, h, y, k, y1),
-        _ => step_n::<O, 0>(ode, rtol, t0, t1, h, y, k, y1),
+        4 => step_n::<NY, NEV, O, 4>(ode, rtol, t0, t1, h, y, k, y1),
+        6 => step_n::<NY, NEV, O, 6>(ode, rtol, t0, t1, h, y, k, y1),
+        8 => step_n::<NY, NEV, O, 8>(ode, rtol, t0, t1, h, y, k, y1),
+        _ => step_n::<NY, NEV, O, 0>(ode, rtol, t0, t1, h, y, k, y1),
     }
 }
 
 /// [`step`] for an ODE of dimension `N` (0: the dimension `ode.dim()` at run time).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn step_n<O: Ode, const N: usize>(
+fn step_n<const NY: usize, const NEV: usize, O: Ode<NY, NEV>, const N: usize>(
     ode: &mut O,
     rtol: f64,
     t0: f64,
     t1: f64,
     h: f64,
     y: &[f64; NY],
-    k: &mut Stages,
+    k: &mut Stages<NY>,
     y1: &mut [f64; NY],
 ) -> f64 {
     let n = if N == 0 { ode.dim() } else { N };
@@ -385,14 +384,14 @@ fn step_n<O: Ode, const N: usize>(
 /// The dense output of an accepted step (y → y1 over [t0, t0 + h], `k[12]` = f(t0 + h, y1)):
 /// three more right-hand-side evaluations (stages 14..16).
 #[inline(never)]
-pub(super) fn dense<O: Ode>(
+pub(super) fn dense<const NY: usize, const NEV: usize, O: Ode<NY, NEV>>(
     ode: &mut O,
     t0: f64,
     h: f64,
     y: &[f64; NY],
     y1: &[f64; NY],
-    k: &mut Stages,
-) -> Dense8 {
+    k: &mut Stages<NY>,
+) -> Dense8<NY> {
     let n = ode.dim();
     let mut d = Dense8 {
         t0,
@@ -458,7 +457,7 @@ pub(super) fn dense<O: Ode>(
 impl Integrator {
     /// The DOP853 path of [`Integrator::advance_carried`] (same arguments and semantics).
     #[allow(clippy::too_many_arguments)]
-    pub(super) fn advance_dop853<O: Ode>(
+    pub(super) fn advance_dop853<const NY: usize, const NEV: usize, O: Ode<NY, NEV>>(
         &mut self,
         ode: &mut O,
         t: &mut f64,
@@ -467,10 +466,10 @@ impl Integrator {
         rtol: f64,
         start: Start,
         step_limit: u64,
-        carry: &mut Carry,
+        carry: &mut Carry<NY, NEV>,
     ) -> Stop {
         let nev = ode.nev();
-        let mut k: Stages = [[0.0; NY]; 16];
+        let mut k: Stages<NY> = [[0.0; NY]; 16];
         let (k1, mut g_old, mut record) =
             self.begin(ode, *t, y, t_end, rtol, start, 1.0 / 8.0, carry);
         k[0] = k1;
@@ -508,7 +507,7 @@ impl Integrator {
             let mut first: Option<(usize, f64, f64)> = None;
             if nev > 0 {
                 self.stats.event_evals += 1;
-                let mut interp: Option<Dense8> = None;
+                let mut interp: Option<Dense8<NY>> = None;
                 for i in 0..nev {
                     if g_old[i] >= 0.0 && g_new[i] < 0.0 {
                         // build the interpolant once

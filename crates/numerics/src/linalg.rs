@@ -1,4 +1,5 @@
-//! Dense linear solves of the kernel's small systems (at most [`MAXN`] unknowns).
+//! Dense linear solves of small systems on the stack (at most `CAP` unknowns, a compile-time
+//! capacity chosen by the caller).
 //!
 //! Written by hand rather than taken from nalgebra: the size of the system changes with the mode
 //! (2 to 6 unknowns) at run time, the solve sits in the right-hand side that the integrator calls
@@ -6,27 +7,24 @@
 //! stack-allocated matrices have a compile-time size (padding every system to 6×6 costs several
 //! times the work of the 2×2 of the basic model), and its dynamic ones allocate.
 
-/// Largest number of unknowns of a kernel system: 3 accelerations + 3 stuck-group reactions.
-pub const MAXN: usize = 6;
-
-/// A square system `a x = b` of size `n` on the stack.
+/// A square system `a x = b` of size `n` ≤ `CAP` on the stack.
 #[derive(Clone, Copy, Debug)]
-pub struct System {
+pub struct System<const CAP: usize> {
     /// Size in use
     pub n: usize,
     /// Matrix, row-major; only the leading `n × n` block is used
-    pub a: [[f64; MAXN]; MAXN],
+    pub a: [[f64; CAP]; CAP],
     /// Right-hand side; the solution after `solve`
-    pub b: [f64; MAXN],
+    pub b: [f64; CAP],
 }
 
-impl System {
+impl<const CAP: usize> System<CAP> {
     /// A zero system of size `n`.
-    pub fn new(n: usize) -> System {
+    pub fn new(n: usize) -> System<CAP> {
         System {
             n,
-            a: [[0.0; MAXN]; MAXN],
-            b: [0.0; MAXN],
+            a: [[0.0; CAP]; CAP],
+            b: [0.0; CAP],
         }
     }
 
@@ -86,7 +84,7 @@ mod tests {
         // substitution rather than by a stored answer.
         let m = [[0.0, 2.0, 1.0], [1.0, 1.0, 0.0], [3.0, 0.0, 1.0]];
         let rhs = [5.0, 3.0, 6.0];
-        let mut s = System::new(3);
+        let mut s = System::<6>::new(3);
         for i in 0..3 {
             s.a[i][..3].copy_from_slice(&m[i]);
             s.b[i] = rhs[i];
@@ -103,7 +101,7 @@ mod tests {
 
     #[test]
     fn singular_matrix_gives_zero_determinant() {
-        let mut s = System::new(2);
+        let mut s = System::<6>::new(2);
         s.a[0][0] = 1.0;
         s.a[0][1] = 2.0;
         s.a[1][0] = 2.0;

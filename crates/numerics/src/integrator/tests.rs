@@ -4,13 +4,17 @@ use super::dop853::{dense, step, Stages};
 use super::*;
 use std::f64::consts::PI;
 
+/// State and event capacities of the test ODEs (those of the lead screw kernel).
+const NY: usize = 8;
+const NEV: usize = 16;
+
 /// y0' = y1, y1' = −y0: y = (cos t, −sin t) from (1, 0). Event 0: y0 (falls through 0 at
 /// π/2); event 1: y0 + 2 (never crosses).
 struct Osc {
     nev: usize,
 }
 
-impl Ode for Osc {
+impl Ode<NY, NEV> for Osc {
     fn dim(&self) -> usize {
         2
     }
@@ -69,7 +73,7 @@ fn fixed_steps(m: usize) -> f64 {
     let mut ode = Osc { nev: 0 };
     let h = 1.0 / m as f64;
     let mut y = start();
-    let mut k: Stages = [[0.0; NY]; 16];
+    let mut k: Stages<NY> = [[0.0; NY]; 16];
     ode.rhs(0.0, &y, &mut k[0]);
     let mut y1 = [0.0; NY];
     for j in 0..m {
@@ -101,7 +105,7 @@ fn dop853_is_of_order_8() {
 fn dense_error(h: f64) -> f64 {
     let mut ode = Osc { nev: 0 };
     let y = start();
-    let mut k: Stages = [[0.0; NY]; 16];
+    let mut k: Stages<NY> = [[0.0; NY]; 16];
     ode.rhs(0.0, &y, &mut k[0]);
     let mut y1 = [0.0; NY];
     step(&mut ode, 1.0, 0.0, h, h, &y, &mut k, &mut y1);

@@ -1,0 +1,343 @@
+// Numeric loops here index several parallel arrays at once; iterator chains would hide that.
+#![allow(clippy::needless_range_loop)]
+
+//! Build script: turns `models.toml`, the one source of truth for the FMUs'
+//! interfaces, into Rust (`$OUT_DIR/model_table.rs`, included by `src/table.rs`).
+//!
+//! The GUID of each model is a hash of everything in the table that the model exposes, so that a
+//! change of the interface changes the GUID and an FMU packaged from an older table is refused by
+//! `fmi2Instantiate`.
+
+use serde::Deserialize;
+use std::collections::{BTreeMap, BTreeSet};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+#[derive(Deserialize)]
+struct Table {
+    model: Vec<Model>,
+    variable: Vec<Variable>,
+    enumeration: Vec<Enumeration>,
+}
+
+#[derive(Deserialize)]
+struct Model {
+    kind: String,
+    identifier: String,
+    section: String,
+    title: String,
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum Models {
+    All(String),
+    List(Vec<String>),
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum StartValue {
+    Bool(bool),
+    Int(i64),
+    Real(f64),
+}
+
+#[derive(Deserialize)]
+struct Variable {
+    name: String,
+    vr: u32,
+    #[serde(rename = "type")]
+    ty: String,
+    causality: String,
+    variability: String,
+    initial: Option<String>,
+    start: Option<StartValue>,
+    unit: Option<String>,
+    description: String,
+    declared_type: Option<String>,
+    models: Models,
+}
+
+#[derive(Deserialize)]
+struct Enumeration {
+    name: String,
+    description: String,
+    items: Vec<EnumItem>,
+}
+
+#[derive(Deserialize)]
+struct EnumItem {
+    name: String,
+    value: i32,
+    description: String,
+}
+
+fn camel(s: &str) -> String {
+    let mut out = String::new();
+    let mut up = true;
+    for ch in s.chars() {
+        if ch == '_' {
+            up = true;
+        } else if up {
+            out.extend(ch.to_uppercase());
+            up = false;
+        } else {
+            out.push(ch);
+        }
+    }
+    out
+}
+
+/// FNV-1a, 64 bit, with a seed: two of them make the 128 bits of a GUID. A cryptographic hash is
+/// not needed: the GUID only has to change when the interface does.
+fn fnv(seed: u64, data: &[u8]) -> u64 {
+    let mut h = 0xcbf2_9ce4_8422_2325u64 ^ seed;
+    for b in data {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+fn fail(msg: String) -> ! {
+    panic!("crates/models/models.toml: {msg}");
+}
+
+fn main() {
+    let src = PathBuf::from("models.toml");
+    println!("cargo:rerun-if-changed={}", src.display());
+    println!("cargo:rerun-if-changed=build.rs");
+
+    let text = std::fs::read_to_string(&src).unwrap_or_else(|e| fail(format!("{e}")));
+    let table: Table = toml::from_str(&text).unwrap_or_else(|e| fail(format!("{e}")));
+
+    let kinds: Vec<&str> = table.model.iter().map(|m| m.kind.as_str()).collect();
+    let kind_index: BTreeMap<&str, usize> =
+        kinds.iter().enumerate().map(|(i, k)| (*k, i)).collect();
+    let enum_names: BTreeSet<&str> = table.enumeration.iter().map(|e| e.name.as_str()).collect();
+
+    // Checks that the XML schema and the FMI rules cannot express but the Rust side relies on.
+    let mut by_name: BTreeMap<&str, (u32, &str)> = BTreeMap::new();
+    let mut per_model_names: BTreeSet<(usize, &str)> = BTreeSet::new();
+    let mut masks = Vec::new();
+    for v in &table.variable {
+        let mask: u32 = match &v.models {
+            Models::All(s) if s == "all" => (1u32 << kinds.len()) - 1,
+            Models::All(s) => fail(format!(
+                "variable {}: models = \"{s}\" (use \"all\" or a list)",
+                v.name
+            )),
+            Models::List(l) => l.iter().fold(0, |acc, k| {
+                let i = kind_index
+                    .get(k.as_str())
+                    .unwrap_or_else(|| fail(format!("variable {}: unknown model {k}", v.name)));
+                acc | (1 << i)
+            }),
+        };
+        if let Some((vr, ty)) = by_name.insert(&v.name, (v.vr, &v.ty)) {
+            if vr != v.vr || ty != v.ty {
+                fail(format!(
+                    "variable {} appears with two value references or types",
+                    v.name
+                ));
+            }
+        }
+        for i in 0..kinds.len() {
+            if mask & (1 << i) != 0 && !per_model_names.insert((i, &v.name)) {
+                fail(format!(
+                    "variable {} appears twice in model {}",
+                    v.name, kinds[i]
+                ));
+            }
+        }
+        if v.ty == "Enumeration" {
+            match &v.declared_type {
+                Some(d) if enum_names.contains(d.as_str()) => {}
+                _ => fail(format!(
+                    "variable {}: Enumeration needs a known declared_type",
+                    v.name
+                )),
+            }
+        }
+        masks.push(mask);
+    }
+    let mut vrs = BTreeMap::new();
+    for (name, (vr, _)) in &by_name {
+        if let Some(other) = vrs.insert(*vr, *name) {
+            fail(format!("value reference {vr} used by {other} and {name}"));
+        }
+    }
+
+    let mut out = String::new();
+    out.push_str("// @generated by crates/models/build.rs from models.toml. Do not edit.\n\n");
+
+    // Model kinds.
+    out.push_str("/// The models of the table, in table order.\n");
+    out.push_str(
+        "#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]\n#[repr(u8)]\npub enum ModelKind {\n",
+    );
+    for m in &table.model {
+        let _ = writeln!(
+            out,
+            "    /// {} (book {})\n    {},",
+            m.title, m.section, m.kind
+        );
+    }
+    out.push_str("}\n\n");
+    out.push_str("impl ModelKind {\n    /// Every model, in table order.\n    pub const ALL: &'static [ModelKind] = &[");
+    for m in &table.model {
+        let _ = write!(out, "ModelKind::{}, ", m.kind);
+    }
+    out.push_str("];\n}\n\n");
+
+    // Value references.
+    out.push_str(
+        "/// Value references, one per variable name, shared by every model that has it.\n",
+    );
+    out.push_str("pub mod vr {\n");
+    for (name, (vr, _)) in &by_name {
+        let _ = writeln!(
+            out,
+            "    /// `{name}`\n    pub const {}: u32 = {vr};",
+            name.to_uppercase()
+        );
+    }
+    out.push_str("}\n\n");
+    let max_vr = vrs.keys().max().copied().unwrap_or(0);
+    let _ = writeln!(
+        out,
+        "/// The largest value reference in the table.\npub const MAX_VR: u32 = {max_vr};\n"
+    );
+
+    // Enumerations.
+    out.push_str("/// The enumeration types of `<TypeDefinitions>`.\npub static ENUMERATIONS: &[EnumDef] = &[\n");
+    for e in &table.enumeration {
+        let _ = write!(
+            out,
+            "    EnumDef {{ name: {:?}, description: {:?}, items: &[",
+            e.name, e.description
+        );
+        for it in &e.items {
+            let _ = write!(
+                out,
+                "EnumItem {{ name: {:?}, value: {}, description: {:?} }}, ",
+                it.name, it.value, it.description
+            );
+        }
+        out.push_str("] },\n");
+    }
+    out.push_str("];\n\n");
+    for e in &table.enumeration {
+        let _ = writeln!(
+            out,
+            "/// Values of the enumeration `{}`.\n#[allow(non_upper_case_globals)]\npub mod {} {{",
+            e.name,
+            e.name.to_lowercase()
+        );
+        for it in &e.items {
+            let _ = writeln!(
+                out,
+                "    /// {}\n    pub const {}: i32 = {};",
+                it.description,
+                it.name.to_uppercase(),
+                it.value
+            );
+        }
+        out.push_str("}\n\n");
+    }
+
+    // Variables.
+    out.push_str("/// Every row of the variable table (a name may have one row per group of models).\npub static VARIABLES: &[VarDef] = &[\n");
+    for (v, mask) in table.variable.iter().zip(&masks) {
+        let ty = match v.ty.as_str() {
+            "Real" | "Integer" | "Boolean" | "Enumeration" => v.ty.clone(),
+            t => fail(format!("variable {}: unknown type {t}", v.name)),
+        };
+        let start = match (&v.start, v.ty.as_str()) {
+            (None, _) => "None".to_string(),
+            (Some(StartValue::Real(x)), "Real") => format!("Some(Start::Real({x:?}))"),
+            (Some(StartValue::Int(x)), "Real") => format!("Some(Start::Real({:?}))", *x as f64),
+            (Some(StartValue::Int(x)), "Integer" | "Enumeration") => {
+                format!("Some(Start::Integer({x}))")
+            }
+            (Some(StartValue::Bool(b)), "Boolean") => format!("Some(Start::Boolean({b}))"),
+            _ => fail(format!(
+                "variable {}: start value does not match type {}",
+                v.name, v.ty
+            )),
+        };
+        let initial = match v.initial.as_deref() {
+            None => "None".to_string(),
+            Some(s @ ("exact" | "approx" | "calculated")) => format!("Some(Initial::{})", camel(s)),
+            Some(s) => fail(format!("variable {}: initial = {s}", v.name)),
+        };
+        let causality = match v.causality.as_str() {
+            s @ ("parameter"
+            | "calculatedParameter"
+            | "input"
+            | "output"
+            | "local"
+            | "independent") => {
+                let mut c = camel(s);
+                c.replace_range(0..1, &c[0..1].to_uppercase());
+                c
+            }
+            s => fail(format!("variable {}: causality = {s}", v.name)),
+        };
+        let variability = match v.variability.as_str() {
+            s @ ("constant" | "fixed" | "tunable" | "discrete" | "continuous") => camel(s),
+            s => fail(format!("variable {}: variability = {s}", v.name)),
+        };
+        let _ = writeln!(
+            out,
+            "    VarDef {{ name: {:?}, vr: {}, ty: VarType::{ty}, causality: Causality::{causality}, variability: Variability::{variability}, initial: {initial}, start: {start}, unit: {:?}, description: {:?}, declared_type: {:?}, models: {mask:#x} }},",
+            v.name, v.vr, v.unit, v.description, v.declared_type
+        );
+    }
+    out.push_str("];\n\n");
+
+    // Models, with their GUIDs.
+    out.push_str(
+        "/// The models, in table order, with their GUIDs.\npub static MODELS: &[ModelDef] = &[\n",
+    );
+    for (i, m) in table.model.iter().enumerate() {
+        let mut fingerprint = format!("{}|{}|", m.identifier, m.section);
+        for (v, mask) in table.variable.iter().zip(&masks) {
+            if mask & (1 << i) != 0 {
+                let start = match &v.start {
+                    None => String::new(),
+                    Some(StartValue::Bool(b)) => b.to_string(),
+                    Some(StartValue::Int(x)) => x.to_string(),
+                    Some(StartValue::Real(x)) => format!("{x:?}"),
+                };
+                let _ = write!(
+                    fingerprint,
+                    "{}:{}:{}:{}:{}:{:?}:{start}:{:?};",
+                    v.name, v.vr, v.ty, v.causality, v.variability, v.initial, v.unit
+                );
+            }
+        }
+        let a = fnv(0x5eed_0001, fingerprint.as_bytes());
+        let b = fnv(0x5eed_0002, fingerprint.as_bytes());
+        let guid = format!(
+            "{{{:08x}-{:04x}-{:04x}-{:04x}-{:012x}}}",
+            a >> 32,
+            (a >> 16) & 0xffff,
+            a & 0xffff,
+            b >> 48,
+            b & 0xffff_ffff_ffff
+        );
+        let _ = writeln!(
+            out,
+            "    ModelDef {{ kind: ModelKind::{}, identifier: {:?}, section: {:?}, title: {:?}, guid: {:?} }},",
+            m.kind, m.identifier, m.section, m.title, guid
+        );
+    }
+    out.push_str("];\n");
+
+    let dest =
+        PathBuf::from(std::env::var("OUT_DIR").unwrap_or_else(|e| fail(format!("OUT_DIR: {e}"))))
+            .join("model_table.rs");
+    std::fs::write(&dest, out).unwrap_or_else(|e| fail(format!("writing {}: {e}", dest.display())));
+}
