@@ -62,9 +62,15 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
         comp.sync_event_logging();
         Ok(Report::Ok)
     };
-    let args = format_args!("loggingOn={loggingOn}, nCategories={nCategories}");
     // SAFETY: `c` per the FMI contract (module doc).
-    unsafe { with_component(c, func, args, body) }
+    unsafe {
+        with_component(
+            c,
+            func,
+            format_args!("loggingOn={loggingOn}, nCategories={nCategories}"),
+            body,
+        )
+    }
 }
 
 /// `fmi2Instantiate`: only `fmi2CoSimulation`, a GUID of one of the models, a non-empty name and
@@ -202,11 +208,12 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
         let stop = (stopTimeDefined != fmi2False).then_some(stopTime);
         comp.instance.setup_experiment(tolerance, startTime, stop)
     };
-    let args = format_args!(
-        "toleranceDefined={toleranceDefined}, tolerance={tolerance}, startTime={startTime}, stopTimeDefined={stopTimeDefined}, stopTime={stopTime}"
-    );
     // SAFETY: `c` per the FMI contract (module doc).
-    unsafe { with_component(c, Func::SetupExperiment, args, body) }
+    unsafe {
+        with_component(c, Func::SetupExperiment, format_args!(
+        "toleranceDefined={toleranceDefined}, tolerance={tolerance}, startTime={startTime}, stopTimeDefined={stopTimeDefined}, stopTime={stopTime}"
+    ), body)
+    }
 }
 
 /// `fmi2EnterInitializationMode`: → initializationMode.
@@ -581,9 +588,15 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
         }
         Ok(Report::Ok)
     };
-    let args = format_args!("FMUstate={FMUstate:p}, size={size}");
     // SAFETY: `c` per the FMI contract (module doc).
-    unsafe { with_component(c, func, args, body) }
+    unsafe {
+        with_component(
+            c,
+            func,
+            format_args!("FMUstate={FMUstate:p}, size={size}"),
+            body,
+        )
+    }
 }
 
 /// `fmi2DeSerializeFMUstate`: always a new snapshot of this instance (`*FMUstate` is output only).
@@ -612,9 +625,15 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
         unsafe { FMUstate.write(p) };
         Ok(Report::Ok)
     };
-    let args = format_args!("size={size}, FMUstate={FMUstate:p}");
     // SAFETY: `c` per the FMI contract (module doc).
-    unsafe { with_component(c, func, args, body) }
+    unsafe {
+        with_component(
+            c,
+            func,
+            format_args!("size={size}, FMUstate={FMUstate:p}"),
+            body,
+        )
+    }
 }
 
 /// `fmi2GetDirectionalDerivative`: not provided (capability flag false).
@@ -636,9 +655,15 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
             "not provided (providesDirectionalDerivative=false)".into(),
         ))
     };
-    let args = format_args!("nUnknown={nUnknown}, nKnown={nKnown}");
     // SAFETY: `c` per the FMI contract (module doc).
-    unsafe { with_component(c, func, args, body) }
+    unsafe {
+        with_component(
+            c,
+            func,
+            format_args!("nUnknown={nUnknown}, nKnown={nKnown}"),
+            body,
+        )
+    }
 }
 
 /// `fmi2SetRealInputDerivatives`
@@ -716,11 +741,12 @@ pub unsafe extern "C" fn fmi2DoStep(
         }
         result
     };
-    let args = format_args!(
-        "currentCommunicationPoint={currentCommunicationPoint}, communicationStepSize={communicationStepSize}, noSetFMUStatePriorToCurrentPoint={noSetFMUStatePriorToCurrentPoint}"
-    );
     // SAFETY: `c` per the FMI contract (module doc).
-    unsafe { with_component(c, Func::DoStep, args, body) }
+    unsafe {
+        with_component(c, Func::DoStep, format_args!(
+        "currentCommunicationPoint={currentCommunicationPoint}, communicationStepSize={communicationStepSize}, noSetFMUStatePriorToCurrentPoint={noSetFMUStatePriorToCurrentPoint}"
+    ), body)
+    }
 }
 
 /// `fmi2CancelStep`: only allowed in stepInProgress, which never happens (steps are synchronous),
@@ -772,9 +798,8 @@ unsafe fn get_status<T>(
             ))),
         }
     };
-    let args = format_args!("s={}", s.0);
     // SAFETY: `c` per the FMI contract (module doc).
-    unsafe { with_component(c, func, args, body) }
+    unsafe { with_component(c, func, format_args!("s={}", s.0), body) }
 }
 
 /// `fmi2GetStatus`: `fmi2DoStepStatus` is not available (no asynchronous step) → `fmi2Discard`.

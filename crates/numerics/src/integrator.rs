@@ -1,6 +1,7 @@
 //! Dormand–Prince 5(4) with its 4th-order dense output (Hairer, Nørsett & Wanner, *Solving ODEs
 //! I*, II.5 and II.6, the `dopri5` code), Dormand–Prince 8(5,3) with its 7th-order dense output
-//! (*Solving ODEs I*, II.10, the `dop853` code: [`dop853`], used at rtol ≤ [`DOP853_BELOW`]), and
+//! (*Solving ODEs I*, II.10, the `dop853` code: the module `dop853`, used at rtol ≤
+//! [`DOP853_BELOW`]), and
 //! the Illinois root finder that locates event functions on the dense output.
 //!
 //! Why two methods: at tight tolerances the 5th-order DOPRI5 takes many small steps, and its
@@ -22,20 +23,10 @@ mod dop853;
 mod tests;
 
 /// At rtol ≤ this (the FMU's default 1e-8 among them), [`Integrator::advance_carried`]
-/// integrates with DOP853 ([`dop853`]); above it, with DOPRI5. Measured on the basic stick-slip
-/// (10 s, ω_in 2 rad/s, F_load −50 N, 1 ms doSteps; |Δθ(10 s)| against a run at 1e-13), DOPRI5
-/// against DOP853:
-///
-/// | rtol | RHS evaluations | \|Δθ(10 s)\|, rad |
-/// |---|---|---|
-/// | 1e-4 | 0.53 M against 0.71 M | 2.6e-4 against 5.7e-4 |
-/// | 1e-5 | 0.81 M against 0.77 M | 4.0e-4 against 2.2e-5 |
-/// | 1e-6 | 1.10 M against 0.95 M | 2.5e-5 against 1.2e-7 |
-/// | 1e-8 | 2.31 M against 1.74 M | 2.2e-7 against 2.9e-9 |
-/// | 1e-10 | 5.51 M against 3.31 M | 2.3e-9 against 3.7e-13 |
-///
-/// From 1e-6 down DOP853 is cheaper and 200 to 6000 times more accurate; at 1e-5 the work is
-/// even (DOP853 the more accurate); at 1e-4 and above DOPRI5 is the cheaper of the two.
+/// integrates with DOP853 (the module `dop853`); above it, with DOPRI5. From 1e-6 down DOP853
+/// needs fewer right-hand-side evaluations for the same rtol and is orders of magnitude more
+/// accurate; at 1e-4 and above DOPRI5 is the cheaper of the two (the measurements behind the
+/// threshold: docs/performance.md, "Integrator by tolerance").
 pub const DOP853_BELOW: f64 = 1e-6;
 
 /// A step's interpolant, y(t) for t within the step.
@@ -169,9 +160,9 @@ pub struct Integrator {
     pub err_old: f64,
     /// Step size to start with after an event of each kind (0: none yet): the first accepted
     /// step of the last restart of that kind, scaled by the controller's verdict on it. In a
-    /// stick-slip cycle every breakaway starts the same slip, and `hinit` guessed its first
-    /// step 10 to 200 times too large (the Stribeck term acts on a time scale v_s / acceleration
-    /// that a second-derivative estimate does not see): six rejected steps per breakaway.
+    /// stick-slip cycle every breakaway starts the same slip, and `hinit` guesses its first
+    /// step far too large (the Stribeck term acts on a time scale v_s / acceleration that a
+    /// second-derivative estimate does not see), which costs rejected steps at every breakaway.
     pub hints: [f64; HINTS],
     /// Counters
     pub stats: Stats,
@@ -705,8 +696,8 @@ pub fn illinois(
         // an end (f = 0 there exactly, or converged onto it), the probe then lands just on the
         // other side of the root and closes the bracket at once. (A breakaway function at rest
         // is affine in t: the first secant hits its root exactly, f = 0 makes it the left end,
-        // and every later secant returned that end, so the bracket closed by bisection: 40
-        // evaluations. Basic stick-slip: 28.8 evaluations per located event before, 3.5 now.)
+        // and without the nudge every later secant would return that end, closing the bracket
+        // by bisection.)
         let half = 0.5 * tol;
         if c.is_nan() {
             c = 0.5 * (a + b);

@@ -80,8 +80,9 @@ mod tests {
 
     #[test]
     fn solves_a_permuted_system_and_its_determinant() {
-        // [[0, 2, 1], [1, 1, 0], [3, 0, 1]] x = [5, 3, 6] has x = (1.25, 1.75, 1.5)... check by
-        // substitution rather than by a stored answer.
+        // [[0, 2, 1], [1, 1, 0], [3, 0, 1]] x = [5, 3, 6] needs a row swap (a zero pivot) and
+        // has, by hand (x1 = 3 − x0, x2 = 6 − 3 x0, so 12 − 5 x0 = 5), x = (1.4, 1.6, 1.8) and
+        // determinant −5; checked by substitution as well.
         let m = [[0.0, 2.0, 1.0], [1.0, 1.0, 0.0], [3.0, 0.0, 1.0]];
         let rhs = [5.0, 3.0, 6.0];
         let mut s = System::<6>::new(3);
@@ -93,6 +94,10 @@ mod tests {
         // det by cofactor expansion along the first row
         let cof = 0.0 * (1.0 * 1.0 - 0.0 * 0.0) - 2.0 * (1.0 * 1.0 - 0.0 * 3.0) + 1.0 * (0.0 - 3.0);
         assert!((det - cof).abs() < 1e-14);
+        assert!((det + 5.0).abs() < 1e-14);
+        for (x, want) in s.b[..3].iter().zip([1.4, 1.6, 1.8]) {
+            assert!((x - want).abs() < 1e-14, "{x} against {want}");
+        }
         for i in 0..3 {
             let lhs: f64 = (0..3).map(|j| m[i][j] * s.b[j]).sum();
             assert!((lhs - rhs[i]).abs() < 1e-13);

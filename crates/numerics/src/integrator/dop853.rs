@@ -250,8 +250,8 @@ pub(super) fn step<const NY: usize, const NEV: usize, O: Ode<NY, NEV>>(
     k: &mut Stages<NY>,
     y1: &mut [f64; NY],
 ) -> f64 {
-    // The stage sums with the dimension as a constant, unrolled, for the three dimensions the
-    // models have (2 d + 2 states, d = 1, 2, 3): 18 % fewer instructions in them.
+    // The stage sums with the dimension as a constant, so that the compiler unrolls them, for
+    // the three dimensions the models have (2 d + 2 states, d = 1, 2, 3).
     match ode.dim() {
         4 => step_n::<NY, NEV, O, 4>(ode, rtol, t0, t1, h, y, k, y1),
         6 => step_n::<NY, NEV, O, 6>(ode, rtol, t0, t1, h, y, k, y1),
@@ -357,21 +357,15 @@ fn step_n<const NY: usize, const NEV: usize, O: Ode<NY, NEV>, const N: usize>(
     // of the solution propagated. That quotient is only an estimate where both embedded
     // estimates are in their asymptotic regime; far from it (a step far too large, as the first
     // one after a breakaway can be) err3 grows faster than err5², the quotient comes out small
-    // and a grossly wrong step is accepted: a 1.4e-4 s step at an estimate of 0.08 whose
-    // successor of the same size gave 6e4. The basic stick-slip with 1 ms doSteps then ended
-    // 4.7e-9 rad off at rtol 1e-10 (one 10 s doStep 2.2e-10).
+    // and a grossly wrong step is accepted, with a global error far above rtol.
     //
     // So the estimate here is the larger of that quotient and err5 / GUARD: err5 estimates the
     // error of the 5th-order embedded solution, an upper bound of the 8th-order one's wherever
     // it is asymptotic, and it may use GUARD times the tolerance. In practice the second term
-    // decides 91 % (basic stick-slip) to 100 % (5.7 stick-slip, 5.7 steady sliding) of the
-    // steps: this is err5 against 10 × rtol, with dop853.f's quotient as a floor. Measured on
-    // the stick-slip of every model (2 s, rtol 1e-10, |Δθ(2 s)| against rtol 1e-12): err5
-    // against rtol itself needs 1.3 to 1.4 times the RHS evaluations for errors of 1e-15 to
-    // 5e-11 against 4e-14 to 3e-11 here; GUARD = 30 saved another 10 to 20 % but let the
-    // threads-and-supports model (5.7) end 6e-8 rad off. At rtol 1e-10 the basic stick-slip
-    // ends 2e-12 rad off, where scipy's DOP853 (dop853.f's quotient alone) at the same rtol
-    // ends 3e-11 off (`cargo bench --bench fmu_bench -- --only scipy`).
+    // decides almost every step: this is err5 against 10 × rtol, with dop853.f's quotient as a
+    // floor. It keeps the global error below rtol on every model's stick-slip at about three
+    // quarters of the work of err5 against rtol itself; a larger GUARD let the 3-DOF model
+    // drift (docs/performance.md, "DOP853 error estimate").
     let deno = if err5 + 0.01 * err3 > 0.0 {
         err5 + 0.01 * err3
     } else {
@@ -485,8 +479,8 @@ impl Integrator {
             let t1 = if last { t_end } else { t0 + h };
             let err = step(ode, rtol, t0, t1, h, y, &mut k, &mut y1);
             self.stats.rhs += 11;
-            // err^(1/8) as three square roots: the same number to an ulp, and a tenth of the
-            // cost of the general powf (which was 6 % of the stick-slip profile).
+            // err^(1/8) as three square roots: the same number to an ulp, at a tenth of the cost
+            // of the general powf.
             let fac11 = err.sqrt().sqrt().sqrt();
             if err.is_nan() || err > 1.0 {
                 // rejected (also when err is NaN: halve)
