@@ -9,7 +9,7 @@ extraction of the FMU that every worker shares, reset between the runs of the ro
 end; a row of 40 runs keeps Dask's per-task cost small against the work). Each point is run from
 two starts:
 
-- "sliding": steady sliding at omega (the closed form of check 1 of MODELS.md) with a 10 % speed
+- "sliding": steady sliding at omega (the closed form of check 1, docs/physics.md §9) with a 10 % speed
   kick: a small disturbance, which tests the linear (local) stability that examples/stability.md
   derives from (5.18);
 - "breakaway": stuck, the coupling wound to 99.9 % of the breakaway torque: the start of every
@@ -68,7 +68,7 @@ def mu(p, v):
 def steady(p, omega, load):
     """Steady sliding at theta_dot = omega > 0 with the resisting load: (xi, d xi/d theta_dot,
     coupling torque, effective inertia, sgn N). The flank (sign of N) is the consistent one of
-    the normal force of MODELS.md."""
+    the normal force of docs/physics.md §4.1."""
     r, lam = p["r_m"], p["lead_angle"]
     tl = math.tan(lam)
     s = 1.0

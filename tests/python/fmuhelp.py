@@ -1,6 +1,6 @@
 """Helpers shared by the pytest suite: where the packaged FMUs are, the variable table
 (crates/models/models.toml, read here with tomllib, not from the FMU), the friction law of
-MODELS.md, and a thin wrapper around fmpy's FMU2Slave that captures the FMU's log."""
+docs/physics.md §2.1, and a thin wrapper around fmpy's FMU2Slave that captures the FMU's log."""
 
 from __future__ import annotations
 
@@ -71,7 +71,7 @@ def demo_start_values(identifier: str) -> dict:
     return sv
 
 
-# ------------------------------------------------------------------ friction law of MODELS.md
+# ------------------------------------------------------------------ friction law of docs/physics.md §2.1
 def mu(v_s: float, p: dict) -> float:
     """Tustin law (5.1): mu(v) = mu1 + mu2 (exp(-|v|/v0) - 1) + mu3 |v|."""
     return (

@@ -1,5 +1,5 @@
 """The basic model (book 5.3) through its packaged FMU, against expectations computed here from
-the formulas of MODELS.md and the defaults of crates/models/models.toml; never against
+the formulas of docs/physics.md and the defaults of crates/models/models.toml; never against
 numbers the FMU produced itself."""
 
 from __future__ import annotations
@@ -54,7 +54,7 @@ def phases(stuck: np.ndarray) -> list[tuple[int, int]]:
 
 # ---------------------------------------------------------------------------- (b) check 1
 def steady_sliding_expectation(p: dict, omega: float, R: float):
-    """Closed-form check 1 of MODELS.md for forward sliding at constant input speed omega:
+    """Closed-form check 1 (docs/physics.md §9) for forward sliding at constant input speed omega:
     k(theta_i - theta) = (c - r_m^2 tan(l) xi c_x) omega + r_m xi (R - F0 s) + T0 s, with xi at
     mu_s = mu(v_s) sgn(v_s N) and the sign of N that is consistent with the normal force of
     (5.14)/(5.15). Returns (tau, N, mu_s) of the one consistent hypothesis."""
@@ -69,7 +69,7 @@ def steady_sliding_expectation(p: dict, omega: float, R: float):
         x = xi(mu_s, tl)
         tau = (c - r_m**2 * tl * x * c_x) * omega + r_m * x * (R - F0 * s) + T0 * s
         i_eff = inertia - r_m**2 * tl * x * m
-        # N of MODELS.md with theta_dot = omega and k(theta - theta_i) = -tau
+        # N of docs/physics.md §4.1 with theta_dot = omega and k(theta - theta_i) = -tau
         N = (
             (R - F0 * s) * inertia
             - inertia * c_x * r_m * tl * omega

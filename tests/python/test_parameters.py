@@ -70,7 +70,7 @@ def test_invalid_parameter_is_rejected_at_exit_initialization(unzipped, name, va
 
 
 def test_valid_edge_values_are_accepted(unzipped):
-    """Zero is allowed where MODELS.md allows it (no damping, no Coulomb friction)."""
+    """Zero is allowed where the physics allows it (docs/physics.md §1.1) (no damping, no Coulomb friction)."""
     with Slave(unzipped[BASIC]) as s:
         s.initialize(k=0.0, c=0.0, T0=0.0, c_x=0.0, F0=0.0, mu_stribeck=0.0, mu_viscous=0.0,
                      mu_coulomb=0.0)
