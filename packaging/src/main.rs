@@ -7,7 +7,8 @@
 //! - `modelDescription.xml`, rendered from the table by `packaging::model_description::render`;
 //! - `binaries/linux64/<identifier>.so`, a copy of `target/release/libleadscrew_fmu.so` (one
 //!   library serves every model; the GUID tells it which);
-//! - `documentation/index.html`, from `render_documentation`.
+//! - `documentation/index.html`, from `render_documentation` (the templates in
+//!   `packaging/templates/`, compiled into this binary).
 //!
 //! The target directory is `$CARGO_TARGET_DIR` if set, else `target/` in the workspace root (the
 //! parent of this crate's manifest directory). Entries carry a fixed time stamp, so that packaging
@@ -176,13 +177,8 @@ fn run(args: &Args) -> Result<(), String> {
             continue;
         }
         let path = out.join(format!("{}.fmu", m.identifier));
-        write_fmu(
-            &path,
-            m.identifier,
-            &render(m.kind),
-            &render_documentation(m.kind),
-            &library,
-        )?;
+        let html = render_documentation(m.kind)?;
+        write_fmu(&path, m.identifier, &render(m.kind), &html, &library)?;
         let size = std::fs::metadata(&path).map(|md| md.len()).unwrap_or(0);
         println!(
             "wrote {} ({size} bytes, {} {})",

@@ -392,7 +392,8 @@ fn check_model(m: &ModelDef) {
         "{id}: the packaged modelDescription.xml differs from render(): re-run `cargo run --release -p packaging`"
     );
     assert!(
-        fmu.text("documentation/index.html") == render_documentation(m.kind),
+        fmu.text("documentation/index.html")
+            == render_documentation(m.kind).unwrap_or_else(|e| panic!("{id}: {e}")),
         "{id}: the packaged documentation differs from render_documentation(): re-run packaging"
     );
 

@@ -1,0 +1,273 @@
+//! `documentation/index.html` of each FMU, rendered from the templates in `packaging/templates/`:
+//!
+//! - `index.html`: the page every model shares (the generic form of docs/physics.md §3, the
+//!   friction law §2, the events §6, the variable table, the capabilities), with one block per
+//!   part that is a model's own;
+//! - `models/<identifier>.html`: those parts for one model (docs/physics.md §4.1–§4.7, and its
+//!   misprints, §10), a child template of `index.html`;
+//! - `events.html`: one macro per row of the event table (§6.2) that the model templates call.
+//!
+//! The template engine is minijinja: it has no proc-macros and no dependencies with the features
+//! used here, its `extends`/`block` fit one page with per-model parts, and with
+//! [`UndefinedBehavior::Strict`] a misspelt or missing variable is an error instead of an empty
+//! string. A block of `index.html` that a model template must fill calls `required()`, which fails
+//! the rendering with the block's name, so a forgotten part is an error, not a blank.
+//!
+//! The templates are compiled into the binary (`include_str!`), and the model's template is chosen
+//! by the exhaustive `match` of [`model_template`]: a new `ModelKind` does not compile until it
+//! has a template file, and `tests::every_model_template_renders` renders every one of them.
+//!
+//! Escaping: every value that comes from the variable table is written through [`escape`] (the
+//! same escaping as `modelDescription.xml`); the text of the templates and the schematic (static
+//! SVG drawn in `schematic.rs`) are trusted markup and written as they are.
+
+use super::{
+    causality_name, enumerations, escape, initial_name, model_variables, schematic, start_text,
+    type_name, variability_name, CO_SIMULATION_FLAGS, DEFAULT_EXPERIMENT, GENERATION_TOOL,
+};
+use leadscrew_models::table::{Start, VarDef, VarType, ENUMERATIONS, LOG_CATEGORIES};
+use leadscrew_models::ModelKind;
+use minijinja::syntax::SyntaxConfig;
+use minijinja::value::Value;
+use minijinja::{context, AutoEscape, Environment, Error, ErrorKind, UndefinedBehavior};
+use std::sync::OnceLock;
+
+/// The page (`templates/index.html`).
+const INDEX: (&str, &str) = ("index.html", include_str!("../../templates/index.html"));
+
+/// The rows of the event table (`templates/events.html`).
+const EVENTS: (&str, &str) = ("events.html", include_str!("../../templates/events.html"));
+
+/// `(name, source)` of the model template `models/<identifier>.html`.
+macro_rules! model_template {
+    ($identifier:literal) => {
+        (
+            concat!("models/", $identifier, ".html"),
+            include_str!(concat!("../../templates/models/", $identifier, ".html")),
+        )
+    };
+}
+
+/// The documentation template of `kind`: `(name, source)`, the name being
+/// `models/<identifier>.html` (a test checks that it matches the table's identifier).
+pub fn model_template(kind: ModelKind) -> (&'static str, &'static str) {
+    match kind {
+        ModelKind::Basic => model_template!("LeadScrewBasic"),
+        ModelKind::Antibacklash => model_template!("LeadScrewAntibacklash"),
+        ModelKind::ThreadCompliance => model_template!("LeadScrewThreadCompliance"),
+        ModelKind::Backlash => model_template!("LeadScrewBacklash"),
+        ModelKind::SupportCompliance => model_template!("LeadScrewSupportCompliance"),
+        ModelKind::ThreadSupportCompliance => model_template!("LeadScrewThreadSupportCompliance"),
+        ModelKind::NutCompliance => model_template!("LeadScrewNutCompliance"),
+    }
+}
+
+/// The template environment: the syntax as written in the templates (a line that holds only a
+/// block tag leaves no line behind; the final newline of a file is kept), strict undefined
+/// variables, and [`escape`] for every value that is not marked safe.
+fn environment() -> Result<Environment<'static>, Error> {
+    let mut env = Environment::new();
+    env.set_syntax(
+        SyntaxConfig::builder()
+            .trim_blocks(true)
+            .lstrip_blocks(true)
+            .keep_trailing_newline(true)
+            .build()?,
+    );
+    env.set_undefined_behavior(UndefinedBehavior::Strict);
+    env.set_auto_escape_callback(|_| AutoEscape::Custom("xml".into()));
+    env.set_formatter(|out, _state, value| {
+        match value.as_str() {
+            Some(s) if value.is_safe() => out.write_str(s)?,
+            Some(s) => out.write_str(&escape(s))?,
+            None => out.write_str(&escape(&value.to_string()))?,
+        }
+        Ok(())
+    });
+    env.add_function("required", |block: &str| -> Result<Value, Error> {
+        Err(Error::new(
+            ErrorKind::InvalidOperation,
+            format!("the model template does not fill the block {block} of index.html"),
+        ))
+    });
+    for (name, source) in [INDEX, EVENTS] {
+        env.add_template(name, source)?;
+    }
+    for &kind in ModelKind::ALL {
+        let (name, source) = model_template(kind);
+        env.add_template(name, source)?;
+    }
+    Ok(env)
+}
+
+/// The environment, set up once (the templates are parsed when it is).
+fn shared_environment() -> Result<&'static Environment<'static>, String> {
+    static ENV: OnceLock<Result<Environment<'static>, String>> = OnceLock::new();
+    ENV.get_or_init(|| environment().map_err(|e| format!("documentation templates: {e}")))
+        .as_ref()
+        .map_err(Clone::clone)
+}
+
+/// The start value in the variable table of the page: the value, an enumeration's with its item
+/// name, or a dash.
+fn start_cell(v: &VarDef) -> String {
+    match v.start {
+        None => "—".to_string(),
+        Some(Start::Integer(i)) if v.ty == VarType::Enumeration => {
+            let item = v
+                .declared_type
+                .and_then(|d| ENUMERATIONS.iter().find(|e| e.name == d))
+                .and_then(|e| e.items.iter().find(|it| i64::from(it.value) == i));
+            match item {
+                Some(it) => format!("{i} ({})", it.name),
+                None => i.to_string(),
+            }
+        }
+        Some(s) => start_text(s),
+    }
+}
+
+/// The variables of the template `index.html` for `kind`; the values are plain text (escaped on
+/// output), except `schematic`.
+fn page_context(kind: ModelKind) -> Value {
+    let def = kind.def();
+    let variables: Vec<Value> = model_variables(kind)
+        .into_iter()
+        .map(|v| {
+            let ty = match v.declared_type {
+                Some(d) => format!("{} {d}", type_name(v.ty)),
+                None => type_name(v.ty).to_string(),
+            };
+            context! {
+                name => v.name,
+                vr => v.vr,
+                type => ty,
+                causality => causality_name(v.causality),
+                variability => variability_name(v.variability),
+                initial => v.initial.map(initial_name).unwrap_or(""),
+                start => start_cell(v),
+                unit => v.unit.unwrap_or(""),
+                description => v.description,
+            }
+        })
+        .collect();
+    let enumerations: Vec<Value> = enumerations(kind)
+        .into_iter()
+        .map(|e| {
+            let items: Vec<Value> = e
+                .items
+                .iter()
+                .map(|it| context! { value => it.value, name => it.name, description => it.description })
+                .collect();
+            context! { name => e.name, description => e.description, items }
+        })
+        .collect();
+    let pairs = |list: &[(&'static str, &'static str)]| -> Vec<Value> {
+        list.iter()
+            .map(|&(name, value)| context! { name, value })
+            .collect()
+    };
+    let log_categories: Vec<Value> = LOG_CATEGORIES
+        .iter()
+        .map(|&(name, description)| context! { name, description })
+        .collect();
+    context! {
+        identifier => def.identifier,
+        title => def.title,
+        section => def.section,
+        guid => def.guid,
+        generation_tool => GENERATION_TOOL,
+        schematic => Value::from_safe_string(schematic(kind)),
+        variables,
+        enumerations,
+        co_simulation => pairs(CO_SIMULATION_FLAGS),
+        default_experiment => pairs(DEFAULT_EXPERIMENT),
+        log_categories,
+    }
+}
+
+/// `documentation/index.html` of the model: a self-contained page (inline CSS, no scripts, no
+/// external resources) with the physics, the book's equation numbers, the corrected misprints,
+/// and the interface generated from the variable table. Fails with the template's error (a
+/// template that does not parse, an undefined variable, a required block left out).
+pub fn render_documentation(kind: ModelKind) -> Result<String, String> {
+    let env = shared_environment()?;
+    let (name, _) = model_template(kind);
+    env.get_template(name)
+        .and_then(|t| t.render(page_context(kind)))
+        .map_err(|e| format!("{name}: {e}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_model_template_is_named_after_its_model() {
+        for &kind in ModelKind::ALL {
+            let (name, source) = model_template(kind);
+            assert_eq!(
+                name,
+                format!("models/{}.html", kind.def().identifier),
+                "{kind:?}"
+            );
+            assert!(
+                source.starts_with("{% extends \"index.html\" %}"),
+                "{name} must extend index.html"
+            );
+        }
+    }
+
+    #[test]
+    fn every_model_template_renders() {
+        for &kind in ModelKind::ALL {
+            let html = render_documentation(kind).unwrap_or_else(|e| panic!("{kind:?}: {e}"));
+            assert!(html.starts_with("<!DOCTYPE html>\n"), "{kind:?}");
+            assert!(html.ends_with("</html>\n"), "{kind:?}");
+            assert!(html.contains(kind.def().guid), "{kind:?}");
+            for block in ["overview", "book", "groups"] {
+                assert!(!html.contains(&format!("{{% block {block}")), "{kind:?}");
+            }
+        }
+    }
+
+    /// A model template that leaves out a required block, or names a variable the page does not
+    /// have, fails to render (with the block's or the variable's place), instead of rendering a
+    /// page with a blank.
+    #[test]
+    fn a_missing_block_or_variable_is_an_error() {
+        let mut env = environment().expect("environment");
+        let (_, basic) = model_template(ModelKind::Basic);
+        let start = basic.find("{% block book %}").expect("book block");
+        let end = start + basic[start..].find("{% endblock %}").expect("end") + 14;
+        let without_book = format!("{}{}", &basic[..start], &basic[end..]);
+        env.add_template_owned("models/NoBook.html", without_book)
+            .expect("parses");
+        let e = env
+            .get_template("models/NoBook.html")
+            .and_then(|t| t.render(page_context(ModelKind::Basic)))
+            .expect_err("a missing block must fail");
+        assert!(e.to_string().contains("block book"), "{e}");
+
+        let with_typo = basic.replace("{% block q %}", "{% block q %}{{ identifer }}");
+        env.add_template_owned("models/Typo.html", with_typo)
+            .expect("parses");
+        let e = env
+            .get_template("models/Typo.html")
+            .and_then(|t| t.render(page_context(ModelKind::Basic)))
+            .expect_err("an undefined variable must fail");
+        assert_eq!(e.kind(), ErrorKind::UndefinedError, "{e}");
+    }
+
+    #[test]
+    fn table_values_are_escaped_and_markup_is_not() {
+        let env = environment().expect("environment");
+        let out = env
+            .render_str(
+                "{{ a }}|{{ b }}|{{ n }}",
+                context! { a => "<i>&'\"", b => Value::from_safe_string("<i>x</i>".into()), n => 7 },
+            )
+            .expect("renders");
+        assert_eq!(out, "&lt;i&gt;&amp;&apos;&quot;|<i>x</i>|7");
+    }
+}
