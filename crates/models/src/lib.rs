@@ -1,12 +1,15 @@
 //! The models as data: the variable table generated from `models.toml` (the one source of truth
 //! for names, value references, types, causality, defaults, units and descriptions), the value
 //! storage of an instance ([`values::Values`]), and per model its data for the generic kernel
-//! (coordinates, M, f, v_n, v_t, contact law, friction elements) with its parameter rules
-//! ([`defs`]). No numerics live here.
+//! (coordinates, M, f, v_n, v_t, contact law, friction elements) with its parameter rules and its
+//! coordinates as output value references ([`defs`]: one file per model in `src/models/`, the
+//! shared rules in `src/rules.rs`). No numerics live here.
 
 #![forbid(unsafe_code)]
 
 pub mod defs;
+mod models;
+mod rules;
 pub mod table;
 pub mod values;
 

@@ -1,0 +1,127 @@
+//! The parameter rules every model shares (docs/physics.md §4: r_m, I, m, v0 > 0;
+//! 0 < λ < π/2; k, c, T0, c_x, F0, μ̃1, μ̃2, μ̃3 ≥ 0; μ̃2 ≤ μ̃1 (§2.1)), and the check of one
+//! parameter that the models' own rules use too. Every message names the variable, its value and
+//! the rule.
+
+use crate::table::{drive, vr};
+use crate::values::Values;
+use leadscrew_kernel::data::Tustin;
+
+/// The rule a Real parameter must obey (besides being finite).
+#[derive(Clone, Copy)]
+pub(crate) enum Rule {
+    Positive,
+    NonNegative,
+}
+
+/// The value of the Real parameter `name` (value reference `vref`) if it is finite and obeys
+/// `rule`.
+pub(crate) fn check(v: &Values, name: &str, vref: u32, rule: Rule) -> Result<f64, String> {
+    let x = v.real[vref as usize];
+    if !x.is_finite() {
+        return Err(format!("parameter {name} = {x}: must be finite"));
+    }
+    match rule {
+        Rule::Positive if x <= 0.0 => Err(format!("parameter {name} = {x}: must be > 0")),
+        Rule::NonNegative if x < 0.0 => Err(format!("parameter {name} = {x}: must be >= 0")),
+        _ => Ok(x),
+    }
+}
+
+/// The parameters every model has, validated, and what every model derives from them.
+#[derive(Clone, Copy)]
+pub(crate) struct Shared {
+    pub r_m: f64,
+    pub inertia: f64,
+    pub mass: f64,
+    pub k: f64,
+    pub c: f64,
+    pub t0: f64,
+    pub c_x: f64,
+    pub f0: f64,
+    /// The thread friction law (§2.1)
+    pub tustin: Tustin,
+    /// sin λ
+    pub sl: f64,
+    /// cos λ
+    pub cl: f64,
+    /// tan λ
+    pub tl: f64,
+    /// ℓ = r_m tan λ, the lead per radian
+    pub lead_per_rad: f64,
+}
+
+/// Checks the shared rules (the parameters, `drive`, `max_steps` and that the inputs are finite)
+/// in the order of the table, and derives the shared quantities.
+pub(crate) fn shared(v: &Values) -> Result<Shared, String> {
+    use Rule::*;
+    let p = |name: &str, vref: u32, rule: Rule| check(v, name, vref, rule);
+    let r_m = p("r_m", vr::R_M, Positive)?;
+    let lambda = p("lead_angle", vr::LEAD_ANGLE, Positive)?;
+    if lambda >= std::f64::consts::FRAC_PI_2 {
+        return Err(format!(
+            "parameter lead_angle = {lambda}: must be in (0, pi/2)"
+        ));
+    }
+    let inertia = p("I", vr::I, Positive)?;
+    let mass = p("m", vr::M, Positive)?;
+    let k = p("k", vr::K, NonNegative)?;
+    let c = p("c", vr::C, NonNegative)?;
+    let t0 = p("T0", vr::T0, NonNegative)?;
+    let c_x = p("c_x", vr::C_X, NonNegative)?;
+    let f0 = p("F0", vr::F0, NonNegative)?;
+    let mu1 = p("mu_coulomb", vr::MU_COULOMB, NonNegative)?;
+    let mu2 = p("mu_stribeck", vr::MU_STRIBECK, NonNegative)?;
+    let mu3 = p("mu_viscous", vr::MU_VISCOUS, NonNegative)?;
+    let v0 = p("v_stribeck", vr::V_STRIBECK, Positive)?;
+    if mu2 > mu1 {
+        return Err(format!(
+            "parameter mu_stribeck = {mu2}: must be <= mu_coulomb = {mu1} (the friction coefficient at speed, mu_coulomb - mu_stribeck, must not be negative)"
+        ));
+    }
+    let dr = v.int[vr::DRIVE as usize];
+    if dr != drive::ANGLE && dr != drive::SPEED {
+        return Err(format!(
+            "parameter drive = {dr}: must be 1 (angle) or 2 (speed)"
+        ));
+    }
+    let ms = v.int[vr::MAX_STEPS as usize];
+    if ms < 1 {
+        return Err(format!("parameter max_steps = {ms}: must be >= 1"));
+    }
+    for (name, vref) in [
+        ("theta_in", vr::THETA_IN),
+        ("omega_in", vr::OMEGA_IN),
+        ("F_load", vr::F_LOAD),
+    ] {
+        let x = v.real[vref as usize];
+        if !x.is_finite() {
+            return Err(format!("input {name} = {x}: must be finite"));
+        }
+    }
+
+    let (sl, cl) = lambda.sin_cos();
+    let tl = lambda.tan();
+    let lead_per_rad = r_m * tl;
+    let tustin = Tustin {
+        mu_rest: mu1,
+        mu_drop: mu2,
+        mu_visc: mu3,
+        v0,
+    };
+    Ok(Shared {
+        r_m,
+        inertia,
+        mass,
+        k,
+        c,
+        t0,
+        c_x,
+        f0,
+        tustin,
+        sl,
+        cl,
+        tl,
+        lead_per_rad,
+    })
+}
