@@ -78,16 +78,6 @@ pub struct Instance {
 /// The inputs with derivatives, in the order of `Instance::input_der`.
 const INPUTS: [u32; 3] = [vr::THETA_IN, vr::OMEGA_IN, vr::F_LOAD];
 
-/// Value references of the position and the velocity of coordinate i of q, per model.
-fn coordinate_vrs(kind: ModelKind, i: usize) -> (u32, u32) {
-    match (i, kind) {
-        (0, _) => (vr::THETA, vr::OMEGA),
-        (1, _) => (vr::X, vr::V),
-        (_, ModelKind::NutCompliance) => (vr::THETA2, vr::OMEGA2),
-        _ => (vr::X1, vr::V1),
-    }
-}
-
 /// Relative tolerance when `fmi2SetupExperiment` gives none.
 pub const DEFAULT_TOLERANCE: f64 = 1e-8;
 
@@ -335,11 +325,11 @@ impl Instance {
         let mut p = [0.0; NQ];
         let mut pd = [0.0; NQ];
         let mut k = 0;
-        for i in 0..md.n {
+        // the model's coordinates as (position, velocity) value references, q's order
+        for (i, &(pos, vel)) in defs::coordinates(self.kind).iter().enumerate() {
             if md.d < md.n && i == X {
                 continue; // eliminated by the kinematic constraint
             }
-            let (pos, vel) = coordinate_vrs(self.kind, i);
             p[k] = self.values.real[pos as usize];
             pd[k] = self.values.real[vel as usize];
             k += 1;
@@ -401,14 +391,9 @@ impl Instance {
         let md = &sim.kernel.md;
         let d = md.d;
         let r = &mut values.real;
-        r[vr::THETA as usize] = o.q[0];
-        r[vr::OMEGA as usize] = o.qd[0];
-        r[vr::X as usize] = o.q[1];
-        r[vr::V as usize] = o.qd[1];
-        if md.n > 2 {
-            let (pos, vel) = coordinate_vrs(kind, 2);
-            r[pos as usize] = o.q[2];
-            r[vel as usize] = o.qd[2];
+        for (i, &(pos, vel)) in defs::coordinates(kind).iter().enumerate() {
+            r[pos as usize] = o.q[i];
+            r[vel as usize] = o.qd[i];
         }
         r[vr::N as usize] = o.normal;
         r[vr::N1 as usize] = o.normal;
