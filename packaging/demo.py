@@ -127,7 +127,7 @@ def plot_comparison(results: dict, path: Path):
 
 def breakaway_torque(identifier: str) -> float:
     """Forward breakaway torque of the basic model, r_m xi (R - F0) + T0, xi at mu_s = -mu_coulomb
-    (MODELS.md, (5.11), (5.18) at rest, load on the flank N < 0)."""
+    (docs/physics.md §9, check 1 at rest: (5.11), (5.18), load on the flank N < 0)."""
     r_m = default(identifier, "r_m")
     tl = math.tan(default(identifier, "lead_angle"))
     mu_s = -default(identifier, "mu_coulomb")
