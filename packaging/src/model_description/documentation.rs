@@ -239,7 +239,8 @@ mod tests {
         let mut env = environment().expect("environment");
         let (_, basic) = model_template(ModelKind::Basic);
         let start = basic.find("{% block book %}").expect("book block");
-        let end = start + basic[start..].find("{% endblock %}").expect("end") + 14;
+        let endblock = "{% endblock %}";
+        let end = start + basic[start..].find(endblock).expect("end") + endblock.len();
         let without_book = format!("{}{}", &basic[..start], &basic[end..]);
         env.add_template_owned("models/NoBook.html", without_book)
             .expect("parses");
