@@ -56,6 +56,58 @@ pub trait Ode<const NY: usize, const NEV: usize> {
     /// Absolute scale of state i: the error of state i is measured against
     /// rtol · (scale_i + |y_i|).
     fn scale(&self, i: usize) -> f64;
+    /// The time derivatives of the event functions at (t, y), given dy = f(t, y), where the ODE
+    /// knows them in closed form (NaN where it does not, the default). With them each accepted
+    /// step looks for a pair of crossings that leaves the sign at both of its ends unchanged
+    /// (see [`hidden_dip`]).
+    fn event_slopes(&mut self, t: f64, y: &[f64; NY], dy: &[f64; NY], dg: &mut [f64; NEV]) {
+        let _ = (t, y, dy);
+        dg.fill(f64::NAN);
+    }
+}
+
+/// Where an event function that is ≥ 0 at both ends of a step may dip below zero inside it:
+/// the parameter s ∈ (0, 1) of the minimum of the cubic Hermite interpolant p(s) with p(0) =
+/// `g0`, p(1) = `g1`, p′(0) = `d0`, p′(1) = `d1` (the slopes scaled by the step, h dg/dt), if
+/// that minimum is interior and negative; None otherwise, and when a slope is not finite.
+///
+/// Why this finds what it claims: p matches the event function's values and first derivatives
+/// at both ends, so it differs from the function by at most h⁴/384 · max|g⁗| over the step. A
+/// pair of crossings whose dip is deeper than that makes p dip below zero too, and the caller
+/// then finds the negative value on the dense output. What it can miss: a dip shallower than
+/// the interpolation error (a tangency to within it), and any pair of crossings of an event
+/// function whose slope the ODE does not know.
+pub fn hidden_dip(g0: f64, g1: f64, d0: f64, d1: f64) -> Option<f64> {
+    if !(d0.is_finite() && d1.is_finite()) || g0 < 0.0 || g1 < 0.0 {
+        return None;
+    }
+    // p(s) = g0 + d0 s + a s² + b s³ with p(1) = g1, p′(1) = d1
+    let a = 3.0 * (g1 - g0) - 2.0 * d0 - d1;
+    let b = 2.0 * (g0 - g1) + d0 + d1;
+    let p = |s: f64| g0 + s * (d0 + s * (a + s * b));
+    // interior stationary points: p′(s) = d0 + 2 a s + 3 b s² = 0, a minimum where p″ > 0
+    let mut best: Option<(f64, f64)> = None;
+    let mut consider = |s: f64| {
+        if s > 0.0 && s < 1.0 && 2.0 * a + 6.0 * b * s > 0.0 {
+            let v = p(s);
+            if v < 0.0 && best.is_none_or(|(_, bv)| v < bv) {
+                best = Some((s, v));
+            }
+        }
+    };
+    if b == 0.0 {
+        if a != 0.0 {
+            consider(-d0 / (2.0 * a));
+        }
+    } else {
+        let disc = a * a - 3.0 * b * d0;
+        if disc >= 0.0 {
+            let r = disc.sqrt();
+            consider((-a + r) / (3.0 * b));
+            consider((-a - r) / (3.0 * b));
+        }
+    }
+    best.map(|(s, _)| s)
 }
 
 /// Counters, for benchmarks and tests.
@@ -236,6 +288,11 @@ impl<const NY: usize> Dense<NY> {
     }
 }
 
+/// Evaluations of the golden-section search for a dip's minimum on the dense output, when the
+/// Hermite interpolant's minimum is not negative there itself (the bracket shrinks to 0.618^n of
+/// the step).
+const DIP_SEARCH: usize = 24;
+
 /// Time resolution of event location: a few ulps of t (1e-15 s near t = 0). Illinois converges
 /// superlinearly, so resolving to round-off costs only a couple of iterations more than 1e-12 s,
 /// and two models that differ only in which event functions they watch then still agree to
@@ -280,7 +337,7 @@ impl Integrator {
         start: Start,
         expo: f64,
         carry: &mut Carry<NY, NEV>,
-    ) -> ([f64; NY], [f64; NEV], Option<usize>) {
+    ) -> ([f64; NY], [f64; NEV], [f64; NEV], Option<usize>) {
         let nev = ode.nev();
         let reuse = carry.holds(t, y);
         carry.valid = false;
@@ -303,6 +360,10 @@ impl Integrator {
                 *g = g.max(0.0);
             }
         }
+        let mut dg_old = [f64::NAN; NEV];
+        if nev > 0 {
+            ode.event_slopes(t, y, &k1, &mut dg_old);
+        }
         let slot = match start {
             Start::After(slot) if slot < HINTS => Some(slot),
             _ => None,
@@ -317,7 +378,7 @@ impl Integrator {
             };
             self.err_old = 1e-4;
         }
-        (k1, g_old, slot)
+        (k1, g_old, dg_old, slot)
     }
 
     /// The first accepted step after a restart (`record` = its hint slot, then cleared): the
@@ -508,7 +569,7 @@ impl Integrator {
         }
         let n = ode.dim();
         let nev = ode.nev();
-        let (mut k1, mut g_old, mut record) =
+        let (mut k1, mut g_old, mut dg_old, mut record) =
             self.begin(ode, *t, y, t_end, rtol, start, 0.2, carry);
         let (mut k2, mut k3, mut k4, mut k5, mut k6, mut k7) = (
             [0.0; NY], [0.0; NY], [0.0; NY], [0.0; NY], [0.0; NY], [0.0; NY],
@@ -517,6 +578,7 @@ impl Integrator {
         let mut y1 = [0.0; NY];
         let mut e = [0.0; NY];
         let mut g_new = [0.0; NEV];
+        let mut dg_new = [f64::NAN; NEV];
         let mut reject = false;
         loop {
             let (h, last) = match self.next_step(t, t_end, step_limit) {
@@ -573,44 +635,47 @@ impl Integrator {
             }
             // Accepted: look for events.
             self.remember(&mut record, h, fac11, last);
-            let mut dense = Dense {
-                t0,
-                h,
-                n,
-                r: [[0.0; NY]; 5],
-            };
             let mut first: Option<(usize, f64, f64)> = None;
+            let mut interp: Option<Dense<NY>> = None;
             if nev > 0 {
                 ode.events(t1, &y1, &mut g_new);
                 self.stats.event_evals += 1;
-                for i in 0..nev {
-                    if g_old[i] >= 0.0 && g_new[i] < 0.0 {
-                        // build the interpolant once
-                        if first.is_none() {
-                            for k in 0..n {
-                                let ydiff = y1[k] - y[k];
-                                let bspl = h * k1[k] - ydiff;
-                                dense.r[0][k] = y[k];
-                                dense.r[1][k] = ydiff;
-                                dense.r[2][k] = bspl;
-                                dense.r[3][k] = ydiff - h * k7[k] - bspl;
-                                dense.r[4][k] = h
-                                    * (D1 * k1[k]
-                                        + D3 * k3[k]
-                                        + D4 * k4[k]
-                                        + D5 * k5[k]
-                                        + D6 * k6[k]
-                                        + D7 * k7[k]);
-                            }
-                        }
-                        let (a, b) = self.locate(ode, &dense, i, t0, t1, g_old[i], g_new[i]);
-                        if first.is_none_or(|(_, _, fb)| b < fb) {
-                            first = Some((i, a, b));
-                        }
+                ode.event_slopes(t1, &y1, &k7, &mut dg_new);
+                let mut make = |_: &mut O| {
+                    let mut dense = Dense {
+                        t0,
+                        h,
+                        n,
+                        r: [[0.0; NY]; 5],
+                    };
+                    for k in 0..n {
+                        let ydiff = y1[k] - y[k];
+                        let bspl = h * k1[k] - ydiff;
+                        dense.r[0][k] = y[k];
+                        dense.r[1][k] = ydiff;
+                        dense.r[2][k] = bspl;
+                        dense.r[3][k] = ydiff - h * k7[k] - bspl;
+                        dense.r[4][k] = h
+                            * (D1 * k1[k]
+                                + D3 * k3[k]
+                                + D4 * k4[k]
+                                + D5 * k5[k]
+                                + D6 * k6[k]
+                                + D7 * k7[k]);
                     }
-                }
+                    dense
+                };
+                first = self.scan(
+                    ode,
+                    &mut interp,
+                    &mut make,
+                    0,
+                    (t0, t1, h),
+                    (&g_old, &g_new),
+                    (&dg_old, &dg_new),
+                );
             }
-            if let Some((index, _a, b)) = first {
+            if let (Some((index, _a, b)), Some(dense)) = (first, interp.as_ref()) {
                 // Restart just past the crossing; the step size stays as a hint.
                 dense.eval(b, y);
                 *t = b;
@@ -622,6 +687,7 @@ impl Integrator {
             *y = y1;
             k1 = k7;
             g_old = g_new;
+            dg_old = dg_new;
             let mut fac = fac11 / self.err_old.powf(0.04);
             fac = (fac / 0.9).clamp(0.1, 5.0);
             if self.accepted(
@@ -640,6 +706,116 @@ impl Integrator {
                 return Stop::Reached;
             }
         }
+    }
+
+    /// The earliest crossing of any event function inside the accepted step [t0, t1] of size
+    /// `h`: where the sign changes from `g_old` (≥ 0) to `g_new` (< 0), and where the sign is
+    /// the same at both ends but the function's values and slopes (`dg_old`, `dg_new`, dg/dt)
+    /// say that it dips below zero in between ([`hidden_dip`]); such a dip is confirmed on the
+    /// dense output before it counts. The interpolant is built once, by `make`, when a crossing
+    /// needs it (`extra_rhs`: the right-hand-side evaluations that costs). Returns the index of
+    /// the event function and the final bracket (a, b) of its crossing.
+    #[allow(clippy::too_many_arguments)]
+    fn scan<const NY: usize, const NEV: usize, O: Ode<NY, NEV>, D: Interpolant<NY>>(
+        &mut self,
+        ode: &mut O,
+        interp: &mut Option<D>,
+        make: &mut dyn FnMut(&mut O) -> D,
+        extra_rhs: u64,
+        (t0, t1, h): (f64, f64, f64),
+        (g_old, g_new): (&[f64; NEV], &[f64; NEV]),
+        (dg_old, dg_new): (&[f64; NEV], &[f64; NEV]),
+    ) -> Option<(usize, f64, f64)> {
+        let mut first: Option<(usize, f64, f64)> = None;
+        for i in 0..ode.nev() {
+            let (g0, g1) = (g_old[i], g_new[i]);
+            if g0 < 0.0 {
+                continue;
+            }
+            let end = if g1 < 0.0 {
+                Some((t1, g1))
+            } else if let Some(s) = hidden_dip(g0, g1, h * dg_old[i], h * dg_new[i]) {
+                if interp.is_none() {
+                    *interp = Some(make(ode));
+                    self.stats.rhs += extra_rhs;
+                }
+                match interp.as_ref() {
+                    Some(d) => self.dip(ode, d, i, t0, t1, t0 + s * h),
+                    None => None,
+                }
+            } else {
+                None
+            };
+            let Some((te, ge)) = end else {
+                continue;
+            };
+            if interp.is_none() {
+                *interp = Some(make(ode));
+                self.stats.rhs += extra_rhs;
+            }
+            if let Some(d) = interp.as_ref() {
+                let (a, b) = self.locate(ode, d, i, t0, te, g0, ge);
+                if first.is_none_or(|(_, _, fb)| b < fb) {
+                    first = Some((i, a, b));
+                }
+            }
+        }
+        first
+    }
+
+    /// A point of [t0, t1] where event function `i` is negative on the dense output, looked
+    /// for from the suspected minimum `tm` of its Hermite interpolant: `tm` itself, then a
+    /// golden-section search for the minimum (at most [`DIP_SEARCH`] evaluations). None if the
+    /// dip does not reach below zero.
+    #[allow(clippy::too_many_arguments)]
+    fn dip<const NY: usize, const NEV: usize, O: Ode<NY, NEV>, D: Interpolant<NY>>(
+        &mut self,
+        ode: &mut O,
+        dense: &D,
+        i: usize,
+        t0: f64,
+        t1: f64,
+        tm: f64,
+    ) -> Option<(f64, f64)> {
+        let mut yt = [0.0; NY];
+        let mut g = [0.0; NEV];
+        let mut at = |c: f64, stats: &mut Stats| {
+            dense.eval(c, &mut yt);
+            ode.events(c, &yt, &mut g);
+            stats.event_evals += 1;
+            g[i]
+        };
+        let gm = at(tm, &mut self.stats);
+        if gm < 0.0 {
+            return Some((tm, gm));
+        }
+        // golden section on [t0, t1], which holds the minimum if the interpolant was right
+        const R: f64 = 0.618_033_988_749_894_9;
+        let (mut a, mut b) = (t0, t1);
+        let (mut c, mut d) = (b - R * (b - a), a + R * (b - a));
+        let (mut gc, mut gd) = (at(c, &mut self.stats), at(d, &mut self.stats));
+        for _ in 0..DIP_SEARCH {
+            if gc < 0.0 {
+                return Some((c, gc));
+            }
+            if gd < 0.0 {
+                return Some((d, gd));
+            }
+            if gc < gd {
+                b = d;
+                d = c;
+                gd = gc;
+                c = b - R * (b - a);
+                gc = at(c, &mut self.stats);
+            } else {
+                a = c;
+                c = d;
+                gc = gd;
+                d = a + R * (b - a);
+                gd = at(d, &mut self.stats);
+            }
+        }
+        None
     }
 
     /// Illinois on event function `i` along the interpolant, between t0 (g ≥ 0) and t1 (g < 0).

@@ -464,11 +464,12 @@ impl Integrator {
     ) -> Stop {
         let nev = ode.nev();
         let mut k: Stages<NY> = [[0.0; NY]; 16];
-        let (k1, mut g_old, mut record) =
+        let (k1, mut g_old, mut dg_old, mut record) =
             self.begin(ode, *t, y, t_end, rtol, start, 1.0 / 8.0, carry);
         k[0] = k1;
         let mut y1 = [0.0; NY];
         let mut g_new = [0.0; NEV];
+        let mut dg_new = [f64::NAN; NEV];
         let mut reject = false;
         loop {
             let (h, last) = match self.next_step(t, t_end, step_limit) {
@@ -498,23 +499,20 @@ impl Integrator {
             self.remember(&mut record, h, fac11, last);
             ode.rhs_events(t1, &y1, &mut k[12], &mut g_new);
             self.stats.rhs += 1;
-            let mut first: Option<(usize, f64, f64)> = None;
             if nev > 0 {
                 self.stats.event_evals += 1;
+                ode.event_slopes(t1, &y1, &k[12], &mut dg_new);
                 let mut interp: Option<Dense8<NY>> = None;
-                for i in 0..nev {
-                    if g_old[i] >= 0.0 && g_new[i] < 0.0 {
-                        // build the interpolant once
-                        if interp.is_none() {
-                            self.stats.rhs += 3;
-                        }
-                        let d = &*interp.get_or_insert_with(|| dense(ode, t0, h, y, &y1, &mut k));
-                        let (a, b) = self.locate(ode, d, i, t0, t1, g_old[i], g_new[i]);
-                        if first.is_none_or(|(_, _, fb)| b < fb) {
-                            first = Some((i, a, b));
-                        }
-                    }
-                }
+                let mut make = |ode: &mut O| dense(ode, t0, h, y, &y1, &mut k);
+                let first = self.scan(
+                    ode,
+                    &mut interp,
+                    &mut make,
+                    3,
+                    (t0, t1, h),
+                    (&g_old, &g_new),
+                    (&dg_old, &dg_new),
+                );
                 if let (Some((index, _a, b)), Some(d)) = (first, interp.as_ref()) {
                     // Restart just past the crossing; the step size stays as a hint.
                     d.eval(b, y);
@@ -528,6 +526,7 @@ impl Integrator {
             *y = y1;
             k[0] = k[12];
             g_old = g_new;
+            dg_old = dg_new;
             let fac = (fac11 / SAFE).clamp(1.0 / FAC2, 1.0 / FAC1);
             if self.accepted(
                 h / fac,

@@ -400,3 +400,91 @@ fn restart_hints_start_the_next_restart_of_their_kind() {
         assert!(exact_error(t, &y) < 1e3 * rtol, "rtol {rtol}");
     }
 }
+
+/// The oscillator y0 = cos(t − t_s) with one event function, g = c − y0: y0 rises above c only
+/// for |t − t_s| < acos(c), a window far shorter than the steps at a loose tolerance, so g is
+/// positive at both ends of the step that holds the window. Its slope is dg/dt = −y0′ = −y1
+/// (given to the integrator only when `slopes` is set).
+struct Peak {
+    c: f64,
+    slopes: bool,
+}
+
+impl Ode<NY, NEV> for Peak {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn rhs(&mut self, _t: f64, y: &[f64; NY], dy: &mut [f64; NY]) {
+        dy[0] = y[1];
+        dy[1] = -y[0];
+    }
+    fn nev(&self) -> usize {
+        1
+    }
+    fn events(&mut self, _t: f64, y: &[f64; NY], g: &mut [f64; NEV]) {
+        g[0] = self.c - y[0];
+    }
+    fn scale(&self, _i: usize) -> f64 {
+        1.0
+    }
+    fn event_slopes(&mut self, _t: f64, _y: &[f64; NY], dy: &[f64; NY], dg: &mut [f64; NEV]) {
+        dg[0] = if self.slopes { -dy[0] } else { f64::NAN };
+    }
+}
+
+/// The Hermite test of a step: a dip between positive ends is found where the cubic through
+/// the values and slopes goes negative, and not where it stays positive or a slope is unknown.
+#[test]
+fn hidden_dip_of_the_hermite_cubic() {
+    // g(s) = (s − 1/2)² − 0.01 on [0, 1]: g = 0.24 at both ends, slopes ∓1, minimum −0.01 at 1/2
+    // (a quadratic, so the cubic is exact)
+    let s = hidden_dip(0.24, 0.24, -1.0, 1.0).expect("a dip below zero");
+    assert!((s - 0.5).abs() < 1e-12, "{s}");
+    // the same with the minimum at +0.01: no dip
+    assert_eq!(hidden_dip(0.26, 0.26, -1.0, 1.0), None);
+    // monotone: no interior minimum
+    assert_eq!(hidden_dip(1.0, 0.1, -0.5, -1.0), None);
+    // an unknown slope: nothing claimed
+    assert_eq!(hidden_dip(0.24, 0.24, f64::NAN, 1.0), None);
+    // an asymmetric cubic, g(s) = 4 s³ − 6 s² + 2.2 s + 0.03 (0.03 and 0.23 at the ends): its
+    // minimum is where 12 s² − 12 s + 2.2 = 0, s = (12 + √38.4) / 24, at g ≈ −0.0076
+    let g = |s: f64| 4.0 * s * s * s - 6.0 * s * s + 2.2 * s + 0.03;
+    let dg = |s: f64| 12.0 * s * s - 12.0 * s + 2.2;
+    let s = hidden_dip(g(0.0), g(1.0), dg(0.0), dg(1.0)).expect("a dip");
+    let exact = (12.0 + 38.4f64.sqrt()) / 24.0;
+    assert!(
+        (s - exact).abs() < 1e-12 && g(exact) < 0.0,
+        "{s} against {exact}"
+    );
+}
+
+/// Two crossings inside one step at a loose tolerance: found and located with the slopes, at
+/// both methods' tolerances, whatever the step hits; without the slopes the same runs step over
+/// them (the sign test at the step's ends cannot see an even number of changes).
+#[test]
+fn a_pair_of_crossings_inside_one_step_is_found() {
+    let c: f64 = 0.999; // window |t − 1| < acos(0.999) ≈ 0.0447
+    let t_s: f64 = 1.0;
+    let first = t_s - c.acos();
+    for rtol in [1e-3, 1e-5, 1e-7, 1e-9] {
+        for slopes in [true, false] {
+            let mut ode = Peak { c, slopes };
+            let mut integ = Integrator::default();
+            let mut y = [0.0; NY];
+            y[0] = t_s.cos(); // y0 = cos(t − t_s) from t = 0
+            y[1] = t_s.sin();
+            let mut t = 0.0;
+            let stop = integ.advance(&mut ode, &mut t, &mut y, 3.0, rtol, true, 1_000_000);
+            if slopes {
+                assert_eq!(stop, Stop::Event { index: 0 }, "rtol {rtol}");
+                assert!(
+                    (t - first).abs() < 10.0 * rtol.max(1e-12),
+                    "rtol {rtol}: located at {t}, the crossing is at {first}"
+                );
+            } else if rtol == 1e-3 {
+                // the point of the test: at this tolerance the steps are longer than the window
+                assert_eq!(stop, Stop::Reached, "rtol {rtol}: the sign test alone");
+            }
+        }
+    }
+}
