@@ -5,6 +5,13 @@
 //!
 //! Nothing here is global: everything lives in the heap-allocated component, so instances can be
 //! used from different threads (one thread per instance at a time, as FMI requires).
+//!
+//! The master's logger is never called while the component is borrowed: messages are queued
+//! during a call and handed to the logger when the call's work is done ([`deliver`]). A logger
+//! may therefore call back into the same instance (to read a value for its message, or even to
+//! free it): such a call is an ordinary call made between two messages. Its own messages join
+//! the queue; a `fmi2FreeInstance` made from the logger takes effect when the delivery ends, and
+//! the instance refuses every other call from then on.
 
 use std::any::Any;
 use std::ffi::{c_void, CStr, CString};
@@ -79,11 +86,21 @@ pub(crate) fn escape_format(message: &str) -> CString {
     CString::new(text).unwrap_or_default()
 }
 
-/// The master's logger, as copied at `fmi2Instantiate`, and which categories are enabled.
+/// Most messages one call hands to the logger (the messages of calls the logger makes back
+/// into the instance included): a logger that calls back for every message it receives, with
+/// `logCalls` enabled, would otherwise never run out of messages.
+const DELIVERY_LIMIT: usize = 10_000;
+
+/// One queued message: status, category, text.
+type Message = (fmi2Status, Category, String);
+
+/// The master's logger, as copied at `fmi2Instantiate`, which categories are enabled, and the
+/// messages not yet handed to it.
 pub(crate) struct Logger {
     callbacks: fmi2CallbackFunctions,
     name: CString,
     enabled: u32,
+    queue: Vec<Message>,
 }
 
 impl Logger {
@@ -94,6 +111,7 @@ impl Logger {
             callbacks,
             name,
             enabled: if logging_on { all_categories() } else { 0 },
+            queue: Vec::new(),
         }
     }
 
@@ -128,43 +146,112 @@ impl Logger {
         Ok(())
     }
 
-    /// Logs `message` under `category` if that category is enabled (errors always).
-    pub(crate) fn log(&self, status: fmi2Status, category: Category, message: &str) {
-        if self.enabled(category) {
-            self.emit(status, category, message);
+    /// Queues `message` under `category` if that category is enabled (errors always).
+    pub(crate) fn log(&mut self, status: fmi2Status, category: Category, message: &str) {
+        if self.enabled(category) && self.callbacks.logger.is_some() {
+            self.queue.push((status, category, message.to_string()));
         }
     }
 
     /// Like [`Logger::log`], formatting only if the category is enabled.
-    pub(crate) fn log_fmt(&self, status: fmi2Status, category: Category, args: fmt::Arguments) {
-        if self.enabled(category) {
-            self.emit(status, category, &args.to_string());
+    pub(crate) fn log_fmt(&mut self, status: fmi2Status, category: Category, args: fmt::Arguments) {
+        if self.enabled(category) && self.callbacks.logger.is_some() {
+            self.queue.push((status, category, args.to_string()));
         }
     }
 
-    /// Logs an error (always).
-    pub(crate) fn error(&self, message: &str) {
-        self.emit(fmi2Status::fmi2Error, Category::StatusError, message);
+    /// Queues an error (always).
+    pub(crate) fn error(&mut self, message: &str) {
+        self.log(fmi2Status::fmi2Error, Category::StatusError, message);
     }
 
-    fn emit(&self, status: fmi2Status, category: Category, message: &str) {
-        let Some(logger) = self.callbacks.logger else {
-            return;
+    /// Hands the queued messages to the logger now: for a logger that belongs to no component
+    /// (the one `fmi2Instantiate` uses before there is an instance).
+    pub(crate) fn flush(&mut self) {
+        for (status, category, message) in std::mem::take(&mut self.queue) {
+            emit(&self.callbacks, &self.name, status, category, &message);
+        }
+    }
+}
+
+/// Calls the master's logger with one message.
+fn emit(
+    callbacks: &fmi2CallbackFunctions,
+    name: &CStr,
+    status: fmi2Status,
+    category: Category,
+    message: &str,
+) {
+    let Some(logger) = callbacks.logger else {
+        return;
+    };
+    let format = escape_format(message);
+    // SAFETY: `logger` is the master's fmi2CallbackLogger (copied at instantiation); every
+    // string passed is NUL-terminated and outlives the call, and `format` has no conversion
+    // specification left (every '%' is doubled), so the logger reads no variadic argument.
+    unsafe {
+        logger(
+            callbacks.componentEnvironment,
+            name.as_ptr(),
+            status,
+            category.c_name().as_ptr(),
+            format.as_ptr(),
+        )
+    }
+}
+
+/// Hands the messages queued in the component behind `p` to the master's logger, until none is
+/// left (the logger's own calls back into the instance may queue more), then frees the
+/// component if the logger asked for that meanwhile. Returns whether it was freed. No reference
+/// to the component is held while the logger runs.
+///
+/// # Safety
+/// `p` points to a live component (from `fmi2Instantiate`) that no reference is held to, and
+/// this is not itself a call made from the logger during a delivery.
+pub(crate) unsafe fn deliver(p: *mut Component) -> bool {
+    let mut delivered = 0usize;
+    loop {
+        let (batch, callbacks, name) = {
+            // SAFETY: `p` is live (it is only freed below, at the end of the delivery) and no
+            // other reference to it exists between the logger's calls.
+            let comp = unsafe { &mut *p };
+            if comp.logger.queue.is_empty() {
+                break;
+            }
+            comp.delivering = true;
+            let mut batch = std::mem::take(&mut comp.logger.queue);
+            if delivered + batch.len() > DELIVERY_LIMIT {
+                batch.truncate(DELIVERY_LIMIT.saturating_sub(delivered));
+                batch.push((
+                    fmi2Status::fmi2Warning,
+                    Category::StatusWarning,
+                    format!(
+                        "more than {DELIVERY_LIMIT} log messages in one call (the logger calls back into the instance for each?): the rest are dropped"
+                    ),
+                ));
+            }
+            (batch, comp.logger.callbacks, comp.logger.name.clone())
         };
-        let format = escape_format(message);
-        // SAFETY: `logger` is the master's fmi2CallbackLogger (copied at instantiation); every
-        // string passed is NUL-terminated and outlives the call, and `format` has no conversion
-        // specification left (every '%' is doubled), so the logger reads no variadic argument.
-        unsafe {
-            logger(
-                self.callbacks.componentEnvironment,
-                self.name.as_ptr(),
-                status,
-                category.c_name().as_ptr(),
-                format.as_ptr(),
-            )
+        delivered += batch.len();
+        for (status, category, message) in &batch {
+            emit(&callbacks, &name, *status, *category, message);
+        }
+        if delivered > DELIVERY_LIMIT {
+            // SAFETY: as above.
+            unsafe { (*p).logger.queue.clear() };
+            break;
         }
     }
+    // SAFETY: as above; the delivery is over, so no logger call is running.
+    let comp = unsafe { &mut *p };
+    comp.delivering = false;
+    if comp.free_requested {
+        // SAFETY: `p` came from Box::into_raw in fmi2Instantiate; the master has freed it (from
+        // its logger), so it is not used after this.
+        unsafe { Component::free(p) };
+        return true;
+    }
+    false
 }
 
 /// An FMU state handed out by `fmi2GetFMUstate`/`fmi2DeSerializeFMUstate`.
@@ -185,6 +272,11 @@ pub(crate) struct Component {
     pub(crate) logger: Logger,
     /// Addresses of the snapshots this component handed out and has not freed
     snapshots: Vec<usize>,
+    /// Queued messages are being handed to the logger: a call now comes from the logger
+    pub(crate) delivering: bool,
+    /// `fmi2FreeInstance` was called from the logger: freed when the delivery ends, and every
+    /// call until then is refused
+    pub(crate) free_requested: bool,
 }
 
 impl Component {
@@ -196,6 +288,8 @@ impl Component {
             instance: Instance::new(kind),
             logger,
             snapshots: Vec::new(),
+            delivering: false,
+            free_requested: false,
         };
         c.sync_event_logging();
         c
@@ -352,7 +446,7 @@ impl Component {
     }
 
     /// The state-machine check: `Err` (already logged) if `func` may not be called now.
-    pub(crate) fn check(&self, func: Func) -> Result<(), ()> {
+    pub(crate) fn check(&mut self, func: Func) -> Result<(), ()> {
         if func.allowed_in(self.state) {
             Ok(())
         } else {
@@ -383,12 +477,13 @@ pub(crate) fn guard<R>(on_panic: R, f: impl FnOnce() -> R) -> R {
 }
 
 /// The one path of every function that takes a component:
-/// NULL (or not a component) → `fmi2Error`, nothing logged (there is no logger);
+/// NULL (or not a component, or freed from the logger) → `fmi2Error`, nothing logged;
 /// logs the call (`logCalls`, with `args`); checks the state table (illegal → `fmi2Error`, logged,
 /// state unchanged); runs `body`; hands the instance's event log to the logger; turns the result
-/// into a status (warnings, discards and errors logged; `fmi2Error` → state `error`). A panic
-/// anywhere becomes `fmi2Error` with "internal error" logged and state `error`; it never
-/// unwinds into C.
+/// into a status (warnings, discards and errors logged; `fmi2Error` → state `error`); and then,
+/// with the component no longer borrowed, delivers the call's messages to the logger (unless
+/// this call comes from the logger: the delivery under way takes them). A panic anywhere
+/// becomes `fmi2Error` with "internal error" logged and state `error`; it never unwinds into C.
 ///
 /// # Safety
 /// As [`Component::from_ptr`]; `body` must uphold the safety of whatever it dereferences.
@@ -402,6 +497,10 @@ pub(crate) unsafe fn with_component(
     let Some(comp) = (unsafe { Component::from_ptr(c) }) else {
         return fmi2Status::fmi2Error;
     };
+    if comp.free_requested {
+        return fmi2Status::fmi2Error;
+    }
+    let from_logger = comp.delivering;
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         comp.logger.log_fmt(
             fmi2Status::fmi2OK,
@@ -415,7 +514,7 @@ pub(crate) unsafe fn with_component(
         comp.drain_events();
         comp.finish(result)
     }));
-    match outcome {
+    let status = match outcome {
         Ok(status) => status,
         Err(payload) => {
             comp.state = State::Error;
@@ -424,11 +523,17 @@ pub(crate) unsafe fn with_component(
                 func.name(),
                 panic_message(&*payload)
             );
-            // A logger that panics (it cannot, being C) must not unwind either.
-            let _ = catch_unwind(AssertUnwindSafe(|| comp.logger.error(&message)));
+            comp.logger.error(&message);
             fmi2Status::fmi2Error
         }
+    };
+    if !from_logger {
+        let p: *mut Component = comp;
+        // SAFETY: `p` is the live component; `comp` is not used after this line. The logger is
+        // C and cannot unwind; the guard catches a panic of the delivery itself.
+        let _ = catch_unwind(AssertUnwindSafe(|| unsafe { deliver(p) }));
     }
+    status
 }
 
 /// The input array `p` of `n` elements as a slice; NULL with `n > 0` is an error naming the

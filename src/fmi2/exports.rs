@@ -14,7 +14,7 @@ use std::ffi::{c_char, CStr, CString};
 use std::ptr;
 
 use super::component::{
-    c_text, guard, in_array, out_array, with_component, Category, Component, Logger,
+    c_text, deliver, guard, in_array, out_array, with_component, Category, Component, Logger,
 };
 use super::states::{Func, State};
 use super::types::*;
@@ -100,7 +100,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
             // SAFETY: non-NULL and NUL-terminated by the FMI contract.
             Some(unsafe { CStr::from_ptr(instanceName) }.to_owned())
         };
-        let logger = Logger::new(
+        let mut logger = Logger::new(
             callbacks,
             name.clone().unwrap_or_default(),
             loggingOn != fmi2False,
@@ -118,7 +118,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
                 quoted(resources.as_deref()),
             ),
         );
-        match instantiate(name, fmuType, guid.as_deref()) {
+        let made = match instantiate(name, fmuType, guid.as_deref()) {
             Ok((kind, name)) => {
                 let logger = Logger::new(callbacks, name, loggingOn != fmi2False);
                 Box::into_raw(Box::new(Component::new(kind, logger))).cast()
@@ -127,7 +127,10 @@ pub unsafe extern "C" fn fmi2Instantiate(
                 logger.error(&format!("fmi2Instantiate: {message}"));
                 ptr::null_mut()
             }
-        }
+        };
+        // (the component is not handed out yet, so the logger cannot reach it)
+        logger.flush();
+        made
     })
 }
 
@@ -182,12 +185,24 @@ pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
         let Some(comp) = (unsafe { Component::from_ptr(c) }) else {
             return;
         };
+        if comp.free_requested {
+            return; // already freed by its logger, effective when that delivery ends
+        }
         comp.logger
             .log(fmi2Status::fmi2OK, Category::Calls, "fmi2FreeInstance()");
-        if comp.check(Func::FreeInstance).is_ok() {
-            let p: *mut Component = comp;
+        let allowed = comp.check(Func::FreeInstance).is_ok();
+        if comp.delivering {
+            // called from the logger, while the delivery still reads the component
+            comp.free_requested = allowed;
+            return;
+        }
+        let p: *mut Component = comp;
+        // SAFETY: `p` is the live component and `comp` is not used after this line; the
+        // delivery may free it (the logger called fmi2FreeInstance again).
+        let freed = unsafe { deliver(p) };
+        if allowed && !freed {
             // SAFETY: `c` came from Box::into_raw in fmi2Instantiate; by the FMI contract it is
-            // not used after this call, and `comp` is not used after this line.
+            // not used after this call.
             unsafe { Component::free(p) };
         }
     })

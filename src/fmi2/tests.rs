@@ -193,3 +193,166 @@ fn lifecycle_through_the_rust_functions() {
         .iter()
         .any(|(_, _, m)| m == "fmi2SetupExperiment: Illegal call sequence (state stepComplete)"));
 }
+
+/// What a re-entrant logger does when it receives a `logEvents` message.
+#[derive(Clone, Copy, PartialEq)]
+enum Reenter {
+    /// read θ, `events` and the last successful time of the instance that is logging
+    Read,
+    /// free the instance, then try to read from it
+    Free,
+}
+
+/// What [`reentrant`] saw at one message: the message, θ, `events` and the last successful
+/// time it read, and the statuses of the three reads.
+type Seen = (String, f64, i32, f64, [c_int; 3]);
+
+/// The environment of [`reentrant`]: the instance it calls back into, what it does, and what
+/// it saw.
+struct Reentrant {
+    comp: std::sync::atomic::AtomicPtr<c_void>,
+    what: Reenter,
+    seen: Mutex<Vec<Seen>>,
+    freed: std::sync::atomic::AtomicBool,
+}
+
+extern "C" fn reentrant(
+    env: *mut c_void,
+    _name: *const c_char,
+    _status: c_int,
+    category: *const c_char,
+    message: *const c_char,
+) {
+    // SAFETY: `env` is the &Reentrant of the test; the strings are NUL-terminated.
+    let (r, category, message) = unsafe {
+        (
+            &*(env as *const Reentrant),
+            CStr::from_ptr(category).to_string_lossy().into_owned(),
+            CStr::from_ptr(message).to_string_lossy().into_owned(),
+        )
+    };
+    if category != "logEvents" {
+        return;
+    }
+    let c = r.comp.load(std::sync::atomic::Ordering::SeqCst);
+    if r.what == Reenter::Free && !r.freed.swap(true, std::sync::atomic::Ordering::SeqCst) {
+        // SAFETY: the instance of the test, freed once.
+        unsafe { fmi2FreeInstance(c) };
+    }
+    let (mut theta, mut events, mut last) = (f64::NAN, -1, f64::NAN);
+    // SAFETY: `c` is the test's instance (live, or freed by this logger just now, which the
+    // FMU answers with fmi2Error while its delivery lasts); arrays match their counts.
+    let statuses = unsafe {
+        [
+            fmi2GetReal(c, [leadscrew_models::vr::THETA].as_ptr(), 1, &mut theta) as c_int,
+            fmi2GetInteger(c, [leadscrew_models::vr::EVENTS].as_ptr(), 1, &mut events) as c_int,
+            fmi2GetRealStatus(c, fmi2StatusKind::fmi2LastSuccessfulTime, &mut last) as c_int,
+        ]
+    };
+    if let Ok(mut v) = r.seen.lock() {
+        v.push((message, theta, events, last, statuses));
+    }
+}
+
+/// Runs the basic stick-slip (ω_in 2 rad/s, F_load −50 N) for 5 ms in 1 ms steps with every log
+/// category on and [`reentrant`] as the logger; returns what it saw and the doStep statuses.
+fn run_reentrant(what: Reenter) -> (Vec<Seen>, Vec<fmi2Status>) {
+    type Fixed = extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char);
+    let r = Reentrant {
+        comp: std::sync::atomic::AtomicPtr::new(ptr::null_mut()),
+        what,
+        seen: Mutex::new(Vec::new()),
+        freed: std::sync::atomic::AtomicBool::new(false),
+    };
+    // SAFETY: same size (function pointers); see `capture`.
+    let logger = unsafe { std::mem::transmute::<Fixed, fmi2CallbackLogger>(reentrant) };
+    let cb = fmi2CallbackFunctions {
+        logger: Some(logger),
+        allocateMemory: None,
+        freeMemory: None,
+        stepFinished: None,
+        componentEnvironment: &r as *const Reentrant as *mut c_void,
+    };
+    let guid = std::ffi::CString::new(ModelKind::Basic.def().guid).expect("GUID");
+    let mut statuses = Vec::new();
+    // SAFETY: valid strings, callbacks and arrays; `c` is used only while live.
+    unsafe {
+        let c = fmi2Instantiate(
+            c"reentrant".as_ptr(),
+            fmi2Type::fmi2CoSimulation,
+            guid.as_ptr(),
+            ptr::null(),
+            &cb,
+            fmi2False,
+            fmi2True,
+        );
+        assert!(!c.is_null());
+        r.comp.store(c, std::sync::atomic::Ordering::SeqCst);
+        let vr = [leadscrew_models::vr::OMEGA_IN, leadscrew_models::vr::F_LOAD];
+        assert_eq!(
+            fmi2SetReal(c, vr.as_ptr(), 2, [2.0, -50.0].as_ptr()),
+            fmi2Status::fmi2OK
+        );
+        assert_eq!(
+            fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0),
+            fmi2Status::fmi2OK
+        );
+        assert_eq!(fmi2EnterInitializationMode(c), fmi2Status::fmi2OK);
+        assert_eq!(fmi2ExitInitializationMode(c), fmi2Status::fmi2OK);
+        for i in 0..5 {
+            statuses.push(fmi2DoStep(c, i as f64 * 1e-3, 1e-3, fmi2True));
+            if r.freed.load(std::sync::atomic::Ordering::SeqCst) {
+                break;
+            }
+        }
+        if !r.freed.load(std::sync::atomic::Ordering::SeqCst) {
+            fmi2FreeInstance(c);
+        }
+    }
+    let seen = r.seen.lock().expect("log").clone();
+    (seen, statuses)
+}
+
+/// A logger that reads the instance while it logs the events of a doStep gets the values of
+/// the state after the step (the messages come when the step's work is done), the event log
+/// intact, and every read answered with fmi2OK.
+#[test]
+fn a_logger_may_read_the_instance_that_is_logging() {
+    let (seen, statuses) = run_reentrant(Reenter::Read);
+    assert!(
+        statuses.iter().all(|s| *s == fmi2Status::fmi2OK),
+        "{statuses:?}"
+    );
+    assert!(seen.len() >= 4, "only {} event messages", seen.len());
+    let mut previous_events = 0;
+    for (message, theta, events, last, st) in &seen {
+        assert!(message.starts_with("event "), "{message}");
+        assert_eq!(*st, [0, 0, 0], "reads from the logger: {st:?} at {message}");
+        assert!(theta.is_finite() && *theta >= 0.0, "{theta}");
+        // the message numbers its event; the instance has at least that many after the step
+        let n: i32 = message["event ".len()..]
+            .split_whitespace()
+            .next()
+            .and_then(|w| w.parse().ok())
+            .expect("event number");
+        assert!(*events >= n && *events >= previous_events, "{events} < {n}");
+        previous_events = *events;
+        // the time read is a communication point (the end of the step being logged)
+        let k = (last / 1e-3).round();
+        assert!((last - k * 1e-3).abs() < 1e-15 && k >= 1.0, "{last}");
+    }
+}
+
+/// A logger that frees the instance while it logs: the free takes effect when the delivery of
+/// the step's messages ends, every read the logger makes after it is refused with fmi2Error, and
+/// nothing reads or writes freed memory (the snapshots and the instance are gone exactly once;
+/// valgrind and AddressSanitizer see this in the robustness suite and the fuzzer).
+#[test]
+fn a_logger_may_free_the_instance_that_is_logging() {
+    let (seen, statuses) = run_reentrant(Reenter::Free);
+    assert!(!seen.is_empty());
+    for (_, _, _, _, st) in &seen {
+        assert_eq!(*st, [3, 3, 3], "reads after the free: {st:?}");
+    }
+    assert_eq!(statuses.last(), Some(&fmi2Status::fmi2OK));
+}
