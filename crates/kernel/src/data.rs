@@ -5,14 +5,7 @@
 //! A model (see `crate::model::defs`) only fills one [`ModelData`]; everything derived from it
 //! (independent coordinates of a rigid pair, friction groups) is computed here, generically.
 
-/// Largest number of generalized coordinates.
-pub const NQ: usize = 3;
-/// Largest number of independent coordinates.
-pub const ND: usize = 3;
-/// Largest number of friction elements.
-pub const NE: usize = 3;
-/// Largest number of friction groups.
-pub const NG: usize = 3;
+pub use crate::limits::{ND, NE, NG, NQ};
 
 /// Index of θ (screw rotation) in q; the coupling acts on it.
 pub const THETA: usize = 0;

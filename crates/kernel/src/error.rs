@@ -1,0 +1,60 @@
+//! Why the kernel cannot go on (docs/physics.md §7.11): the errors that end a simulation.
+
+/// Why the kernel cannot go on.
+#[derive(Clone, Debug, PartialEq)]
+pub enum KernelError {
+    /// No or two consistent N (MODELS.md, Painlevé).
+    Painleve {
+        /// Time
+        t: f64,
+        /// Flank sign in play
+        flank: i8,
+        /// Effective inertia I − r_m² tan λ ξ m (generalised), kg m²
+        inertia: f64,
+        /// What was found
+        what: &'static str,
+    },
+    /// The antibacklash main half lost contact.
+    LiftOff {
+        /// Time
+        t: f64,
+        /// Load R
+        load: f64,
+        /// Preload P
+        preload: f64,
+    },
+    /// Both slip directions are consistent for a group.
+    Ambiguous {
+        /// Time
+        t: f64,
+        /// Group
+        group: usize,
+    },
+    /// No consistent mode at all (should not happen for valid parameters).
+    NoMode {
+        /// Time
+        t: f64,
+    },
+}
+
+impl std::fmt::Display for KernelError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            KernelError::Painleve { t, flank, inertia, what } => write!(
+                f,
+                "kinematic constraint instability at t = {t:.15} s: {what} for the thread normal force (flank sign {flank:+}); effective inertia I - r_m^2 tan(lambda) xi m = {inertia:.6e} kg.m2 for that sign (rigid thread contact needs it > 0)"
+            ),
+            KernelError::LiftOff { t, load, preload } => write!(
+                f,
+                "antibacklash contact lost at t = {t:.15} s: the main nut half lifts off its flank (N1 -> 0) under the load F_load = {load} N against the preload P = {preload} N; the model (5.4) holds only while N1 > 0"
+            ),
+            KernelError::Ambiguous { t, group } => write!(
+                f,
+                "ambiguous friction mode at t = {t:.15} s: friction group {group} could break away in both directions"
+            ),
+            KernelError::NoMode { t } => {
+                write!(f, "no consistent friction mode at t = {t:.15} s")
+            }
+        }
+    }
+}
