@@ -21,7 +21,7 @@ mod decide;
 mod error;
 mod events;
 mod excitation;
-mod limits;
+pub mod limits;
 mod mode;
 mod outputs;
 mod painleve;
@@ -33,7 +33,7 @@ mod trial;
 
 pub use error::KernelError;
 pub use excitation::Excitation;
-pub use limits::{MAXN, NEV, NY};
+pub use limits::{MAXN, MODE_EVENTS, NEV, NY};
 pub use mode::{trial_slot, EventKind, Mode, ModeInfo};
 pub use outputs::Outputs;
 pub use slipping::SlipContact;

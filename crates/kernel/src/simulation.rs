@@ -4,10 +4,7 @@
 
 use crate::data::ModelData;
 use crate::{EventKind, Excitation, Kernel, KernelError, Mode, ModeInfo, Outputs, NEV, NY};
-use leadscrew_numerics::integrator::{Carry, Integrator, Ode, Start, Stats, Stop, HINTS};
-
-// every kind of event has a restart hint
-const _: () = assert!(EventKind::SLOTS <= HINTS);
+use leadscrew_numerics::integrator::{Carry, Integrator, Ode, Start, Stats, Stop};
 
 /// Events closer together than this many in one communication step, all at the same instant to
 /// the event tolerance, are a Zeno accumulation: reported, not simulated.
