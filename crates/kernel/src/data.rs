@@ -5,6 +5,7 @@
 //! A model (see `crate::model::defs`) only fills one [`ModelData`]; everything derived from it
 //! (independent coordinates of a rigid pair, friction groups) is computed here, generically.
 
+pub use crate::contact::ContactLaw;
 pub use crate::limits::{ND, NE, NG, NQ};
 
 /// Index of θ (screw rotation) in q; the coupling acts on it.
@@ -38,36 +39,6 @@ impl Tustin {
         let stribeck = if x < -37.5 { -1.0 } else { x.exp() - 1.0 };
         self.mu_rest + self.mu_drop * stribeck + self.mu_visc * speed
     }
-}
-
-/// The thread contact law.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum ContactLaw {
-    /// Kinematic pair w · q = 0; N is a Lagrange multiplier.
-    Rigid {
-        /// Constraint vector w
-        w: [f64; NQ],
-    },
-    /// N = k_c δ + c_c δ̇ (5.24).
-    Linear {
-        /// k_c
-        kc: f64,
-        /// c_c
-        cc: f64,
-    },
-    /// The backlash law (5.27).
-    Backlash {
-        /// k_c, N/m^(1+n)
-        kc: f64,
-        /// c_c, N s/m^(1+n)
-        cc: f64,
-        /// δ_b / 2
-        half_gap: f64,
-        /// n
-        exponent: f64,
-        /// clamp a pulling contact force to zero
-        clamp: bool,
-    },
 }
 
 /// What limits the force of a friction element.
@@ -168,33 +139,11 @@ impl ModelData {
     /// degenerate (these come from parameters that validation lets through only by mistake).
     pub fn derive(mut self) -> Result<ModelData, String> {
         let n = self.n;
-        // Independent coordinates: with a rigid pair, x (index X) is eliminated through
-        // w · q = 0, x = −Σ_{i≠X} w_i q_i / w_X; otherwise p = q.
-        self.basis = [[0.0; NQ]; ND];
-        match self.law {
-            ContactLaw::Rigid { w } => {
-                if w[X] == 0.0 {
-                    return Err("the kinematic constraint does not involve x".into());
-                }
-                self.d = n - 1;
-                let mut k = 0;
-                for i in 0..n {
-                    if i == X {
-                        continue;
-                    }
-                    self.basis[k][i] = 1.0;
-                    self.basis[k][X] = -w[i] / w[X];
-                    k += 1;
-                }
-            }
-            _ => {
-                self.d = n;
-                for i in 0..n {
-                    self.basis[i][i] = 1.0;
-                }
-            }
-        }
-        let d = self.d;
+        // Independent coordinates: with a rigid pair, x is eliminated through w · q = 0;
+        // otherwise p = q.
+        let (d, basis) = self.law.basis(n)?;
+        self.d = d;
+        self.basis = basis;
         self.mb = [[0.0; ND]; NQ];
         for i in 0..n {
             for k in 0..d {

@@ -2,7 +2,7 @@
 //! at zero velocity, the candidates and their consistency, the flank choice, and the projection
 //! of the velocities.
 
-use crate::data::{ContactLaw, ND, NG, NQ};
+use crate::data::{ND, NG, NQ};
 use crate::{sgn, EventKind, Excitation, Kernel, KernelError, Mode, System, NY};
 
 impl Kernel {
@@ -127,11 +127,7 @@ impl Kernel {
             let mut qd = [0.0; NQ];
             md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
             let (delta, ddelta) = md.deflection(&q, &qd);
-            let half_gap = match md.law {
-                ContactLaw::Backlash { half_gap, .. } => half_gap,
-                _ => 0.0,
-            };
-            if delta == 0.0 && ddelta == 0.0 && half_gap == 0.0 {
+            if delta == 0.0 && ddelta == 0.0 && md.law.half_gap() == 0.0 {
                 let s = self.solve(t, y, &first, exc);
                 let mut qdd = [0.0; NQ];
                 let mut zero = [0.0; NQ];
@@ -139,11 +135,7 @@ impl Kernel {
                 let (dd, _) = md.deflection(&qdd, &zero);
                 if dd != 0.0 {
                     let sign = if dd > 0.0 { 1 } else { -1 };
-                    let side = if matches!(md.law, ContactLaw::Backlash { .. }) {
-                        sign
-                    } else {
-                        0
-                    };
+                    let side = if md.law.has_sides() { sign } else { 0 };
                     return self.decide_with(t, y, prev, fired, exc, Some((side, sign)));
                 }
             }
@@ -170,56 +162,7 @@ impl Kernel {
         let (delta, ddelta) = md.deflection(&q, &qd);
 
         // Contact sub-mode of compliant laws: it follows from the geometry and the event.
-        let (mut side, mut flank) = (0i8, 1i8);
-        match md.law {
-            ContactLaw::Rigid { .. } => {}
-            ContactLaw::Linear { .. } => {
-                let h = self.contact_factor(delta, ddelta, 0);
-                flank = match (fired, prev) {
-                    (Some(EventKind::Flank), Some(p)) => -p.flank,
-                    _ if h > 0.0 => 1,
-                    _ if h < 0.0 => -1,
-                    (_, Some(p)) if p.flank != 0 => p.flank,
-                    _ => 1,
-                };
-            }
-            ContactLaw::Backlash {
-                half_gap, clamp, ..
-            } => {
-                side = match (fired, prev) {
-                    (Some(EventKind::Contact(s)), Some(p)) => {
-                        if p.side == 0 {
-                            s
-                        } else if half_gap > 0.0 {
-                            0
-                        } else {
-                            -p.side
-                        }
-                    }
-                    (_, Some(p)) => p.side,
-                    _ if delta > half_gap => 1,
-                    _ if delta < -half_gap => -1,
-                    _ => 0,
-                };
-                if side == 0 {
-                    flank = 0;
-                } else {
-                    let h = self.contact_factor(delta, ddelta, side);
-                    flank = match (fired, prev) {
-                        (Some(EventKind::Flank), Some(p)) if p.side == side && p.flank != 0 => {
-                            -p.flank
-                        }
-                        (Some(EventKind::Unclamp), _) => side,
-                        _ if h > 0.0 => 1,
-                        _ if h < 0.0 => -1,
-                        _ => side,
-                    };
-                    if clamp && sgn(flank) * sgn(side) < 0.0 {
-                        flank = 0;
-                    }
-                }
-            }
-        }
+        let (mut side, mut flank) = md.law.sub_mode(delta, ddelta, prev, fired);
 
         if let Some((sd, fl)) = contact {
             side = sd;

@@ -1,10 +1,40 @@
 //! The event functions of a mode (docs/physics.md §6.2): their values at a state, each > 0 inside
 //! the mode's domain.
 
-use crate::data::{ContactLaw, NQ};
-use crate::{sgn, trial_slot, EventKind, Excitation, Kernel, ModeInfo, SlipContact, NEV, NY};
+use crate::data::NQ;
+use crate::{sgn, trial_slot, EventKind, Excitation, Kernel, Mode, ModeInfo, SlipContact, NEV, NY};
 
 impl Kernel {
+    /// The event functions of `mode` (§6.2), in the order of their values in
+    /// [`Kernel::events`]: the indeterminate stick's, then per friction group its SlipStop or its
+    /// two Breakaways, then those of the contact law.
+    pub(crate) fn mode_events(&self, mode: &Mode) -> ([EventKind; NEV], usize) {
+        let mut ev = [EventKind::Flank; NEV];
+        let mut k = 0;
+        let mut push = |e: EventKind| {
+            if k < NEV {
+                ev[k] = e;
+                k += 1;
+            }
+        };
+        let md = &self.md;
+        let gt = md.group_of[md.thread];
+        if mode.implied != 0 {
+            push(EventKind::Indeterminate);
+        }
+        for g in 0..md.ng {
+            if mode.slip[g] != 0 {
+                push(EventKind::SlipStop(g));
+            } else if mode.implied == 0 {
+                push(EventKind::Breakaway(g, 1));
+                push(EventKind::Breakaway(g, -1));
+            }
+        }
+        md.law
+            .events(mode, mode.slip[gt] != 0, md.preload > 0.0, &mut push);
+        (ev, k)
+    }
+
     /// Values of the mode's event functions at (t, y); each is > 0 inside the mode's domain.
     pub fn events(
         &self,
@@ -53,15 +83,18 @@ impl Kernel {
         };
         // The thread deflection and its rate, read by the compliant laws' events only (not at
         // all where the linear law's N, its flank function, comes with `known`).
-        let (delta, ddelta) = match md.law {
-            ContactLaw::Rigid { .. } => (0.0, 0.0),
-            ContactLaw::Linear { .. } if known.is_some() => (0.0, 0.0),
-            _ => {
-                let mut q = [0.0; NQ];
-                let mut qd = [0.0; NQ];
-                md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
-                md.deflection(&q, &qd)
-            }
+        let rigid = md.law.is_rigid();
+        // kc δ + cc δ̇, as the closed form computed it (the same sums)
+        let h_known = known
+            .filter(|_| md.law.factor_is_normal())
+            .map(|c| c.normal);
+        let (delta, ddelta) = if rigid || h_known.is_some() {
+            (0.0, 0.0)
+        } else {
+            let mut q = [0.0; NQ];
+            let mut qd = [0.0; NQ];
+            md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
+            md.deflection(&q, &qd)
         };
         for (i, e) in info.events[..info.nev].iter().enumerate() {
             out[i] = match *e {
@@ -74,11 +107,10 @@ impl Kernel {
                             self.breakaway(t, y, mode, g, dir, exc)
                         }
                 }
-                EventKind::Flank => match (md.law, known) {
-                    (ContactLaw::Rigid { .. }, _) => sgn(mode.flank) * get_main(self).0,
-                    // kc δ + cc δ̇, as the closed form computed it (the same sums)
-                    (ContactLaw::Linear { .. }, Some(c)) => sgn(mode.flank) * c.normal,
-                    _ => sgn(mode.flank) * self.contact_factor(delta, ddelta, mode.side),
+                EventKind::Flank => match h_known {
+                    _ if rigid => sgn(mode.flank) * get_main(self).0,
+                    Some(h) => sgn(mode.flank) * h,
+                    None => md.law.flank_event(mode, delta, ddelta),
                 },
                 EventKind::LiftOff => {
                     let gt = md.group_of[md.thread];
@@ -89,20 +121,8 @@ impl Kernel {
                     }
                 }
                 EventKind::Painleve => get_main(self).1 / info.det0,
-                EventKind::Contact(side) => match md.law {
-                    ContactLaw::Backlash { half_gap, .. } => {
-                        if mode.side == 0 {
-                            // in the gap: |δ| < δ_b/2 on that side
-                            half_gap - sgn(side) * delta
-                        } else {
-                            sgn(side) * delta - half_gap
-                        }
-                    }
-                    _ => 1.0,
-                },
-                EventKind::Unclamp => {
-                    -sgn(mode.side) * self.contact_factor(delta, ddelta, mode.side)
-                }
+                EventKind::Contact(side) => md.law.contact_event(mode, side, delta),
+                EventKind::Unclamp => md.law.unclamp_event(mode, delta, ddelta),
                 EventKind::Indeterminate => self.indeterminate_margin(t, y, mode, exc).0,
             };
         }

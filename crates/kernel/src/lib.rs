@@ -40,7 +40,7 @@ pub use slipping::SlipContact;
 pub use solve::Solution;
 pub use trial::FrozenTrial;
 
-use data::{ContactLaw, ModelData};
+use data::ModelData;
 
 /// A mode's linear system.
 type System = leadscrew_numerics::linalg::System<MAXN>;
@@ -69,6 +69,6 @@ impl Kernel {
     }
 
     pub(crate) fn is_rigid(&self) -> bool {
-        matches!(self.md.law, ContactLaw::Rigid { .. })
+        self.md.law.is_rigid()
     }
 }

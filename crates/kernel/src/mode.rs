@@ -2,7 +2,7 @@
 //! end it (§6.2) with the integrator's restart slot of each, and [`ModeInfo`], what the kernel
 //! derives from a mode once, at its entry.
 
-use crate::data::{ContactLaw, ElementLaw, NG, NQ};
+use crate::data::{ElementLaw, NG, NQ};
 use crate::{sgn, Excitation, FrozenTrial, Kernel, NEV, NY};
 
 /// The discrete state between events.
@@ -98,55 +98,7 @@ pub fn trial_slot(g: usize, dir: i8) -> usize {
 impl Kernel {
     /// The event functions of a mode, and the determinant normaliser.
     pub fn mode_info(&self, t: f64, y: &[f64; NY], mode: Mode, exc: &Excitation) -> ModeInfo {
-        let mut ev = [EventKind::Flank; NEV];
-        let mut k = 0;
-        let mut push = |e: EventKind| {
-            if k < NEV {
-                ev[k] = e;
-                k += 1;
-            }
-        };
-        let md = &self.md;
-        let gt = md.group_of[md.thread];
-        if mode.implied != 0 {
-            push(EventKind::Indeterminate);
-        }
-        for g in 0..md.ng {
-            if mode.slip[g] != 0 {
-                push(EventKind::SlipStop(g));
-            } else if mode.implied == 0 {
-                push(EventKind::Breakaway(g, 1));
-                push(EventKind::Breakaway(g, -1));
-            }
-        }
-        match md.law {
-            ContactLaw::Rigid { .. } => {
-                if mode.slip[gt] != 0 {
-                    push(if md.preload > 0.0 {
-                        EventKind::LiftOff
-                    } else {
-                        EventKind::Flank
-                    });
-                    push(EventKind::Painleve);
-                } else if md.preload > 0.0 {
-                    push(EventKind::LiftOff);
-                }
-            }
-            ContactLaw::Linear { .. } => push(EventKind::Flank),
-            ContactLaw::Backlash { .. } => {
-                if mode.side == 0 {
-                    push(EventKind::Contact(1));
-                    push(EventKind::Contact(-1));
-                } else {
-                    push(EventKind::Contact(mode.side));
-                    if mode.flank != 0 {
-                        push(EventKind::Flank);
-                    } else {
-                        push(EventKind::Unclamp);
-                    }
-                }
-            }
-        }
+        let (ev, k) = self.mode_events(&mode);
         let det0 = self.det0(t, y, &mode, exc);
         let md = &self.md;
         let frozen = self.stuck_rank(&mode).0 == md.d;

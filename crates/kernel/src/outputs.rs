@@ -1,6 +1,6 @@
 //! What an FMU reports at a state (docs/physics.md §5.8) and the stored energy (§8.2).
 
-use crate::data::{ContactLaw, NQ, THETA};
+use crate::data::{NQ, THETA};
 use crate::{sgn, Excitation, Kernel, Mode, ModeInfo, NY};
 
 /// Everything an FMU reports at a state.
@@ -90,10 +90,7 @@ impl Kernel {
         o.tau = md.k_coupling * (th_i - o.q[THETA]);
         let (delta, _) = md.deflection(&o.q, &o.qd);
         o.delta = delta;
-        o.in_contact = match md.law {
-            ContactLaw::Backlash { .. } => mode.side != 0,
-            _ => true,
-        };
+        o.in_contact = md.law.in_contact(mode);
         let mut e = 0.5 * o.tau * o.tau / md.k_coupling.max(f64::MIN_POSITIVE);
         if md.k_coupling == 0.0 {
             e = 0.0;
@@ -103,23 +100,7 @@ impl Kernel {
         }
         // the coupling is in stiffness[THETA] too: count it once, as ½ k (θ_i − θ)²
         e -= 0.5 * md.stiffness[THETA] * o.q[THETA] * o.q[THETA];
-        e += match md.law {
-            ContactLaw::Rigid { .. } => 0.0,
-            ContactLaw::Linear { kc, .. } => 0.5 * kc * delta * delta,
-            ContactLaw::Backlash {
-                kc,
-                half_gap,
-                exponent,
-                ..
-            } => {
-                let g = delta.abs() - half_gap;
-                if g > 0.0 {
-                    kc * g.powf(exponent + 2.0) / (exponent + 2.0)
-                } else {
-                    0.0
-                }
-            }
-        };
+        e += md.law.energy(delta);
         o.e_stored = e;
         o
     }

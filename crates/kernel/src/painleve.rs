@@ -1,7 +1,7 @@
 //! The kinematic constraint instability of a rigid pair (docs/physics.md §5.4): the normaliser
 //! D₀ of the Painlevé function D/D₀, the effective inertia and the error that reports it.
 
-use crate::data::{self, ContactLaw, THETA, X};
+use crate::data::{self, THETA, X};
 use crate::{sgn, Excitation, Kernel, KernelError, Mode, NY};
 
 impl Kernel {
@@ -49,7 +49,7 @@ impl Kernel {
     /// A = w · M⁻¹ (v_n − μ_s v_t) (MODELS.md, Painlevé).
     pub fn effective_inertia(&self, t: f64, y: &[f64; NY], mode: &Mode, exc: &Excitation) -> f64 {
         let md = &self.md;
-        let ContactLaw::Rigid { w } = md.law else {
+        let Some(w) = md.law.constraint() else {
             return f64::NAN;
         };
         let s = self.solve(t, y, mode, exc);

@@ -2,7 +2,8 @@
 //! stuck groups, compiled once per shape (n, d) of the models, and the contact quantities
 //! (N, A, v_s, μ) that the event functions and the outputs read from it.
 
-use crate::data::{ContactLaw, THETA, X};
+use crate::contact::rigid;
+use crate::data::{THETA, X};
 use crate::{sgn, Excitation, Kernel, ModeInfo, NY};
 
 /// What the all-slipping closed form gives besides the accelerations.
@@ -103,50 +104,43 @@ impl Kernel {
         let mu = md.tustin.mu(s_t * v_s);
         // thread friction F_t = μ flank N s_t along −v_t
         let coef = mu * sgn(info.mode.flank) * s_t;
-        let (normal, a) = match md.law {
-            ContactLaw::Rigid { w } => {
-                if md.preload > 0.0 {
-                    let ms = mu * s_t;
-                    let xi2 = (ms + md.tan_l) / (1.0 - ms * md.tan_l);
-                    let ft = -md.r_m * xi2 * md.preload;
-                    f[THETA] += ft;
-                    f[X] += md.preload;
-                    p_diss -= ft * qd[THETA] + md.preload * qd[X];
-                }
-                let mut a = 0.0;
-                let mut wf = 0.0;
-                let mut a_n = [0.0; N];
-                for i in 0..N {
-                    a_n[i] = md.v_n[i] - md.v_t[i] * coef;
-                    let wi = w[i] / md.mass[i];
-                    a += wi * a_n[i];
-                    wf += wi * f[i];
-                }
-                let normal = -wf / a;
-                if dy.is_none() {
-                    return SlipContact { normal, a, v_s, mu };
-                }
-                for i in 0..N {
-                    f[i] += a_n[i] * normal;
-                }
-                p_diss += coef * normal * v_s;
-                (normal, a)
+        let (normal, a) = if let Some(w) = md.law.constraint() {
+            if md.preload > 0.0 {
+                let ms = mu * s_t;
+                let xi2 = (ms + md.tan_l) / (1.0 - ms * md.tan_l);
+                let ft = -md.r_m * xi2 * md.preload;
+                f[THETA] += ft;
+                f[X] += md.preload;
+                p_diss -= ft * qd[THETA] + md.preload * qd[X];
             }
-            _ => {
-                let mut delta = 0.0;
-                let mut ddelta = 0.0;
-                for i in 0..N {
-                    delta -= md.v_n[i] * q[i];
-                    ddelta -= md.v_n[i] * qd[i];
-                }
-                let (nf, nel) = self.contact_force(delta, ddelta, &info.mode);
-                let ft = coef * nf;
-                for i in 0..N {
-                    f[i] += md.v_n[i] * nf - md.v_t[i] * ft;
-                }
-                p_diss += ddelta * (nf - nel) + ft * v_s;
-                (nf, 1.0)
+            let mut a_n = [0.0; N];
+            for i in 0..N {
+                a_n[i] = md.v_n[i] - md.v_t[i] * coef;
             }
+            let (a, wf) = rigid::projections(w, &md.mass, &a_n, &f);
+            let normal = -wf / a;
+            if dy.is_none() {
+                return SlipContact { normal, a, v_s, mu };
+            }
+            for i in 0..N {
+                f[i] += a_n[i] * normal;
+            }
+            p_diss += coef * normal * v_s;
+            (normal, a)
+        } else {
+            let mut delta = 0.0;
+            let mut ddelta = 0.0;
+            for i in 0..N {
+                delta -= md.v_n[i] * q[i];
+                ddelta -= md.v_n[i] * qd[i];
+            }
+            let (nf, nel) = md.law.force(delta, ddelta, &info.mode);
+            let ft = coef * nf;
+            for i in 0..N {
+                f[i] += md.v_n[i] * nf - md.v_t[i] * ft;
+            }
+            p_diss += ddelta * (nf - nel) + ft * v_s;
+            (nf, 1.0)
         };
         let contact = SlipContact { normal, a, v_s, mu };
         let Some(dy) = dy else {

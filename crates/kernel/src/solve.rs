@@ -2,7 +2,8 @@
 //! the stuck groups from one linear system, with one group optionally held at a fraction κ of its
 //! breakaway capacities (the trials of §5.5 and the stick normal force of §5.7).
 
-use crate::data::{ContactLaw, ElementLaw, ND, NG, NQ, THETA, X};
+use crate::contact::rigid;
+use crate::data::{ElementLaw, ND, NG, NQ, THETA, X};
 use crate::{sgn, Excitation, Kernel, Mode, System, NY};
 
 /// Everything the solve of one mode gives at one state.
@@ -95,7 +96,7 @@ impl Kernel {
         let mut normal = 0.0;
         if !rigid {
             let (delta, ddelta) = md.deflection(&q, &qd);
-            let (nf, nel) = self.contact_force(delta, ddelta, mode);
+            let (nf, nel) = md.law.force(delta, ddelta, mode);
             normal = nf;
             for i in 0..n {
                 f[i] += md.v_n[i] * nf;
@@ -171,14 +172,8 @@ impl Kernel {
             // p̈ = (Bᵀ M B)⁻¹ Bᵀ (F + a_N N). "det" is A here: it is only ever compared with a
             // det0 from this same branch (the Painlevé function det/det0 = A/A(μ = 0)).
             let mut det = 1.0;
-            if let ContactLaw::Rigid { w } = md.law {
-                let mut a = 0.0;
-                let mut wf = 0.0;
-                for i in 0..n {
-                    let wi = w[i] / md.mass[i];
-                    a += wi * a_n[i];
-                    wf += wi * f[i];
-                }
+            if let Some(w) = md.law.constraint() {
+                let (a, wf) = rigid::projections(w, &md.mass, &a_n[..n], &f[..n]);
                 det = a;
                 if a == 0.0 || !a.is_finite() {
                     return Solution {

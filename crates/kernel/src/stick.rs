@@ -128,7 +128,7 @@ impl Kernel {
         f[THETA] += md.k_coupling * th_i;
         f[X] += exc.load(t);
         let (delta, ddelta) = md.deflection(&q, &qd);
-        let (nf, _) = self.contact_force(delta, ddelta, mode);
+        let (nf, _) = md.law.force(delta, ddelta, mode);
         for i in 0..md.n {
             f[i] += md.v_n[i] * nf;
         }
