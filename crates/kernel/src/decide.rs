@@ -1,112 +1,13 @@
-//! The mode decision at an accepted state (docs/physics.md §7): the contact sub-mode, the groups
-//! at zero velocity, the candidates and their consistency, the flank choice, and the projection
-//! of the velocities.
+//! The mode decision at an accepted state (docs/physics.md §7), in its steps: the contact
+//! sub-mode (§7.2), the groups at zero velocity (§7.3), the enumeration of the candidates
+//! (§7.6), the consistency of each (§7.4), the flank choice and the ties (§7.6, §7.7), the
+//! error when no candidate is consistent (§7.11), and the projection of the velocities
+//! (§7.10). [`Kernel::decide`] adds the first decision from rest of a compliant contact (§7.9).
 
 use crate::data::{ND, NG, NQ};
 use crate::{sgn, EventKind, Excitation, Kernel, KernelError, Mode, System, NY};
 
 impl Kernel {
-    /// Consistency of a candidate mode at an accepted state (MODELS.md "Stick and breakaway",
-    /// "Kinematic constraint instability"). `at_zero[g]`: group g is at zero slip velocity.
-    /// Returns None when inconsistent, else |N| (for the flank tie-break).
-    fn consistent(
-        &self,
-        t: f64,
-        y: &[f64; NY],
-        mode: &mut Mode,
-        at_zero: &[bool; NG],
-        forced: Option<(usize, i8)>,
-        exc: &Excitation,
-    ) -> Option<f64> {
-        let md = &self.md;
-        let d = md.d;
-        let rigid = self.is_rigid();
-        let gt = md.group_of[md.thread];
-        let (rank, nstuck) = self.stuck_rank(mode);
-        mode.implied = 0;
-        if rank < nstuck {
-            // statically indeterminate stick: only the fully constrained pattern is supported
-            if rigid || rank != d || nstuck != md.ng {
-                return None;
-            }
-            mode.implied = 1 << gt;
-            let (margin, _) = self.indeterminate_margin(t, y, mode, exc);
-            return if margin >= 0.0 { Some(0.0) } else { None };
-        }
-        let s = self.solve(t, y, mode, exc);
-        if s.det == 0.0 {
-            return None;
-        }
-        let tiny_n = 1e-9 * (1.0 + exc.load(t).abs() + md.preload);
-        if rigid {
-            if md.preload > 0.0 && mode.flank < 0 {
-                return None;
-            }
-            if mode.slip[gt] != 0 {
-                if sgn(mode.flank) * s.normal < -tiny_n {
-                    return None;
-                }
-                if s.det / self.det0(t, y, mode, exc) <= 0.0 {
-                    return None;
-                }
-            }
-        }
-        for g in 0..md.ng {
-            if mode.slip[g] != 0 && nstuck > 0 {
-                // A group whose motion the stuck groups already block cannot slip: its velocity
-                // is held at zero with theirs (the projection below would zero it), and its
-                // acceleration is zero but for round-off, whose sign means nothing. Such a stick
-                // is the statically indeterminate candidate, with g implied.
-                let mut with_g = *mode;
-                with_g.slip[g] = 0;
-                if self.stuck_rank(&with_g).0 == rank {
-                    return None;
-                }
-            }
-            if mode.slip[g] != 0 && at_zero[g] {
-                let ud = sgn(mode.slip[g]) * md.group_velocity(g, &s.pdd);
-                // The group whose breakaway was just located has u̇ = 0 to round-off there;
-                // accept it down to round-off of the accelerations (the spread between the two
-                // breakaway trials is their scale). Everywhere else the sign must be strict.
-                let slack = if forced == Some((g, mode.slip[g])) {
-                    let (um, _) = self.trial(t, y, mode, g, -mode.slip[g], exc);
-                    1e-9 * (ud.abs() + um.abs())
-                } else {
-                    0.0
-                };
-                if ud <= -slack || (slack == 0.0 && ud == 0.0) {
-                    return None;
-                }
-            }
-            if mode.slip[g] == 0 {
-                let up = self.breakaway(t, y, mode, g, 1, exc);
-                let um = self.breakaway(t, y, mode, g, -1, exc);
-                if up > 0.0 || um < 0.0 {
-                    return None;
-                }
-            }
-        }
-        let nabs = if rigid && mode.slip[gt] == 0 {
-            if md.preload > 0.0 {
-                // the main half must stay pressed while stuck: the admissible stuck N
-                let n = self.stick_normal(t, y, mode, exc).0;
-                if n <= 0.0 {
-                    return None; // lift-off while stuck
-                }
-                n
-            } else {
-                // Stuck threads without preload: the flank of the mode is informative only (the
-                // stuck N is reported by the outputs; leaving the stick tries both flanks), so
-                // the κ search of `stick_normal` (a dozen solves, at every stick event) is not
-                // needed here. N of this solve stands in for the tie-break.
-                s.normal.abs()
-            }
-        } else {
-            s.normal.abs()
-        };
-        Some(nabs)
-    }
-
     /// Decides the mode at an accepted state: at the start, or after `fired` crossed zero.
     /// Velocities of stuck groups are projected to exactly zero in `y`.
     pub fn decide(
@@ -118,31 +19,50 @@ impl Kernel {
         exc: &Excitation,
     ) -> Result<Mode, KernelError> {
         let first = self.decide_with(t, y, prev, fired, exc, None)?;
-        // A compliant contact that starts exactly unloaded (δ = δ̇ = 0, as from rest at t = 0)
-        // has no flank yet: take the one the deflection moves to, δ̈ in the first decision.
-        if prev.is_none() && !self.is_rigid() {
-            let md = &self.md;
-            let d = md.d;
-            let mut q = [0.0; NQ];
-            let mut qd = [0.0; NQ];
-            md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
-            let (delta, ddelta) = md.deflection(&q, &qd);
-            if delta == 0.0 && ddelta == 0.0 && md.law.half_gap() == 0.0 {
-                let s = self.solve(t, y, &first, exc);
-                let mut qdd = [0.0; NQ];
-                let mut zero = [0.0; NQ];
-                md.expand(&s.pdd, &[0.0; ND], &mut qdd, &mut zero);
-                let (dd, _) = md.deflection(&qdd, &zero);
-                if dd != 0.0 {
-                    let sign = if dd > 0.0 { 1 } else { -1 };
-                    let side = if md.law.has_sides() { sign } else { 0 };
-                    return self.decide_with(t, y, prev, fired, exc, Some((side, sign)));
-                }
+        if prev.is_none() {
+            if let Some(contact) = self.unloaded_start(t, y, &first, exc) {
+                return self.decide_with(t, y, prev, fired, exc, Some(contact));
             }
         }
         Ok(first)
     }
 
+    /// The first decision from rest of a compliant contact (§7.9): a contact without play that
+    /// starts exactly unloaded (δ = δ̇ = 0, as from rest at t = 0) has no flank yet. This is the
+    /// one the deflection moves to, sgn δ̈ in the `first` decision, as (side, flank); `None` when
+    /// the contact is loaded, has play, is rigid, or δ̈ = 0.
+    fn unloaded_start(
+        &self,
+        t: f64,
+        y: &[f64; NY],
+        first: &Mode,
+        exc: &Excitation,
+    ) -> Option<(i8, i8)> {
+        if self.is_rigid() {
+            return None;
+        }
+        let md = &self.md;
+        let d = md.d;
+        let mut q = [0.0; NQ];
+        let mut qd = [0.0; NQ];
+        md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
+        let (delta, ddelta) = md.deflection(&q, &qd);
+        if delta == 0.0 && ddelta == 0.0 && md.law.half_gap() == 0.0 {
+            let s = self.solve(t, y, first, exc);
+            let mut qdd = [0.0; NQ];
+            let mut zero = [0.0; NQ];
+            md.expand(&s.pdd, &[0.0; ND], &mut qdd, &mut zero);
+            let (dd, _) = md.deflection(&qdd, &zero);
+            if dd != 0.0 {
+                let sign = if dd > 0.0 { 1 } else { -1 };
+                let side = if md.law.has_sides() { sign } else { 0 };
+                return Some((side, sign));
+            }
+        }
+        None
+    }
+
+    /// One decision; `contact` overrides the contact sub-mode (side, flank).
     fn decide_with(
         &self,
         t: f64,
@@ -152,24 +72,89 @@ impl Kernel {
         exc: &Excitation,
         contact: Option<(i8, i8)>,
     ) -> Result<Mode, KernelError> {
+        let dec = Decision::new(self, t, y, prev, fired, exc);
+        let (side, flank) = contact.unwrap_or_else(|| dec.contact());
+        let mode = dec.choose(side, flank)?;
+        let at_zero = dec.at_zero;
+        self.project_velocities(y, &mode, &at_zero);
+        Ok(mode)
+    }
+
+    /// The projection of §7.10: the velocities of the groups that stick, or slip from rest
+    /// against the sign of their residual velocity, are set to exactly zero (they are zero to
+    /// the root finder's accuracy already), and all of them when the stuck groups hold every
+    /// degree of freedom.
+    fn project_velocities(&self, y: &mut [f64; NY], mode: &Mode, at_zero: &[bool; NG]) {
         let md = &self.md;
         let d = md.d;
-        let rigid = self.is_rigid();
-        let gt = md.group_of[md.thread];
-        let mut q = [0.0; NQ];
-        let mut qd = [0.0; NQ];
-        md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
-        let (delta, ddelta) = md.deflection(&q, &qd);
-
-        // Contact sub-mode of compliant laws: it follows from the geometry and the event.
-        let (mut side, mut flank) = md.law.sub_mode(delta, ddelta, prev, fired);
-
-        if let Some((sd, fl)) = contact {
-            side = sd;
-            flank = fl;
+        let mut rows = [[0.0; ND]; NG];
+        let mut nr = 0;
+        for g in 0..md.ng {
+            let u = md.group_velocity(g, &y[d..2 * d]);
+            let zero = (mode.slip[g] == 0 && mode.implied & (1 << g) == 0)
+                || (at_zero[g] && sgn(mode.slip[g]) * u < 0.0);
+            if zero && u != 0.0 {
+                rows[nr] = md.group_dir[g];
+                nr += 1;
+            }
         }
+        if nr > 0 {
+            let mut sys = System::new(nr);
+            for a in 0..nr {
+                for b in 0..nr {
+                    sys.a[a][b] = (0..d).map(|k| rows[a][k] * rows[b][k]).sum();
+                }
+                sys.b[a] = (0..d).map(|k| rows[a][k] * y[d + k]).sum();
+            }
+            if sys.solve() != 0.0 {
+                for k in 0..d {
+                    let corr: f64 = (0..nr).map(|a| rows[a][k] * sys.b[a]).sum();
+                    y[d + k] -= corr;
+                }
+            }
+        }
+        // Stuck groups that hold every degree of freedom: the drive is at rest, exactly.
+        if self.stuck_rank(mode).0 == d {
+            for v in &mut y[d..2 * d] {
+                *v = 0.0;
+            }
+        }
+    }
+}
 
-        // Which groups are at zero velocity and so have a choice.
+/// One decision at an accepted state: what it starts from and which groups have a choice.
+struct Decision<'a> {
+    kernel: &'a Kernel,
+    t: f64,
+    y: &'a [f64; NY],
+    exc: &'a Excitation,
+    /// The mode before the event (none at the start)
+    prev: Option<&'a Mode>,
+    /// The event that led here (none at the start)
+    fired: Option<EventKind>,
+    /// Group g is at zero velocity and so has a choice (stick, forward, backward)
+    at_zero: [bool; NG],
+    /// The slip sign of each group that has no choice (0 for the others)
+    fixed: [i8; NG],
+    /// The group whose Breakaway fired and its direction: it must slip so
+    forced: Option<(usize, i8)>,
+    /// ε_N of §7.4: below it, |N| counts as zero
+    tiny_n: f64,
+}
+
+impl<'a> Decision<'a> {
+    /// The groups at zero velocity (§7.3): those that were stuck, whose SlipStop just fired, or
+    /// whose velocity is exactly zero, closed under the span of their directions.
+    fn new(
+        kernel: &'a Kernel,
+        t: f64,
+        y: &'a [f64; NY],
+        prev: Option<&'a Mode>,
+        fired: Option<EventKind>,
+        exc: &'a Excitation,
+    ) -> Decision<'a> {
+        let md = &kernel.md;
+        let d = md.d;
         let mut at_zero = [false; NG];
         let mut fixed = [0i8; NG];
         for g in 0..md.ng {
@@ -198,13 +183,13 @@ impl Kernel {
                     zero_set.slip[g] = 0;
                 }
             }
-            let (rank, _) = self.stuck_rank(&zero_set);
+            let (rank, _) = kernel.stuck_rank(&zero_set);
             let mut grew = false;
             for g in 0..md.ng {
                 if !at_zero[g] && rank > 0 {
                     let mut with_g = zero_set;
                     with_g.slip[g] = 0;
-                    if self.stuck_rank(&with_g).0 == rank {
+                    if kernel.stuck_rank(&with_g).0 == rank {
                         at_zero[g] = true;
                         fixed[g] = 0;
                         grew = true;
@@ -221,197 +206,358 @@ impl Kernel {
             Some(EventKind::Breakaway(g, dir)) => Some((g, dir)),
             _ => None,
         };
+        let tiny_n = 1e-9 * (1.0 + exc.load(t).abs() + md.preload);
+        Decision {
+            kernel,
+            t,
+            y,
+            exc,
+            prev,
+            fired,
+            at_zero,
+            fixed,
+            forced,
+            tiny_n,
+        }
+    }
 
-        let choices: &[i8] = &[0, 1, -1];
-        // With rigid contact N changed sign at a flank event: the old flank is no longer a
-        // candidate (if the new one is inconsistent too, there is no consistent N: Painlevé).
-        let new_flank = [-prev.map_or(1, |p| p.flank)];
-        let flanks: &[i8] = if rigid {
-            if md.preload > 0.0 {
-                &[1]
-            } else if matches!(fired, Some(EventKind::Flank)) && prev.is_some() {
-                &new_flank
-            } else {
-                &[1, -1]
-            }
+    /// The contact sub-mode (side, flank) of the compliant laws (§7.2): it follows from the
+    /// geometry and the event.
+    fn contact(&self) -> (i8, i8) {
+        let md = &self.kernel.md;
+        let d = md.d;
+        let mut q = [0.0; NQ];
+        let mut qd = [0.0; NQ];
+        md.expand(&self.y[..d], &self.y[d..2 * d], &mut q, &mut qd);
+        let (delta, ddelta) = md.deflection(&q, &qd);
+        md.law.sub_mode(delta, ddelta, self.prev, self.fired)
+    }
+
+    /// The flanks a candidate is tried with, and how many (§7.7): with a rigid pair both, but
+    /// only +1 with the antibacklash half, and only the new one after a Flank event (N changed
+    /// sign: the old flank is no longer a candidate, and if the new one is inconsistent too,
+    /// there is no consistent N: Painlevé); a compliant contact has the `flank` of its
+    /// sub-mode.
+    fn flanks(&self, flank: i8) -> ([i8; 2], usize) {
+        let md = &self.kernel.md;
+        if !self.kernel.is_rigid() {
+            return ([flank, flank], 1);
+        }
+        if md.preload > 0.0 {
+            ([1, 1], 1)
+        } else if matches!(self.fired, Some(EventKind::Flank)) && self.prev.is_some() {
+            let new_flank = -self.prev.map_or(1, |p| p.flank);
+            ([new_flank, new_flank], 1)
         } else {
-            std::slice::from_ref(&flank)
+            ([1, -1], 2)
+        }
+    }
+
+    /// The candidate of enumeration number `code` (§7.6): digit g in base 3 is the choice
+    /// (0, +1, −1) of group g. `None` where the code gives a group without a choice anything
+    /// but 0 (each such group is enumerated once, with its fixed sign), or the group whose
+    /// breakaway fired anything but its direction.
+    fn candidate(&self, code: usize, flank: i8, side: i8) -> Option<Mode> {
+        let choices: &[i8] = &[0, 1, -1];
+        let mut m = Mode {
+            slip: [0; NG],
+            flank,
+            side,
+            implied: 0,
         };
+        let mut c = code;
+        let mut ok = true;
+        for g in 0..self.kernel.md.ng {
+            let ch = choices[c % 3];
+            c /= 3;
+            if self.at_zero[g] {
+                m.slip[g] = ch;
+            } else if ch != 0 {
+                ok = false; // enumerate a fixed group only once
+            } else {
+                m.slip[g] = self.fixed[g];
+            }
+            if let Some((fg, fd)) = self.forced {
+                if g == fg && m.slip[g] != fd {
+                    ok = false;
+                }
+            }
+        }
+        ok.then_some(m)
+    }
+
+    /// The decided mode (§7.6): the candidates by number of stuck groups, most first, each with
+    /// its flanks; the first level with a consistent candidate decides.
+    fn choose(&self, side: i8, flank: i8) -> Result<Mode, KernelError> {
+        let k = self.kernel;
+        let md = &k.md;
+        let rigid = k.is_rigid();
+        let gt = md.group_of[md.thread];
         let ng = md.ng;
-        let mut best: Option<(usize, Mode, f64)> = None;
-        let mut tie: Option<Mode> = None;
+        let (flanks, nflanks) = self.flanks(flank);
+        let mut ranking = Ranking {
+            best: None,
+            tie: None,
+        };
         let total = 3usize.pow(ng as u32);
-        // The candidates by number of stuck groups, most first: the mode with the most stuck
-        // groups wins and ties are only among equals, so once a level has a consistent mode the
-        // levels below cannot change the outcome and are not tried (at a slip stop of the basic
-        // model, four slip candidates of five).
+        // The mode with the most stuck groups wins and ties are only among equals, so once a
+        // level has a consistent mode the levels below cannot change the outcome and are not
+        // tried (at a slip stop of the basic model, four slip candidates of five).
         for level in (0..=ng).rev() {
-            if best.is_some() {
+            if ranking.best.is_some() {
                 break;
             }
             for code in 0..total {
-                let mut m = Mode {
-                    slip: [0; NG],
-                    flank,
-                    side,
-                    implied: 0,
-                };
-                let mut c = code;
-                let mut ok = true;
-                for g in 0..ng {
-                    let ch = choices[c % 3];
-                    c /= 3;
-                    if at_zero[g] {
-                        m.slip[g] = ch;
-                    } else if ch != 0 {
-                        ok = false; // enumerate a fixed group only once
-                    } else {
-                        m.slip[g] = fixed[g];
-                    }
-                    if let Some((fg, fd)) = forced {
-                        if g == fg && m.slip[g] != fd {
-                            ok = false;
-                        }
-                    }
-                }
-                if !ok {
+                let Some(mut m) = self.candidate(code, flank, side) else {
                     continue;
-                }
+                };
                 let nstuck = m.slip[..ng].iter().filter(|&&s| s == 0).count();
                 if nstuck != level {
                     continue;
                 }
+                // stuck threads of a rigid pair: the stick N is not decided by the flank (§5.7)
                 let once = rigid && m.slip[gt] == 0;
-                for &fl in flanks.iter().take(if once { 1 } else { flanks.len() }) {
+                for &fl in flanks[..nflanks]
+                    .iter()
+                    .take(if once { 1 } else { nflanks })
+                {
                     m.flank = fl;
                     let mut mm = m;
-                    let Some(nabs) = self.consistent(t, y, &mut mm, &at_zero, forced, exc) else {
+                    let Some(nabs) = self.consistent(&mut mm) else {
                         continue;
                     };
-                    match &best {
-                        None => best = Some((nstuck, mm, nabs)),
-                        Some((bs, bm, bn)) => {
-                            if nstuck > *bs {
-                                best = Some((nstuck, mm, nabs));
-                                tie = None;
-                            } else if nstuck == *bs {
-                                let tiny_n = 1e-9 * (1.0 + exc.load(t).abs() + md.preload);
-                                if bm.slip == mm.slip && bm.flank != mm.flank {
-                                    // two consistent N: Painlevé, unless both are zero (no load)
-                                    if nabs > tiny_n && *bn > tiny_n {
-                                        return Err(self.painleve(
-                                            t,
-                                            y,
-                                            &mm,
-                                            exc,
-                                            "two consistent values",
-                                        ));
-                                    }
-                                    // N ≈ 0 on both flanks: keep the flank, unless its change is the
-                                    // event that brought us here (then the crossing has happened)
-                                    let keep = match (prev, fired) {
-                                        (Some(p), Some(EventKind::Flank)) => -p.flank,
-                                        (Some(p), _) => p.flank,
-                                        (None, _) => 1,
-                                    };
-                                    if mm.flank == keep {
-                                        best = Some((nstuck, mm, nabs));
-                                    }
-                                } else if tie.is_none() {
-                                    tie = Some(mm);
-                                }
-                            }
-                        }
-                    }
+                    ranking.offer(self, nstuck, mm, nabs)?;
                 }
             }
         }
-        let Some((_, mode, _)) = best else {
-            if rigid {
-                // a consistent slip assignment fails only through N: report what fails
-                let mut m = Mode {
-                    slip: fixed,
-                    flank: 1,
-                    side: 0,
-                    implied: 0,
-                };
-                for g in 0..ng {
-                    if at_zero[g] {
-                        m.slip[g] = if let Some((fg, fd)) = forced {
-                            if fg == g {
-                                fd
-                            } else {
-                                0
-                            }
-                        } else {
-                            0
-                        };
-                    }
-                }
-                if m.slip[gt] == 0 {
-                    m.slip[gt] = prev.map_or(1, |p| if p.slip[gt] != 0 { p.slip[gt] } else { 1 });
-                }
-                if md.preload > 0.0 {
-                    // the main half would need N1 < 0: it lifts off
-                    return Err(KernelError::LiftOff {
-                        t,
-                        load: exc.load(t),
-                        preload: md.preload,
-                    });
-                }
-                // report the flank whose effective inertia is not positive
-                let mut mm = m;
-                mm.flank = -1;
-                if self.effective_inertia(t, y, &mm, exc) < self.effective_inertia(t, y, &m, exc) {
-                    m = mm;
-                }
-                return Err(self.painleve(t, y, &m, exc, "no consistent value"));
-            }
-            return Err(KernelError::NoMode { t });
+        let Some((_, mode, _)) = ranking.best else {
+            return Err(self.no_consistent_mode());
         };
-        if let Some(other) = tie {
-            for g in 0..ng {
-                let mut a = mode;
-                a.slip[g] = other.slip[g];
-                if a == other && mode.slip[g] == -other.slip[g] && mode.slip[g] != 0 {
-                    return Err(KernelError::Ambiguous { t, group: g });
-                }
-            }
-        }
-        // Project the velocities of groups that stick, or slip from rest against their sign,
-        // to exactly zero (they are zero to the root finder's accuracy already).
-        let mut rows = [[0.0; ND]; NG];
-        let mut nr = 0;
-        for g in 0..ng {
-            let u = md.group_velocity(g, &y[d..2 * d]);
-            let zero = (mode.slip[g] == 0 && mode.implied & (1 << g) == 0)
-                || (at_zero[g] && sgn(mode.slip[g]) * u < 0.0);
-            if zero && u != 0.0 {
-                rows[nr] = md.group_dir[g];
-                nr += 1;
-            }
-        }
-        if nr > 0 {
-            let mut sys = System::new(nr);
-            for a in 0..nr {
-                for b in 0..nr {
-                    sys.a[a][b] = (0..d).map(|k| rows[a][k] * rows[b][k]).sum();
-                }
-                sys.b[a] = (0..d).map(|k| rows[a][k] * y[d + k]).sum();
-            }
-            if sys.solve() != 0.0 {
-                for k in 0..d {
-                    let corr: f64 = (0..nr).map(|a| rows[a][k] * sys.b[a]).sum();
-                    y[d + k] -= corr;
-                }
-            }
-        }
-        // Stuck groups that hold every degree of freedom: the drive is at rest, exactly.
-        if self.stuck_rank(&mode).0 == d {
-            for v in &mut y[d..2 * d] {
-                *v = 0.0;
-            }
+        if let Some(other) = ranking.tie {
+            self.ambiguity(&mode, &other)?;
         }
         Ok(mode)
+    }
+
+    /// Consistency of a candidate mode at the accepted state (§7.4). Sets the candidate's
+    /// `implied` groups (an indeterminate stick, §7.8). Returns None when inconsistent, else |N|
+    /// (for the flank tie-break).
+    fn consistent(&self, mode: &mut Mode) -> Option<f64> {
+        let (k, t, y, exc) = (self.kernel, self.t, self.y, self.exc);
+        let md = &k.md;
+        let d = md.d;
+        let rigid = k.is_rigid();
+        let gt = md.group_of[md.thread];
+        let (rank, nstuck) = k.stuck_rank(mode);
+        mode.implied = 0;
+        if rank < nstuck {
+            // statically indeterminate stick: only the fully constrained pattern is supported
+            if rigid || rank != d || nstuck != md.ng {
+                return None;
+            }
+            mode.implied = 1 << gt;
+            let (margin, _) = k.indeterminate_margin(t, y, mode, exc);
+            return if margin >= 0.0 { Some(0.0) } else { None };
+        }
+        let s = k.solve(t, y, mode, exc);
+        if s.det == 0.0 {
+            return None;
+        }
+        let tiny_n = self.tiny_n;
+        if rigid {
+            if md.preload > 0.0 && mode.flank < 0 {
+                return None;
+            }
+            if mode.slip[gt] != 0 {
+                if sgn(mode.flank) * s.normal < -tiny_n {
+                    return None;
+                }
+                if s.det / k.det0(t, y, mode, exc) <= 0.0 {
+                    return None;
+                }
+            }
+        }
+        for g in 0..md.ng {
+            if mode.slip[g] != 0 && nstuck > 0 {
+                // A group whose motion the stuck groups already block cannot slip: its velocity
+                // is held at zero with theirs (the projection below would zero it), and its
+                // acceleration is zero but for round-off, whose sign means nothing. Such a stick
+                // is the statically indeterminate candidate, with g implied.
+                let mut with_g = *mode;
+                with_g.slip[g] = 0;
+                if k.stuck_rank(&with_g).0 == rank {
+                    return None;
+                }
+            }
+            if mode.slip[g] != 0 && self.at_zero[g] {
+                let ud = sgn(mode.slip[g]) * md.group_velocity(g, &s.pdd);
+                // The group whose breakaway was just located has u̇ = 0 to round-off there;
+                // accept it down to round-off of the accelerations (the spread between the two
+                // breakaway trials is their scale). Everywhere else the sign must be strict.
+                let slack = if self.forced == Some((g, mode.slip[g])) {
+                    let (um, _) = k.trial(t, y, mode, g, -mode.slip[g], exc);
+                    1e-9 * (ud.abs() + um.abs())
+                } else {
+                    0.0
+                };
+                if ud <= -slack || (slack == 0.0 && ud == 0.0) {
+                    return None;
+                }
+            }
+            if mode.slip[g] == 0 {
+                let up = k.breakaway(t, y, mode, g, 1, exc);
+                let um = k.breakaway(t, y, mode, g, -1, exc);
+                if up > 0.0 || um < 0.0 {
+                    return None;
+                }
+            }
+        }
+        let nabs = if rigid && mode.slip[gt] == 0 {
+            if md.preload > 0.0 {
+                // the main half must stay pressed while stuck: the admissible stuck N
+                let n = k.stick_normal(t, y, mode, exc).0;
+                if n <= 0.0 {
+                    return None; // lift-off while stuck
+                }
+                n
+            } else {
+                // Stuck threads without preload: the flank of the mode is informative only (the
+                // stuck N is reported by the outputs; leaving the stick tries both flanks), so
+                // the κ search of `stick_normal` (a dozen solves, at every stick event) is not
+                // needed here. N of this solve stands in for the tie-break.
+                s.normal.abs()
+            }
+        } else {
+            s.normal.abs()
+        };
+        Some(nabs)
+    }
+
+    /// The error when no candidate is consistent (§7.6, §7.11): lift-off with the antibacklash
+    /// half, Painlevé for a rigid pair (reporting the flank whose effective inertia is the
+    /// smaller), otherwise no consistent mode.
+    fn no_consistent_mode(&self) -> KernelError {
+        let (k, t, y, exc) = (self.kernel, self.t, self.y, self.exc);
+        let md = &k.md;
+        let gt = md.group_of[md.thread];
+        if !k.is_rigid() {
+            return KernelError::NoMode { t };
+        }
+        // a consistent slip assignment fails only through N: report what fails
+        let mut m = Mode {
+            slip: self.fixed,
+            flank: 1,
+            side: 0,
+            implied: 0,
+        };
+        for g in 0..md.ng {
+            if self.at_zero[g] {
+                m.slip[g] = if let Some((fg, fd)) = self.forced {
+                    if fg == g {
+                        fd
+                    } else {
+                        0
+                    }
+                } else {
+                    0
+                };
+            }
+        }
+        if m.slip[gt] == 0 {
+            m.slip[gt] = self
+                .prev
+                .map_or(1, |p| if p.slip[gt] != 0 { p.slip[gt] } else { 1 });
+        }
+        if md.preload > 0.0 {
+            // the main half would need N1 < 0: it lifts off
+            return KernelError::LiftOff {
+                t,
+                load: exc.load(t),
+                preload: md.preload,
+            };
+        }
+        // report the flank whose effective inertia is not positive
+        let mut mm = m;
+        mm.flank = -1;
+        if k.effective_inertia(t, y, &mm, exc) < k.effective_inertia(t, y, &m, exc) {
+            m = mm;
+        }
+        k.painleve(t, y, &m, exc, "no consistent value")
+    }
+
+    /// The tie of §7.6 between the decided `mode` and `other`, consistent at the same level: an
+    /// error if they differ only in the direction of a single group.
+    fn ambiguity(&self, mode: &Mode, other: &Mode) -> Result<(), KernelError> {
+        for g in 0..self.kernel.md.ng {
+            let mut a = *mode;
+            a.slip[g] = other.slip[g];
+            if a == *other && mode.slip[g] == -other.slip[g] && mode.slip[g] != 0 {
+                return Err(KernelError::Ambiguous {
+                    t: self.t,
+                    group: g,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The consistent candidates of a decision so far.
+struct Ranking {
+    /// The best: its number of stuck groups, the mode and its |N|
+    best: Option<(usize, Mode, f64)>,
+    /// The first other consistent candidate at the same level that is not a flank variant of
+    /// the best
+    tie: Option<Mode>,
+}
+
+impl Ranking {
+    /// Ranks a consistent candidate with `nstuck` stuck groups and |N| = `nabs` (§7.6). Two
+    /// candidates that differ only in the flank (§7.7) are the Painlevé case with two
+    /// consistent values when both carry load; without load the previous flank is kept (the
+    /// new one after a Flank event).
+    fn offer(
+        &mut self,
+        dec: &Decision,
+        nstuck: usize,
+        mm: Mode,
+        nabs: f64,
+    ) -> Result<(), KernelError> {
+        match &self.best {
+            None => self.best = Some((nstuck, mm, nabs)),
+            Some((bs, bm, bn)) => {
+                if nstuck > *bs {
+                    self.best = Some((nstuck, mm, nabs));
+                    self.tie = None;
+                } else if nstuck == *bs {
+                    let tiny_n = dec.tiny_n;
+                    if bm.slip == mm.slip && bm.flank != mm.flank {
+                        // two consistent N: Painlevé, unless both are zero (no load)
+                        if nabs > tiny_n && *bn > tiny_n {
+                            return Err(dec.kernel.painleve(
+                                dec.t,
+                                dec.y,
+                                &mm,
+                                dec.exc,
+                                "two consistent values",
+                            ));
+                        }
+                        // N ≈ 0 on both flanks: keep the flank, unless its change is the
+                        // event that brought us here (then the crossing has happened)
+                        let keep = match (dec.prev, dec.fired) {
+                            (Some(p), Some(EventKind::Flank)) => -p.flank,
+                            (Some(p), _) => p.flank,
+                            (None, _) => 1,
+                        };
+                        if mm.flank == keep {
+                            self.best = Some((nstuck, mm, nabs));
+                        }
+                    } else if self.tie.is_none() {
+                        self.tie = Some(mm);
+                    }
+                }
+            }
+        }
+        Ok(())
     }
 }
