@@ -7,6 +7,7 @@
 
 pub use crate::contact::ContactLaw;
 pub use crate::limits::{ND, NE, NG, NQ};
+pub use crate::preload::PreloadedHalf;
 
 /// Index of θ (screw rotation) in q; the coupling acts on it.
 pub const THETA: usize = 0;
@@ -97,8 +98,8 @@ pub struct ModelData {
     pub elements: [Element; NE],
     /// Number of friction elements
     pub ne: usize,
-    /// Antibacklash preload P = k_n δ_n (0: no preloaded half), 5.4
-    pub preload: f64,
+    /// The preloaded second half of the antibacklash nut (5.4), if the model has one
+    pub preload: Option<PreloadedHalf>,
     /// r_m
     pub r_m: f64,
     /// tan λ
@@ -141,6 +142,14 @@ impl ModelData {
         let n = self.n;
         // Independent coordinates: with a rigid pair, x is eliminated through w · q = 0;
         // otherwise p = q.
+        if let Some(half) = &self.preload {
+            if !self.law.is_rigid() {
+                return Err("a preloaded nut half needs rigid thread contact".into());
+            }
+            if half.r_m != self.r_m || half.tan_l != self.tan_l {
+                return Err("the preloaded nut half has other threads than the model".into());
+            }
+        }
         let (d, basis) = self.law.basis(n)?;
         self.d = d;
         self.basis = basis;
@@ -248,6 +257,12 @@ impl ModelData {
         (0..self.ne)
             .find(|&j| self.elements[j].role == role)
             .map(|j| self.group_of[j])
+    }
+
+    /// The preload P of the antibacklash half, 0 without one.
+    #[inline]
+    pub fn preload_force(&self) -> f64 {
+        self.preload.map_or(0.0, |half| half.preload)
     }
 
     /// Thread deflection δ = −v_n · q and its rate.

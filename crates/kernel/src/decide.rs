@@ -4,7 +4,7 @@
 //! error when no candidate is consistent (§7.11), and the projection of the velocities
 //! (§7.10). [`Kernel::decide`] adds the first decision from rest of a compliant contact (§7.9).
 
-use crate::data::{ND, NG, NQ};
+use crate::data::{PreloadedHalf, ND, NG, NQ};
 use crate::{sgn, EventKind, Excitation, Kernel, KernelError, Mode, System, NY};
 
 impl Kernel {
@@ -206,7 +206,7 @@ impl<'a> Decision<'a> {
             Some(EventKind::Breakaway(g, dir)) => Some((g, dir)),
             _ => None,
         };
-        let tiny_n = 1e-9 * (1.0 + exc.load(t).abs() + md.preload);
+        let tiny_n = 1e-9 * (1.0 + exc.load(t).abs() + md.preload_force());
         Decision {
             kernel,
             t,
@@ -243,8 +243,8 @@ impl<'a> Decision<'a> {
         if !self.kernel.is_rigid() {
             return ([flank, flank], 1);
         }
-        if md.preload > 0.0 {
-            ([1, 1], 1)
+        if md.preload.is_some() {
+            ([PreloadedHalf::FLANK; 2], 1)
         } else if matches!(self.fired, Some(EventKind::Flank)) && self.prev.is_some() {
             let new_flank = -self.prev.map_or(1, |p| p.flank);
             ([new_flank, new_flank], 1)
@@ -365,7 +365,7 @@ impl<'a> Decision<'a> {
         }
         let tiny_n = self.tiny_n;
         if rigid {
-            if md.preload > 0.0 && mode.flank < 0 {
+            if md.preload.is_some() && mode.flank < 0 {
                 return None;
             }
             if mode.slip[gt] != 0 {
@@ -413,7 +413,7 @@ impl<'a> Decision<'a> {
             }
         }
         let nabs = if rigid && mode.slip[gt] == 0 {
-            if md.preload > 0.0 {
+            if md.preload.is_some() {
                 // the main half must stay pressed while stuck: the admissible stuck N
                 let n = k.stick_normal(t, y, mode, exc).0;
                 if n <= 0.0 {
@@ -468,13 +468,9 @@ impl<'a> Decision<'a> {
                 .prev
                 .map_or(1, |p| if p.slip[gt] != 0 { p.slip[gt] } else { 1 });
         }
-        if md.preload > 0.0 {
+        if let Some(half) = &md.preload {
             // the main half would need N1 < 0: it lifts off
-            return KernelError::LiftOff {
-                t,
-                load: exc.load(t),
-                preload: md.preload,
-            };
+            return half.lift_off(t, exc.load(t));
         }
         // report the flank whose effective inertia is not positive
         let mut mm = m;

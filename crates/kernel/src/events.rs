@@ -31,7 +31,7 @@ impl Kernel {
             }
         }
         md.law
-            .events(mode, mode.slip[gt] != 0, md.preload > 0.0, &mut push);
+            .events(mode, mode.slip[gt] != 0, md.preload.as_ref(), &mut push);
         (ev, k)
     }
 

@@ -25,6 +25,7 @@ pub mod limits;
 mod mode;
 mod outputs;
 mod painleve;
+mod preload;
 mod rhs;
 mod slipping;
 mod solve;

@@ -61,10 +61,8 @@ impl Kernel {
             o.v_s = c.v_s;
             o.normal = c.normal;
             o.f_thread = c.mu * sgn(mode.flank) * c.normal * info.s_thread;
-            if md.preload > 0.0 {
-                let ms = c.mu * info.s_thread;
-                let cl = 1.0 / (1.0 + md.tan_l * md.tan_l).sqrt();
-                o.n2 = md.preload / (cl - ms * md.tan_l * cl);
+            if let Some(half) = &md.preload {
+                o.n2 = half.normal(c.mu * info.s_thread);
             }
         } else {
             let s = self.solve(t, y, mode, exc);
@@ -101,6 +99,9 @@ impl Kernel {
         // the coupling is in stiffness[THETA] too: count it once, as ½ k (θ_i − θ)²
         e -= 0.5 * md.stiffness[THETA] * o.q[THETA] * o.q[THETA];
         e += md.law.energy(delta);
+        if let Some(half) = &md.preload {
+            e += half.stored_energy();
+        }
         o.e_stored = e;
         o
     }

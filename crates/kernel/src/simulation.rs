@@ -477,11 +477,9 @@ impl Simulation {
                 )))
             }
             EventKind::LiftOff => {
-                return Err(self.absolute(KernelError::LiftOff {
-                    t: self.tl(),
-                    load: exc.load(self.tl()),
-                    preload: k.md.preload,
-                }))
+                if let Some(half) = &k.md.preload {
+                    return Err(self.absolute(half.lift_off(self.tl(), exc.load(self.tl()))));
+                }
             }
             _ => {}
         }

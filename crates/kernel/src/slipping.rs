@@ -105,13 +105,11 @@ impl Kernel {
         // thread friction F_t = μ flank N s_t along −v_t
         let coef = mu * sgn(info.mode.flank) * s_t;
         let (normal, a) = if let Some(w) = md.law.constraint() {
-            if md.preload > 0.0 {
-                let ms = mu * s_t;
-                let xi2 = (ms + md.tan_l) / (1.0 - ms * md.tan_l);
-                let ft = -md.r_m * xi2 * md.preload;
+            if let Some(half) = &md.preload {
+                let ft = half.torque(mu * s_t);
                 f[THETA] += ft;
-                f[X] += md.preload;
-                p_diss -= ft * qd[THETA] + md.preload * qd[X];
+                f[X] += half.preload;
+                p_diss -= ft * qd[THETA] + half.preload * qd[X];
             }
             let mut a_n = [0.0; N];
             for i in 0..N {

@@ -144,14 +144,10 @@ impl Kernel {
         }
         // Preloaded half of the antibacklash nut (5.4): generalized force (−r_m ξ2 P, +P).
         let mut n2 = 0.0;
-        let mut preload_f = [0.0; NQ];
-        if md.preload > 0.0 {
+        if let Some(half) = &md.preload {
             let ms = mu * s_t;
-            let xi2 = (ms + md.tan_l) / (1.0 - ms * md.tan_l);
-            let cl = 1.0 / (1.0 + md.tan_l * md.tan_l).sqrt();
-            n2 = md.preload / (cl - ms * md.tan_l * cl);
-            preload_f[THETA] = -md.r_m * xi2 * md.preload;
-            preload_f[X] = md.preload;
+            n2 = half.normal(ms);
+            let preload_f = half.force(ms);
             for i in 0..n {
                 f[i] += preload_f[i];
                 p_diss -= preload_f[i] * qd[i];

@@ -82,7 +82,7 @@ impl Kernel {
         // the flank: that of N with the group's friction switched off
         m.flank = 1;
         let s0 = self.solve_with(t, y, &m, exc, Some((gt, 0.0)));
-        if s0.normal < 0.0 && md.preload == 0.0 {
+        if s0.normal < 0.0 && md.preload.is_none() {
             m.flank = -1;
         }
         let ud = |kappa: f64| -> (f64, Solution) {

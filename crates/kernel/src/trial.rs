@@ -2,6 +2,7 @@
 //! started to slip, the breakaway function b± that is its Cramer numerator, and [`FrozenTrial`],
 //! the affine form of b± in a frozen mode (§5.6).
 
+use crate::data::PreloadedHalf;
 use crate::{sgn, Excitation, Kernel, Mode, Solution, NY};
 
 /// The breakaway function of a stuck group while the whole drive is at rest (a frozen mode),
@@ -102,12 +103,12 @@ impl Kernel {
         if !(self.is_rigid() && g == md.group_of[md.thread]) {
             return None;
         }
-        let first = if md.preload > 0.0 || mode.flank >= 0 {
-            1
+        Some(if md.preload.is_some() {
+            ([PreloadedHalf::FLANK, -PreloadedHalf::FLANK], 1)
         } else {
-            -1
-        };
-        Some(([first, -first], if md.preload > 0.0 { 1 } else { 2 }))
+            let first = if mode.flank >= 0 { 1 } else { -1 };
+            ([first, -first], 2)
+        })
     }
 
     /// The affine form of `breakaway` for a frozen mode (see [`FrozenTrial`]), based at the

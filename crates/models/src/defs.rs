@@ -6,7 +6,7 @@
 use crate::table::{configuration, drive, vr, ModelKind};
 use crate::values::Values;
 use leadscrew_kernel::data::{
-    ContactLaw, Element, ElementLaw, ElementRole, ModelData, Tustin, NE, NQ,
+    ContactLaw, Element, ElementLaw, ElementRole, ModelData, PreloadedHalf, Tustin, NE, NQ,
 };
 
 /// Parameter rules shared by all models: (name, value reference, rule).
@@ -121,7 +121,7 @@ pub fn build(kind: ModelKind, v: &Values) -> Result<ModelData, String> {
         tustin,
         elements,
         ne: 3,
-        preload: 0.0,
+        preload: None,
         r_m,
         tan_l: tl,
         scale: [1e-3, 1e-3 * lead_per_rad, 1e-3],
@@ -148,7 +148,7 @@ pub fn build(kind: ModelKind, v: &Values) -> Result<ModelData, String> {
         ModelKind::Antibacklash => {
             let kn = p("k_n", vr::K_N, NonNegative)?;
             let dn = p("delta_n", vr::DELTA_N, NonNegative)?;
-            data.preload = kn * dn;
+            data.preload = PreloadedHalf::new(kn * dn, r_m, tl);
         }
         ModelKind::ThreadCompliance => {
             data.law = linear(v)?;

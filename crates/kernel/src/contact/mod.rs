@@ -9,7 +9,7 @@ pub(crate) mod backlash;
 pub(crate) mod linear;
 pub(crate) mod rigid;
 
-use crate::data::{ND, NQ};
+use crate::data::{PreloadedHalf, ND, NQ};
 use crate::{EventKind, Mode};
 
 /// The thread contact law.
@@ -164,12 +164,12 @@ impl ContactLaw {
     }
 
     /// Pushes the event functions that the contact adds to `mode` (§6.2). `threads_slip`: the
-    /// thread group slips; `preload`: the antibacklash half is present.
+    /// thread group slips; `preload`: the antibacklash half, if present.
     pub(crate) fn events(
         &self,
         mode: &Mode,
         threads_slip: bool,
-        preload: bool,
+        preload: Option<&PreloadedHalf>,
         push: &mut impl FnMut(EventKind),
     ) {
         match self {

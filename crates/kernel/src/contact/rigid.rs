@@ -4,7 +4,7 @@
 //! Painlevé while the threads slip (§6.2). It stores no energy and has no side; its flank is
 //! held by the mode and chosen in a decision (§7.7).
 
-use crate::data::{ND, NQ, X};
+use crate::data::{PreloadedHalf, ND, NQ, X};
 use crate::EventKind;
 
 /// Most event functions of a rigid pair in one mode: Flank or LiftOff, and Painlevé.
@@ -47,15 +47,19 @@ pub(crate) fn projections(w: &[f64; NQ], mass: &[f64; NQ], a_n: &[f64], f: &[f64
 /// Pushes the events of a rigid pair: while the threads slip, the flank of N (LiftOff of the
 /// main half instead when the antibacklash half is present, whose flank is fixed) and the
 /// Painlevé function; while they stick, LiftOff only, with the antibacklash half.
-pub(crate) fn events(threads_slip: bool, preload: bool, push: &mut impl FnMut(EventKind)) {
+pub(crate) fn events(
+    threads_slip: bool,
+    preload: Option<&PreloadedHalf>,
+    push: &mut impl FnMut(EventKind),
+) {
     if threads_slip {
-        push(if preload {
-            EventKind::LiftOff
+        push(if preload.is_some() {
+            PreloadedHalf::EVENT
         } else {
             EventKind::Flank
         });
         push(EventKind::Painleve);
-    } else if preload {
-        push(EventKind::LiftOff);
+    } else if preload.is_some() {
+        push(PreloadedHalf::EVENT);
     }
 }
