@@ -131,7 +131,7 @@ impl Instance {
     pub fn set_event_logging(&mut self, on: bool) {
         self.event_logging = on;
         if let Some(sim) = &mut self.sim {
-            sim.log = if on { Some(Vec::new()) } else { None };
+            sim.set_event_log(on);
         }
     }
 
@@ -359,7 +359,7 @@ impl Instance {
             .start_simulation()
             .map_err(|e| FmuError::Error(format!("fmi2ExitInitializationMode: {e}")))?;
         if self.event_logging {
-            sim.log = Some(Vec::new());
+            sim.set_event_log(true);
         }
         let exc = self.excitation(self.time);
         self.write_outputs(&sim, &exc);
@@ -398,8 +398,7 @@ impl Instance {
     /// two copies of it per doStep).
     fn write_values(values: &mut Values, kind: ModelKind, sim: &Simulation, exc: &Excitation) {
         let o = sim.outputs(exc);
-        let md = &sim.kernel.md;
-        let d = md.d;
+        let md = sim.model();
         let r = &mut values.real;
         r[vr::THETA as usize] = o.q[0];
         r[vr::OMEGA as usize] = o.qd[0];
@@ -416,11 +415,11 @@ impl Instance {
         r[vr::F_FRICTION as usize] = o.f_thread;
         r[vr::V_SLIP as usize] = o.v_s;
         r[vr::TAU_COUPLING as usize] = o.tau;
-        r[vr::E_DISSIPATED as usize] = sim.y[2 * d];
-        r[vr::W_INPUT as usize] = sim.y[2 * d + 1];
+        r[vr::E_DISSIPATED as usize] = sim.energy_dissipated();
+        r[vr::W_INPUT as usize] = sim.work_input();
         r[vr::E_STORED as usize] = o.e_stored;
         r[vr::DELTA as usize] = o.delta;
-        let mode = &sim.info.mode;
+        let mode = sim.mode();
         let role_mode = |role: ElementRole| -> i32 {
             (0..md.ne)
                 .find(|&j| md.elements[j].role == role)
@@ -431,7 +430,7 @@ impl Instance {
         values.int[vr::MODE as usize] = role_mode(ElementRole::Thread);
         values.int[vr::MODE_SUPPORT as usize] = role_mode(ElementRole::Support);
         values.int[vr::MODE_NUT as usize] = role_mode(ElementRole::Nut);
-        values.int[vr::EVENTS as usize] = i32::try_from(sim.events).unwrap_or(i32::MAX);
+        values.int[vr::EVENTS as usize] = i32::try_from(sim.events()).unwrap_or(i32::MAX);
         values.boolean[vr::IN_CONTACT as usize] = o.in_contact;
     }
 
@@ -470,16 +469,16 @@ impl Instance {
                 "fmi2DoStep: the instance is not initialized".into(),
             ));
         };
-        // (sim.t is the FMU's time already: t_start)
+        // (sim.time() is the FMU's time already: t_start)
         let max_steps = u64::try_from(self.values.int[vr::MAX_STEPS as usize])
             .unwrap_or(1)
             .max(1);
         let result = sim.advance(t_end, rtol, &exc, max_steps);
-        if let Some(log) = &mut sim.log {
-            self.log.extend(log.drain(..));
+        if let Some(log) = sim.drain_log() {
+            self.log.extend(log);
         }
         if let Err(e) = result {
-            let sim_t = sim.t;
+            let sim_t = sim.time();
             if let Some(sim) = self.sim.as_ref() {
                 Self::write_values(&mut self.values, self.kind, sim, &exc);
             }
@@ -567,8 +566,9 @@ impl Instance {
         let eps = 1e-7;
         let (p, m) = sim.outputs_along_flow(&exc, eps);
         let diff = |a: f64, b: f64| (a - b) / (2.0 * eps);
-        let md = &sim.kernel.md;
+        let md = sim.model();
         let dd = md.d;
+        let y = sim.y();
         let dy = sim.derivative(&exc);
         let idx = |i: usize| -> usize {
             // index of coordinate i among the independent coordinates
@@ -579,7 +579,7 @@ impl Instance {
             }
         };
         let v = match vref {
-            vr::THETA => sim.y[dd],
+            vr::THETA => y[dd],
             vr::OMEGA => dy[dd],
             vr::X | vr::V if dd < md.n => {
                 let (a, b) = if vref == vr::X {
@@ -589,9 +589,9 @@ impl Instance {
                 };
                 diff(a, b)
             }
-            vr::X => sim.y[dd + 1],
+            vr::X => y[dd + 1],
             vr::V => dy[dd + 1],
-            vr::X1 | vr::THETA2 => sim.y[dd + idx(2)],
+            vr::X1 | vr::THETA2 => y[dd + idx(2)],
             vr::V1 | vr::OMEGA2 => dy[dd + idx(2)],
             vr::E_DISSIPATED => dy[2 * dd],
             vr::W_INPUT => dy[2 * dd + 1],
@@ -600,7 +600,7 @@ impl Instance {
             vr::F_FRICTION => diff(p.f_thread, m.f_thread),
             vr::V_SLIP => diff(p.v_s, m.v_s),
             // exact: k (θ̇_i − θ̇), and dE/dt = input power − dissipated power
-            vr::TAU_COUPLING => md.k_coupling * (exc.theta_i(self.time).1 - sim.y[dd]),
+            vr::TAU_COUPLING => md.k_coupling * (exc.theta_i(self.time).1 - y[dd]),
             vr::E_STORED => dy[2 * dd + 1] - dy[2 * dd],
             vr::DELTA => diff(p.delta, m.delta),
             _ => {

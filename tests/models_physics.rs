@@ -797,7 +797,7 @@ fn accurate_through_communication_points() {
         let theta_after = |tol: f64, h: f64, n: usize| {
             let mut inst = instance(kind, &set, tol).expect("init");
             run(&mut inst, h, n, |_| {}).expect("steps");
-            let events = inst.simulation().expect("initialized").events;
+            let events = inst.simulation().expect("initialized").events();
             (r(&inst, vr::THETA), events)
         };
         let (reference, events) = theta_after(1e-12, 2.0, 1);

@@ -35,7 +35,7 @@ pub unsafe extern "C" fn leadscrew_counters(c: fmi2Component, out: *mut u64, n: 
     let (stats, events) = comp
         .instance
         .simulation()
-        .map_or((Default::default(), 0), |s| (s.stats(), s.events));
+        .map_or((Default::default(), 0), |s| (s.stats(), s.events()));
     let values: [u64; NCOUNTERS] = [
         stats.rhs,
         stats.steps,

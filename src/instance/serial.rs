@@ -8,7 +8,7 @@
 
 use super::Instance;
 use leadscrew_kernel::data::NG;
-use leadscrew_kernel::simulation::Simulation;
+use leadscrew_kernel::simulation::{Simulation, SimulationState};
 use leadscrew_kernel::{Mode, NY};
 use leadscrew_models::values::{Values, NV};
 use leadscrew_models::{defs, ModelKind};
@@ -152,35 +152,36 @@ pub fn to_bytes(inst: &Instance) -> Vec<u8> {
     w.f(inst.theta_i);
     w.b(inst.sim.is_some());
     if let Some(sim) = &inst.sim {
-        for x in sim.y {
+        let st = sim.state();
+        for x in st.y {
             w.f(x);
         }
-        let m = &sim.info.mode;
+        let m = &st.mode;
         for x in m.slip {
             w.i8(x);
         }
         w.i8(m.flank);
         w.i8(m.side);
         w.0.push(m.implied);
-        w.f(sim.integ.h);
-        w.f(sim.integ.err_old);
-        for h in sim.integ.hints {
+        w.f(st.integ.h);
+        w.f(st.integ.err_old);
+        for h in st.integ.hints {
             w.f(h);
         }
-        let s = sim.integ.stats;
+        let s = st.integ.stats;
         for x in [s.rhs, s.steps, s.rejected, s.event_evals] {
             w.u64(x);
         }
-        w.f(sim.t);
-        w.u64(sim.events);
-        w.b(sim.fresh);
-        w.f(sim.offset);
-        for (a, l) in sim.anchors {
+        w.f(st.t);
+        w.u64(st.events);
+        w.b(st.fresh);
+        w.f(st.offset);
+        for (a, l) in st.anchors {
             w.f(a);
             w.f(l);
         }
-        w.f(sim.t_origin);
-        w.f(sim.tau);
+        w.f(st.t_origin);
+        w.f(st.tau);
     }
     let sum = fnv1a(&w.0);
     w.u64(sum);
@@ -370,12 +371,21 @@ pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
             }
         }
         let exc = inst.excitation(t);
-        let mut sim =
-            Simulation::restore(md, t, y, mode, integ, events, fresh, offset, t_origin, &exc);
-        sim.anchors = anchors;
-        sim.tau = tau;
+        let state = SimulationState {
+            t,
+            y,
+            mode,
+            integ,
+            events,
+            fresh,
+            offset,
+            anchors,
+            t_origin,
+            tau,
+        };
+        let mut sim = Simulation::from_state(md, state, &exc);
         if inst.event_logging {
-            sim.log = Some(Vec::new());
+            sim.set_event_log(true);
         }
         inst.sim = Some(sim);
     }

@@ -11,7 +11,7 @@ use leadscrew_numerics::integrator::{Carry, Integrator, Ode, Start, Stats, Stop}
 const ZENO_LIMIT: u32 = 64;
 
 /// Absolute error scale of a velocity per unit of its coordinate's scale, 1/s: see
-/// `Simulation::restore`.
+/// `Simulation::from_state`.
 const VELOCITY_SCALE_PER_S: f64 = 1e3;
 
 /// What a communication step needs from the inputs: the excitation polynomial.
@@ -59,43 +59,73 @@ fn shifted(exc: &Excitation, offset: f64, t_origin: f64) -> Excitation {
     e
 }
 
-/// A simulation after initialization.
+/// A simulation after initialization. What it records beyond its model is a
+/// [`SimulationState`]: [`Simulation::state`] gives it and [`Simulation::from_state`] builds a
+/// simulation from it (an FMU state is serialized that way); everything else is derived.
 #[derive(Clone, Debug)]
 pub struct Simulation {
     /// The kernel (model data)
-    pub kernel: Kernel,
+    kernel: Kernel,
     /// Integrator state: p, ṗ, E_dissipated, W_input
-    pub y: [f64; NY],
+    y: [f64; NY],
     /// Current mode and its event functions
-    pub info: ModeInfo,
+    info: ModeInfo,
     /// Integrator (step size memory, counters)
-    pub integ: Integrator,
+    integ: Integrator,
     /// Time
-    pub t: f64,
+    t: f64,
     /// Events located since the start
-    pub events: u64,
+    events: u64,
     /// The right-hand side changed since the last step (choose the step size anew)
-    pub fresh: bool,
+    fresh: bool,
     /// Absolute scales of the states
     scale: [f64; NY],
     /// Event log (only when enabled)
-    pub log: Option<Vec<String>>,
+    log: Option<Vec<String>>,
     /// f and the event functions at the end of the last communication step, for the next one
     carry: Carry<NY, NEV>,
     /// The screw angle, rad (an integer), that the positions in `y` are counted from, with the
     /// nut moved along by the lead: see [`Simulation::rebase`]
-    pub offset: f64,
+    offset: f64,
     /// Pairs (θ_i, θ_i − offset as the kernel saw it) at the start and the end of the last
     /// communication step; see [`Simulation::local`]
-    pub anchors: [(f64, f64); 2],
+    anchors: [(f64, f64); 2],
     /// The time, s, that the integrator and the kernel count from (see [`Simulation::rebase`])
-    pub t_origin: f64,
+    t_origin: f64,
     /// The time of the state since `t_origin`, s: exact, while `t` = t_origin + tau is rounded
     /// to the ulp of t (the kernel must see the time the state belongs to)
-    pub tau: f64,
+    tau: f64,
     /// What the right-hand side depended on when `carry` was made: the mode, and the excitation
     /// values θ_i, θ̇_i, R at `carry.t` (bits)
     carry_key: CarryKey,
+}
+
+/// What a [`Simulation`] records besides its model, field by field: the part of an FMU state
+/// that is not the variable values. Everything else of a simulation (the mode's event functions,
+/// the error scales) is derived from it and the model.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimulationState {
+    /// Time, s
+    pub t: f64,
+    /// Integrator state: p, ṗ, E_dissipated, W_input, with the positions counted from `offset`
+    pub y: [f64; NY],
+    /// The mode
+    pub mode: Mode,
+    /// The integrator's step-size memory, restart hints and counters
+    pub integ: Integrator,
+    /// Events located since the start
+    pub events: u64,
+    /// The right-hand side changed since the last step (the step size is chosen anew)
+    pub fresh: bool,
+    /// The screw angle, rad (a whole number), that the positions in `y` are counted from
+    pub offset: f64,
+    /// Pairs (θ_i, θ_i − offset as the kernel saw it) at the start and the end of the last
+    /// communication step (NaN: none yet)
+    pub anchors: [(f64, f64); 2],
+    /// The time, s, that the integrator and the kernel count from
+    pub t_origin: f64,
+    /// The time of the state since `t_origin`, s (exact; `t` is t_origin + tau rounded)
+    pub tau: f64,
 }
 
 /// Everything besides (t, y) that the right-hand side and the event functions of a mode read:
@@ -163,37 +193,41 @@ impl Simulation {
         let mode = kernel
             .decide(t, &mut y, None, None, exc)
             .map_err(StepError::Kernel)?;
-        let mut sim = Simulation::restore(
-            kernel.md,
+        let state = SimulationState {
             t,
             y,
             mode,
-            Integrator::default(),
-            0,
-            true,
-            0.0,
-            0.0,
-            exc,
-        );
+            integ: Integrator::default(),
+            events: 0,
+            fresh: true,
+            offset: 0.0,
+            anchors: [(f64::NAN, f64::NAN); 2],
+            t_origin: 0.0,
+            tau: t,
+        };
+        let mut sim = Simulation::from_state(kernel.md, state, exc);
         sim.rebase(exc);
         Ok(sim)
     }
 
-    /// A simulation from its parts (also a deserialized FMU state): everything else (event
-    /// functions, scales) is derived from them.
-    #[allow(clippy::too_many_arguments)]
-    pub fn restore(
-        md: ModelData,
-        t: f64,
-        y: [f64; NY],
-        mode: Mode,
-        integ: Integrator,
-        events: u64,
-        fresh: bool,
-        offset: f64,
-        t_origin: f64,
-        exc: &Excitation,
-    ) -> Simulation {
+    /// A simulation of the model `md` from what [`Simulation::state`] gave (also a deserialized
+    /// FMU state), with `exc` the excitation at its time in absolute angles: everything else
+    /// (the mode's event functions, the error scales) is derived. The mode's cached data is
+    /// derived at the time t − t_origin (which may differ from `tau` by a rounding), in the
+    /// excitation counted from `offset` without the anchors.
+    pub fn from_state(md: ModelData, state: SimulationState, exc: &Excitation) -> Simulation {
+        let SimulationState {
+            t,
+            y,
+            mode,
+            integ,
+            events,
+            fresh,
+            offset,
+            anchors,
+            t_origin,
+            tau,
+        } = state;
         let kernel = Kernel::new(md);
         let d = kernel.md.d;
         // Absolute error scales: those of the independent coordinates, for their velocities the
@@ -211,8 +245,7 @@ impl Simulation {
             scale[d + k] = kernel.md.scale[i] * VELOCITY_SCALE_PER_S;
             k += 1;
         }
-        let tau = t - t_origin;
-        let info = kernel.mode_info(tau, &y, mode, &shifted(exc, offset, t_origin));
+        let info = kernel.mode_info(t - t_origin, &y, mode, &shifted(exc, offset, t_origin));
         Simulation {
             kernel,
             y,
@@ -226,10 +259,82 @@ impl Simulation {
             carry: Carry::default(),
             carry_key: CarryKey::default(),
             offset,
-            anchors: [(f64::NAN, f64::NAN); 2],
+            anchors,
             t_origin,
             tau,
         }
+    }
+
+    /// What the simulation records besides its model (see [`SimulationState`]).
+    pub fn state(&self) -> SimulationState {
+        SimulationState {
+            t: self.t,
+            y: self.y,
+            mode: self.info.mode,
+            integ: self.integ,
+            events: self.events,
+            fresh: self.fresh,
+            offset: self.offset,
+            anchors: self.anchors,
+            t_origin: self.t_origin,
+            tau: self.tau,
+        }
+    }
+
+    /// The kernel: the model data and its solver.
+    pub fn kernel(&self) -> &Kernel {
+        &self.kernel
+    }
+
+    /// The model.
+    pub fn model(&self) -> &ModelData {
+        &self.kernel.md
+    }
+
+    /// Time of the state, s.
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// The integrator state: p, ṗ, E_dissipated, W_input (the positions counted from the angle
+    /// offset, see [`Simulation::rebase`]; [`Simulation::outputs`] gives them absolute).
+    pub fn y(&self) -> &[f64; NY] {
+        &self.y
+    }
+
+    /// The energy dissipated since the start, J.
+    pub fn energy_dissipated(&self) -> f64 {
+        self.y[2 * self.kernel.md.d]
+    }
+
+    /// The work done by the inputs since the start, J.
+    pub fn work_input(&self) -> f64 {
+        self.y[2 * self.kernel.md.d + 1]
+    }
+
+    /// The current mode.
+    pub fn mode(&self) -> &Mode {
+        &self.info.mode
+    }
+
+    /// The current mode with its event functions.
+    pub fn mode_info(&self) -> &ModeInfo {
+        &self.info
+    }
+
+    /// The number of events located since the start.
+    pub fn events(&self) -> u64 {
+        self.events
+    }
+
+    /// Turns the event log on (empty) or off.
+    pub fn set_event_log(&mut self, on: bool) {
+        self.log = if on { Some(Vec::new()) } else { None };
+    }
+
+    /// The messages of the event log not yet taken, if the log is on.
+    pub fn drain_log(&mut self) -> Option<std::vec::Drain<'_, String>> {
+        self.log.as_mut().map(|log| log.drain(..))
     }
 
     /// The lead of the screw, m/rad: how far the nut moves along the rigid motion.
