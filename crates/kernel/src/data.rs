@@ -1,9 +1,9 @@
-//! The generic description of a lead screw model that the kernel solves (MODELS.md, "The generic
-//! form"): coordinates q, diagonal M, f = b(t) − K q − C q̇, contact directions v_n and v_t, the
-//! contact law, and the friction elements with their groups.
+//! The generic description of a lead screw model that the kernel solves (docs/physics.md §3):
+//! coordinates q, diagonal M, f = b(t) − K q − C q̇, contact directions v_n and v_t, the contact
+//! law, the friction elements with their groups, and the antibacklash half (§4.2).
 //!
-//! A model (see `crate::model::defs`) only fills one [`ModelData`]; everything derived from it
-//! (independent coordinates of a rigid pair, friction groups) is computed here, generically.
+//! A model (crates/models/src/defs.rs, §4) only fills one [`ModelData`]; everything derived from
+//! it (independent coordinates of a rigid pair, friction groups) is computed here, generically.
 
 pub use crate::contact::ContactLaw;
 pub use crate::limits::{ND, NE, NG, NQ};
@@ -29,8 +29,7 @@ pub struct Tustin {
 
 impl Tustin {
     /// μ at sliding speed `speed` = s · v_s, with s the sign held by the mode (so that the law
-    /// extends smoothly a little beyond the mode's domain, MODELS.md "Make the signs part of the
-    /// mode").
+    /// extends smoothly a little beyond the mode's domain, docs/physics.md §2.4, §5.1).
     #[inline]
     pub fn mu(&self, speed: f64) -> f64 {
         let x = -speed / self.v0;
@@ -181,7 +180,7 @@ impl ModelData {
             }
         }
         // Friction groups: elements whose reduced directions B^T g_j are parallel slip together
-        // (MODELS.md "Solving for the accelerations"). The grouping follows from g_j and w only.
+        // (docs/physics.md §3.6). The grouping follows from g_j and w only.
         let reduced = |g: &[f64; NQ]| -> [f64; ND] {
             let mut r = [0.0; ND];
             for (k, rk) in r.iter_mut().enumerate().take(d) {

@@ -170,7 +170,7 @@ impl<'a> Decision<'a> {
         // A group whose slip velocity is a combination of those at zero is at zero too (but
         // for round-off): with the threads stuck, the screw-support and nut-bearing velocities
         // of a compliant model are tied, and stop together. Deciding one of them on the sign
-        // of its round-off residue gave kinematically inconsistent modes.
+        // of its round-off residue would give kinematically inconsistent modes.
         loop {
             let mut zero_set = Mode {
                 slip: [1; NG],

@@ -3,7 +3,8 @@
 /// Why the kernel cannot go on.
 #[derive(Clone, Debug, PartialEq)]
 pub enum KernelError {
-    /// No or two consistent N (MODELS.md, Painlevé).
+    /// No or two consistent N: the kinematic constraint instability (docs/physics.md §5.4,
+    /// §7.7).
     Painleve {
         /// Time
         t: f64,

@@ -1,12 +1,37 @@
-//! The generic non-smooth solver of MODELS.md: for a model given as [`data::ModelData`], the
-//! accelerations in a mode (which friction groups slip and in which direction, which flank
-//! carries N), the event functions that tell when the mode stops being valid, and the decision
-//! of the new mode at an event (stick/breakaway rule, flank choice, kinematic constraint
-//! instability). It knows nothing of FMI and nothing of a particular model.
+//! The generic non-smooth solver of docs/physics.md (§3, §5–§8): for a model given as
+//! [`data::ModelData`], the accelerations in a mode (which friction groups slip and in which
+//! direction, which flank carries N), the event functions that tell when the mode stops being
+//! valid, the decision of the new mode at an event (stick/breakaway rule, flank choice,
+//! kinematic constraint instability), and the event loop of a communication step. It knows
+//! nothing of FMI and nothing of a particular model.
 //!
-//! Every sign in the equations is held by the [`Mode`]: between events the right-hand side is
-//! smooth and may be evaluated slightly beyond the mode's domain (as the trial stages of an
-//! adaptive step do); consistency is tested only where a mode is decided.
+//! Every sign in the equations is held by the [`Mode`] (§2.4, §5.1): between events the
+//! right-hand side is smooth and may be evaluated slightly beyond the mode's domain (as the trial
+//! stages of an adaptive step do); consistency is tested only where a mode is decided.
+//!
+//! # Modules
+//!
+//! - [`data`]: the model as data (§3, §4): [`data::ModelData`], the Tustin law (§2), the friction
+//!   elements and their groups, the contact law and [`data::PreloadedHalf`] (§4.2).
+//! - [`limits`]: the size limits of every fixed-capacity array, checked at compile time.
+//! - `mode`: [`Mode`] (§5.1), [`EventKind`] with its restart slots, [`ModeInfo`].
+//! - `excitation`: [`Excitation`], θ_i(t) and R(t) within a communication step (§3.7).
+//! - `contact`: one module per contact law (§3.3), `rigid`, `linear` and `backlash`, and the
+//!   one dispatch on [`data::ContactLaw`].
+//! - `preload`: what the antibacklash half contributes (§4.2).
+//! - `solve`: the general solve of a mode (§5.2), [`Solution`].
+//! - `slipping`: the all-slipping closed form (§5.3), [`SlipContact`].
+//! - `rhs`: the integrator's right-hand side in a mode.
+//! - `trial`: the breakaway trials and functions (§5.5), [`FrozenTrial`] (§5.6).
+//! - `painleve`: D₀, the effective inertia and the Painlevé error (§5.4).
+//! - `stick`: the rank of the stuck groups, the stick normal force (§5.7) and the
+//!   indeterminate stick (§7.8).
+//! - `events`: the event functions of a mode (§6.2).
+//! - `decide`: the mode decision (§7).
+//! - `outputs`: [`Outputs`] (§5.8) and the stored energy (§8.2).
+//! - `error`: [`KernelError`] (§7.11).
+//! - [`simulation`]: [`simulation::Simulation`], the event loop of a communication step (§6.3),
+//!   the frames its angles and times are counted in (§3.8), and its recorded state.
 
 #![forbid(unsafe_code)]
 // The numerics index several parallel fixed-size arrays in one loop (q, q̇, M, g_j, stages);
@@ -46,7 +71,8 @@ use data::ModelData;
 /// A mode's linear system.
 type System = leadscrew_numerics::linalg::System<MAXN>;
 
-/// The kernel of one instance: the model data plus scratch nothing (it is `Copy`-cheap to call).
+/// The kernel of one instance: the model data and nothing else (no scratch state), so that
+/// every method takes `&self`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Kernel {
     /// The model

@@ -30,7 +30,8 @@ pub enum EventKind {
     Breakaway(usize, i8),
     /// N changes sign (the load moves to the other flank).
     Flank,
-    /// The effective inertia (A of MODELS.md) vanishes: kinematic constraint instability.
+    /// The effective inertia (A of docs/physics.md §5.4) vanishes: kinematic constraint
+    /// instability.
     Painleve,
     /// The main half of the antibacklash nut lifts off (N1 → 0).
     LiftOff,

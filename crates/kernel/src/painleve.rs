@@ -46,7 +46,7 @@ impl Kernel {
     }
 
     /// I − r_m² tan λ ξ m of (5.18), generalised: A · I m / (cos λ + μ_s sin λ) with
-    /// A = w · M⁻¹ (v_n − μ_s v_t) (MODELS.md, Painlevé).
+    /// A = w · M⁻¹ (v_n − μ_s v_t) (docs/physics.md §5.4).
     pub fn effective_inertia(&self, t: f64, y: &[f64; NY], mode: &Mode, exc: &Excitation) -> f64 {
         let md = &self.md;
         let Some(w) = md.law.constraint() else {

@@ -233,8 +233,9 @@ impl Simulation {
         // Absolute error scales: those of the independent coordinates, for their velocities the
         // same over 1 ms (a coordinate's scale covered in a millisecond: the time scale of the
         // drive's modes), and 1e-6 J for the energies. A velocity scale equal to the position
-        // scale (1e-6 m/s for a thread deformation) sits below the round-off of the velocities
-        // themselves, so the error test of the compliant models rejected steps on round-off.
+        // scale (1e-6 m/s for a thread deformation) would sit below the round-off of the
+        // velocities themselves, and the error test of the compliant models would reject steps
+        // on round-off.
         let mut scale = [1e-6; NY];
         let mut k = 0;
         for i in 0..kernel.md.n {
@@ -383,21 +384,21 @@ impl Simulation {
     /// the supports and nut mounting do not change. Integrating the absolute angle loses
     /// digits as it grows: at θ = 1000 rad a stage value carries 1e-13 rad of round-off, which
     /// the coupling turns into 1e-11 N m of torque noise; at rtol 1e-10 the error test of the
-    /// velocities then rejects steps on noise, and the step size falls with 1/θ (steady sliding
-    /// of the nut-compliance model cost 130 times more per step at θ = 1000 rad than at 0).
-    /// Counted from a nearby whole angle, the positions keep their digits for any run length.
-    /// The subtraction of a whole number from θ is exact (Sterbenz); the nut's shift by the
-    /// lead rounds at the ulp of a fraction of a millimetre.
+    /// velocities then rejects steps on noise, and the step size falls with 1/θ.
+    /// Counted from a nearby whole angle (docs/physics.md §3.8), the positions keep their digits
+    /// for any run length. The subtraction of a whole number from θ is exact (the two are within
+    /// a factor 2 of each other for |θ| > 1, Sterbenz's lemma); the nut's shift by the lead
+    /// rounds at the ulp of a fraction of a millimetre.
     /// The mode's cached data (the frozen breakaway functions are affine in θ_i) is rebuilt in
     /// the new frame; `exc` is the excitation in absolute angles.
     ///
     /// Time, likewise: a stage time t0 + c h carries the round-off of t, which the motor angle
-    /// θ_i(t) = θ_i0 + ω τ turns into ω ulp(t) of angle (at t = 4 s, 50 rad/s: 4e-14 rad, the
-    /// noise that made the nut-compliance model's steady sliding cost grow 20-fold from 1 s to
-    /// 4 s). When the state is more than 1 s past `t_origin`, the origin moves to the state's
-    /// time, and the state's own time since the origin, `tau`, is kept exactly (t = t_origin +
-    /// tau is rounded to the ulp of t; deciding a mode at an event at the rounded time put the
-    /// excitation 1e-12 s off the state, and the stiff models then found no consistent mode).
+    /// θ_i(t) = θ_i0 + ω τ turns into ω ulp(t) of angle (at t = 4 s, 50 rad/s: 4e-14 rad), the
+    /// same noise growing with the time. When the state is more than 1 s past `t_origin`, the
+    /// origin moves to the state's time, and the state's own time since the origin, `tau`, is
+    /// kept exactly (t = t_origin + tau is rounded to the ulp of t; a mode decided at an event
+    /// at the rounded time would see the excitation off the state by that rounding, which is
+    /// enough for the stiff models to find no consistent mode).
     pub fn rebase(&mut self, exc: &Excitation) {
         let mut moved = false;
         if self.tau > 1.0 && self.t.is_finite() {
@@ -443,8 +444,7 @@ impl Simulation {
     /// `max_steps` bounds the work: integrator steps (accepted and rejected) per second of the
     /// interval, and at least `max_steps`, so that no parameter set (an absurdly stiff damper, a
     /// huge input derivative) keeps the master waiting for hours. It counts steps, not seconds,
-    /// so it is deterministic. The stick-slip demonstration needs about 40,000 steps per second
-    /// at tolerance 1e-10.
+    /// so it is deterministic.
     pub fn advance(
         &mut self,
         t_end: f64,

@@ -58,8 +58,8 @@ impl Kernel {
     /// The all-slipping closed form for a model with `N` coordinates and `D` independent ones
     /// (`N == md.n`, `D == md.d`, checked by the callers' dispatch). Writes ẏ into `dy` when
     /// given, and returns the normal force N and, for rigid contact, A = w · M⁻¹ a_N
-    /// (MODELS.md, Painlevé; 1 for compliant contact), as `solve_with` reports them, with v_s
-    /// and μ.
+    /// (docs/physics.md §5.3, §5.4; 1 for compliant contact), as `solve_with` reports them,
+    /// with v_s and μ.
     #[inline(always)]
     fn slipping<const N: usize, const D: usize>(
         &self,

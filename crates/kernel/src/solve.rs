@@ -39,9 +39,9 @@ impl Kernel {
     }
 
     /// `solve`, with one group `(g, κ)` held neither stuck nor slipping: its elements push with
-    /// κ ∈ [−1, 1] times their breakaway capacities (κ = ±1: the breakaway trials of MODELS.md,
-    /// u̇₊ and u̇₋; in between: a stick whose friction forces are the same fraction of their
-    /// capacities).
+    /// κ ∈ [−1, 1] times their breakaway capacities (κ = ±1: the breakaway trials u̇₊ and u̇₋ of
+    /// docs/physics.md §5.5; in between: a stick whose friction forces are the same fraction of
+    /// their capacities, §5.7).
     pub fn solve_with(
         &self,
         t: f64,
@@ -164,7 +164,7 @@ impl Kernel {
         }
         if ns == 0 {
             // No stuck group: closed form. Rigid contact: w · q̈ = 0 with q̈ = B p̈ gives
-            // N = −(w · M⁻¹ F)/A, A = w · M⁻¹ a_N (MODELS.md, Painlevé), and then
+            // N = −(w · M⁻¹ F)/A, A = w · M⁻¹ a_N (docs/physics.md §5.3, §5.4), and then
             // p̈ = (Bᵀ M B)⁻¹ Bᵀ (F + a_N N). "det" is A here: it is only ever compared with a
             // det0 from this same branch (the Painlevé function det/det0 = A/A(μ = 0)).
             let mut det = 1.0;

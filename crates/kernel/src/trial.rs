@@ -55,12 +55,12 @@ impl FrozenTrial {
 
 impl Kernel {
     /// Acceleration of group `g` if it slipped in direction `dir` from rest, the other groups as
-    /// in `mode` (MODELS.md u̇₊ / u̇₋), with the N of that trial.
+    /// in `mode` (u̇₊ / u̇₋ of docs/physics.md §5.5), with the N of that trial.
     ///
     /// When `g` holds the threads of a rigid pair, the trial takes the flank of N that is
-    /// consistent for it (MODELS.md: N is found by trying both signs); at N = 0 both give the
-    /// same solution, so the trial acceleration is continuous across the switch. The
-    /// antibacklash nut has only its main flank.
+    /// consistent for it (docs/physics.md §3.3, §5.5: N is found by trying both signs); at N = 0
+    /// both give the same solution, so the trial acceleration is continuous across the switch.
+    /// The antibacklash nut has only its main flank.
     pub fn trial(
         &self,
         t: f64,

@@ -1,7 +1,7 @@
 //! The generic kernel's accelerations against reduced equations derived by hand (Newton's law on
-//! each body with N eliminated), at random slipping states: the book's (5.18) for 5.3, the reduced
-//! equation of 5.4 from MODELS.md, (5.44)/(5.45) as corrected in MODELS.md for 5.8, and the
-//! two-equation form of 5.6 derived in the comments below.
+//! each body with N eliminated), at random slipping states: (5.18) for 5.3 (docs/physics.md
+//! §4.1), the reduced equation of 5.4 from docs/physics.md §4.2, (5.44)/(5.45) as corrected in docs/physics.md §4.7
+//! and §10.3 for 5.8, and the two-equation form of 5.6 derived in the comments below.
 
 use leadscrew_kernel::{Excitation, Kernel, Mode, NY};
 use leadscrew_models::values::Values;
@@ -247,7 +247,8 @@ fn support_compliance_matches_two_equation_form() {
 fn nut_compliance_matches_corrected_5_44_5_45() {
     // (I − ξ m r_m² tan λ) θ̈ + ξ m r_m² tan λ θ̈2 = k(θ_i − θ) − cθ̇ − r_m ξ (R − F0 sgn ẋ) − T0 sgn θ̇
     // (I2 − ξ m r_m² tan λ) θ̈2 + ξ m r_m² tan λ θ̈ = −k2 θ2 − c2 θ̇2 + r_m ξ (R − F0 sgn ẋ)
-    // with ẋ = r_m tan λ (θ̇ − θ̇2); the book drops c_x, so it is zero here.
+    // with ẋ = r_m tan λ (θ̇ − θ̇2); these forms drop c_x (docs/physics.md §3.1), so it is zero
+    // here.
     let s = setup(ModelKind::NutCompliance, &[(vr::C_X, 0.0)]);
     let (i_, i2, m, k, c, t0, f0, k2, c2) = (2e-6, 1e-5, 5.0, 100.0, 1e-4, 0.005, 2.0, 1e4, 0.1);
     let mut rng = Rng(0xabcdef);
