@@ -1,18 +1,13 @@
-//! The generic description of a lead screw model that the kernel solves (MODELS.md, "The generic
-//! form"): coordinates q, diagonal M, f = b(t) − K q − C q̇, contact directions v_n and v_t, the
-//! contact law, and the friction elements with their groups.
+//! The generic description of a lead screw model that the kernel solves (docs/physics.md §3):
+//! coordinates q, diagonal M, f = b(t) − K q − C q̇, contact directions v_n and v_t, the contact
+//! law, the friction elements with their groups, and the antibacklash half (§4.2).
 //!
-//! A model (see `crate::model::defs`) only fills one [`ModelData`]; everything derived from it
-//! (independent coordinates of a rigid pair, friction groups) is computed here, generically.
+//! A model (crates/models/src/defs.rs, §4) only fills one [`ModelData`]; everything derived from
+//! it (independent coordinates of a rigid pair, friction groups) is computed here, generically.
 
-/// Largest number of generalized coordinates.
-pub const NQ: usize = 3;
-/// Largest number of independent coordinates.
-pub const ND: usize = 3;
-/// Largest number of friction elements.
-pub const NE: usize = 3;
-/// Largest number of friction groups.
-pub const NG: usize = 3;
+pub use crate::contact::ContactLaw;
+pub use crate::limits::{ND, NE, NG, NQ};
+pub use crate::preload::PreloadedHalf;
 
 /// Index of θ (screw rotation) in q; the coupling acts on it.
 pub const THETA: usize = 0;
@@ -34,8 +29,7 @@ pub struct Tustin {
 
 impl Tustin {
     /// μ at sliding speed `speed` = s · v_s, with s the sign held by the mode (so that the law
-    /// extends smoothly a little beyond the mode's domain, MODELS.md "Make the signs part of the
-    /// mode").
+    /// extends smoothly a little beyond the mode's domain, docs/physics.md §2.4, §5.1).
     #[inline]
     pub fn mu(&self, speed: f64) -> f64 {
         let x = -speed / self.v0;
@@ -45,36 +39,6 @@ impl Tustin {
         let stribeck = if x < -37.5 { -1.0 } else { x.exp() - 1.0 };
         self.mu_rest + self.mu_drop * stribeck + self.mu_visc * speed
     }
-}
-
-/// The thread contact law.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum ContactLaw {
-    /// Kinematic pair w · q = 0; N is a Lagrange multiplier.
-    Rigid {
-        /// Constraint vector w
-        w: [f64; NQ],
-    },
-    /// N = k_c δ + c_c δ̇ (5.24).
-    Linear {
-        /// k_c
-        kc: f64,
-        /// c_c
-        cc: f64,
-    },
-    /// The backlash law (5.27).
-    Backlash {
-        /// k_c, N/m^(1+n)
-        kc: f64,
-        /// c_c, N s/m^(1+n)
-        cc: f64,
-        /// δ_b / 2
-        half_gap: f64,
-        /// n
-        exponent: f64,
-        /// clamp a pulling contact force to zero
-        clamp: bool,
-    },
 }
 
 /// What limits the force of a friction element.
@@ -133,8 +97,8 @@ pub struct ModelData {
     pub elements: [Element; NE],
     /// Number of friction elements
     pub ne: usize,
-    /// Antibacklash preload P = k_n δ_n (0: no preloaded half), 5.4
-    pub preload: f64,
+    /// The preloaded second half of the antibacklash nut (5.4), if the model has one
+    pub preload: Option<PreloadedHalf>,
     /// r_m
     pub r_m: f64,
     /// tan λ
@@ -175,33 +139,19 @@ impl ModelData {
     /// degenerate (these come from parameters that validation lets through only by mistake).
     pub fn derive(mut self) -> Result<ModelData, String> {
         let n = self.n;
-        // Independent coordinates: with a rigid pair, x (index X) is eliminated through
-        // w · q = 0, x = −Σ_{i≠X} w_i q_i / w_X; otherwise p = q.
-        self.basis = [[0.0; NQ]; ND];
-        match self.law {
-            ContactLaw::Rigid { w } => {
-                if w[X] == 0.0 {
-                    return Err("the kinematic constraint does not involve x".into());
-                }
-                self.d = n - 1;
-                let mut k = 0;
-                for i in 0..n {
-                    if i == X {
-                        continue;
-                    }
-                    self.basis[k][i] = 1.0;
-                    self.basis[k][X] = -w[i] / w[X];
-                    k += 1;
-                }
+        // Independent coordinates: with a rigid pair, x is eliminated through w · q = 0;
+        // otherwise p = q.
+        if let Some(half) = &self.preload {
+            if !self.law.is_rigid() {
+                return Err("a preloaded nut half needs rigid thread contact".into());
             }
-            _ => {
-                self.d = n;
-                for i in 0..n {
-                    self.basis[i][i] = 1.0;
-                }
+            if half.r_m != self.r_m || half.tan_l != self.tan_l {
+                return Err("the preloaded nut half has other threads than the model".into());
             }
         }
-        let d = self.d;
+        let (d, basis) = self.law.basis(n)?;
+        self.d = d;
+        self.basis = basis;
         self.mb = [[0.0; ND]; NQ];
         for i in 0..n {
             for k in 0..d {
@@ -230,7 +180,7 @@ impl ModelData {
             }
         }
         // Friction groups: elements whose reduced directions B^T g_j are parallel slip together
-        // (MODELS.md "Solving for the accelerations"). The grouping follows from g_j and w only.
+        // (docs/physics.md §3.6). The grouping follows from g_j and w only.
         let reduced = |g: &[f64; NQ]| -> [f64; ND] {
             let mut r = [0.0; ND];
             for (k, rk) in r.iter_mut().enumerate().take(d) {
@@ -306,6 +256,12 @@ impl ModelData {
         (0..self.ne)
             .find(|&j| self.elements[j].role == role)
             .map(|j| self.group_of[j])
+    }
+
+    /// The preload P of the antibacklash half, 0 without one.
+    #[inline]
+    pub fn preload_force(&self) -> f64 {
+        self.preload.map_or(0.0, |half| half.preload)
     }
 
     /// Thread deflection δ = −v_n · q and its rate.

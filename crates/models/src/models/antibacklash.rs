@@ -6,7 +6,7 @@ use crate::defs::Model;
 use crate::rules::{check, Rule, Shared};
 use crate::table::{vr, ModelKind};
 use crate::values::Values;
-use leadscrew_kernel::data::ModelData;
+use leadscrew_kernel::data::{ModelData, PreloadedHalf};
 
 pub(crate) static MODEL: Model = Model {
     kind: ModelKind::Antibacklash,
@@ -20,7 +20,7 @@ fn data(s: &Shared, v: &Values) -> Result<ModelData, String> {
     let mut data = basic::base(s);
     let kn = p("k_n", vr::K_N, NonNegative)?;
     let dn = p("delta_n", vr::DELTA_N, NonNegative)?;
-    data.preload = kn * dn;
+    data.preload = PreloadedHalf::new(kn * dn, s.r_m, s.tl);
     friction_elements(&mut data, s);
     Ok(data)
 }

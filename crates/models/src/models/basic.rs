@@ -65,7 +65,7 @@ pub(super) fn base(s: &Shared) -> ModelData {
         tustin,
         elements,
         ne: 3,
-        preload: 0.0,
+        preload: None,
         r_m,
         tan_l: tl,
         scale: [1e-3, 1e-3 * lead_per_rad, 1e-3],
