@@ -40,8 +40,8 @@
 //! be wrong (a heavy nut at rest without an aiding load; a round-off hole at the end of the
 //! indeterminate stick); their comments give the evidence.
 
-use leadscrew_models::values::Values;
 use leadscrew_kernel::{EventKind, Excitation, Kernel, KernelError, Mode, NY};
+use leadscrew_models::values::Values;
 use leadscrew_models::{defs, vr, ModelKind};
 
 /// Parameter values as the kernel was built from them.
