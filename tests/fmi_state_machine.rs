@@ -1,258 +1,30 @@
 //! The FMI 2.0 Co-Simulation C ABI through the real shared library, as a master sees it: the
-//! state machine (from the very table the FMU uses, `src/fmi2/states.rs`, included below),
-//! instantiation checks, argument checks, logging ('%' included), FMU states, threads.
+//! state machine checked against the standard's (`leadscrew_testkit::fmi2`, written from the
+//! FMI 2.0.5 text, not from the FMU's own table), instantiation checks, argument checks, logging
+//! ('%' included), FMU states, threads.
 //!
-//! The library must be built first — `cargo build --release --lib` (or the packaging step,
-//! `cargo run --release -p packaging`, which builds it) — because `cargo test` builds only the
-//! debug rlib. The test loads `target/release/libleadscrew_fmu.so` (the platform's name for it),
-//! or the file named by the environment variable `LEADSCREW_FMU_LIB`.
-//!
-//! The C ABI, the capturing logger and `Inst` are `tests/common/ffi.rs` (its doc explains the
-//! logger: a plain `extern "C"` function called through the variadic `fmi2CallbackLogger` type).
+//! The library is the cdylib cargo built with this test (`leadscrew_testkit::paths::library`:
+//! `deps/libleadscrew_fmu.so` next to the test executable, or the file named by
+//! `LEADSCREW_FMU_LIB`), so nothing has to be built before `cargo test`. The C ABI, the capturing
+//! logger (a plain `extern "C"` function called through the variadic `fmi2CallbackLogger` type:
+//! see `leadscrew_testkit::ffi`) and `Inst` are the testkit's.
 
 use std::collections::HashSet;
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
-use std::path::PathBuf;
 use std::ptr;
 
-use leadscrew_models::ModelKind;
+use leadscrew_models::vr::{IN_CONTACT, R_M, THETA, THETA_IN};
+use leadscrew_testkit::calls::{
+    self, assert_recovers, assert_state_named, call, expected_probe, MODEL, REACHABLE,
+};
+use leadscrew_testkit::ffi::*;
+use leadscrew_testkit::fmi2::{
+    expected_after, expected_after_forbidden, Func, Recorded, State, TABLE,
+};
 
-#[path = "common/ffi.rs"]
-mod ffi;
-#[allow(dead_code)]
-#[path = "../src/fmi2/states.rs"]
-mod states;
-use ffi::*;
-use states::{Func, State, STATE_TABLE};
-
-// ------------------------------------------------------------------------- the loaded library
-
-fn library_path() -> PathBuf {
-    if let Some(p) = env_library() {
-        return p;
-    }
-    target_dir()
-        .join("release")
-        .join(libloading::library_filename("leadscrew_fmu"))
-}
-
-/// Warns (does not fail) if a source file is newer than the library.
-fn warn_if_stale(lib: &std::path::Path) {
-    fn newest(dir: &std::path::Path) -> Option<std::time::SystemTime> {
-        let mut best = None;
-        for entry in std::fs::read_dir(dir).ok()?.flatten() {
-            let p = entry.path();
-            let t = if p.is_dir() {
-                newest(&p)
-            } else {
-                entry.metadata().ok()?.modified().ok()
-            };
-            best = best.max(t);
-        }
-        best
-    }
-    let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("src");
-    let lib_time = std::fs::metadata(lib).and_then(|m| m.modified()).ok();
-    if let (Some(l), Some(s)) = (lib_time, newest(&src)) {
-        if s > l {
-            eprintln!(
-                "warning: {} is older than src/: run `cargo build --release --lib` to test the current code",
-                lib.display()
-            );
-        }
-    }
-}
-
-fn load() -> Result<Api, String> {
-    let path = library_path();
-    if !path.exists() {
-        return Err(format!(
-            "{} not found: build it first with `cargo build --release --lib` (or `cargo run --release -p packaging`), or set LEADSCREW_FMU_LIB",
-            path.display()
-        ));
-    }
-    warn_if_stale(&path);
-    Api::load(&path)
-}
-
-fn api() -> &'static Api {
-    api_once(load)
-}
-
-/// This test's instances: of the library above, with a (nonexistent) resource location.
-impl Inst {
-    fn new(kind: ModelKind) -> Inst {
-        Inst::named(kind, "inst", false)
-    }
-
-    fn named(kind: ModelKind, name: &str, logging_on: bool) -> Inst {
-        Inst::instantiate(
-            api(),
-            kind,
-            name,
-            logging_on,
-            Some(c"file:///nonexistent/resources"),
-        )
-    }
-}
-
-const PROBES: [Func; 4] = [
-    Func::GetReal,
-    Func::SetReal,
-    Func::GetRealStatus,
-    Func::GetRealOutputDerivatives,
-];
-
-fn expected_probe(state: State) -> [bool; 4] {
-    PROBES.map(|f| f.allowed_in(state))
-}
-
-/// The states a master can reach now (stepFailed needs a discarded step; stepInProgress,
-/// stepCanceled and fatal never happen).
-const REACHABLE: [State; 5] = [
-    State::Instantiated,
-    State::InitializationMode,
-    State::StepComplete,
-    State::Terminated,
-    State::Error,
-];
-
-const MODEL: ModelKind = ModelKind::Backlash; // has Real, Integer, Enumeration and Boolean variables
-const THETA_IN: Vr = 20;
-const THETA: Vr = 30;
-const MODE: Vr = 40;
-const IN_CONTACT: Vr = 66;
-const R_M: Vr = 1;
-
-/// A new instance driven into `state` by legal calls.
+/// A new instance driven into `state`, which a master can reach.
 fn drive(state: State) -> Inst {
-    let a = api();
-    let i = Inst::new(MODEL);
-    // SAFETY: live instance, valid arguments.
-    unsafe {
-        if state == State::Error {
-            let nan = [f64::NAN];
-            assert_eq!((a.set_real)(i.c, [R_M].as_ptr(), 1, nan.as_ptr()), ERROR);
-        }
-        if matches!(
-            state,
-            State::InitializationMode | State::StepComplete | State::Terminated
-        ) {
-            assert_eq!((a.setup_experiment)(i.c, 0, 0.0, 0.0, 0, 0.0), OK);
-            assert_eq!((a.enter_initialization_mode)(i.c), OK);
-        }
-        if matches!(state, State::StepComplete | State::Terminated) {
-            assert_eq!((a.exit_initialization_mode)(i.c), OK);
-        }
-        if state == State::Terminated {
-            assert_eq!((a.terminate)(i.c), OK);
-        }
-    }
-    assert_eq!(i.probe(), expected_probe(state), "drive({state:?})");
-    i.clear_log();
-    i
-}
-
-/// Calls `func` on `i` with harmless, valid arguments; `None` for fmi2FreeInstance (void; the
-/// instance is gone afterwards).
-fn call(i: &mut Inst, func: Func, snapshot: FmuState) -> Option<c_int> {
-    let a = api();
-    let c = i.c;
-    let mut r = [0.0f64; 4];
-    let mut n = [0 as c_int; 4];
-    let mut s: [*const c_char; 4] = [ptr::null(); 4];
-    let mut new_state: FmuState = ptr::null_mut();
-    let mut size = 0usize;
-    let mut buf = vec![0 as c_char; 1 << 16];
-    // SAFETY: live instance; every array has the length given.
-    let status = unsafe {
-        match func {
-            Func::GetTypesPlatform | Func::GetVersion | Func::Instantiate => return Some(OK),
-            Func::SetDebugLogging => (a.set_debug_logging)(c, 1, 0, ptr::null()),
-            Func::FreeInstance => {
-                (a.free_instance)(c);
-                i.c = ptr::null_mut();
-                return None;
-            }
-            Func::SetupExperiment => (a.setup_experiment)(c, 1, 1e-6, 0.0, 1, 10.0),
-            Func::EnterInitializationMode => (a.enter_initialization_mode)(c),
-            Func::ExitInitializationMode => (a.exit_initialization_mode)(c),
-            Func::Terminate => (a.terminate)(c),
-            Func::Reset => (a.reset)(c),
-            Func::GetReal => (a.get_real)(c, [THETA, R_M].as_ptr(), 2, r.as_mut_ptr()),
-            Func::GetInteger => (a.get_integer)(c, [MODE].as_ptr(), 1, n.as_mut_ptr()),
-            Func::GetBoolean => (a.get_boolean)(c, [IN_CONTACT].as_ptr(), 1, n.as_mut_ptr()),
-            Func::GetString => (a.get_string)(c, ptr::null(), 0, s.as_mut_ptr()),
-            Func::SetReal => (a.set_real)(c, [THETA_IN].as_ptr(), 1, [0.25].as_ptr()),
-            Func::SetInteger => (a.set_integer)(c, ptr::null(), 0, ptr::null()),
-            Func::SetBoolean => (a.set_boolean)(c, ptr::null(), 0, ptr::null()),
-            Func::SetString => (a.set_string)(c, ptr::null(), 0, ptr::null()),
-            Func::GetFMUstate => (a.get_fmu_state)(c, &mut new_state),
-            Func::SetFMUstate => (a.set_fmu_state)(c, snapshot),
-            Func::FreeFMUstate => {
-                let mut p = snapshot;
-                (a.free_fmu_state)(c, &mut p)
-            }
-            Func::SerializedFMUstateSize => (a.serialized_fmu_state_size)(c, snapshot, &mut size),
-            Func::SerializeFMUstate => {
-                (a.serialize_fmu_state)(c, snapshot, buf.as_mut_ptr(), buf.len())
-            }
-            Func::DeSerializeFMUstate => {
-                (a.deserialize_fmu_state)(c, buf.as_ptr(), 0, &mut new_state)
-            }
-            Func::GetDirectionalDerivative => (a.get_directional_derivative)(
-                c,
-                [THETA].as_ptr(),
-                1,
-                [THETA_IN].as_ptr(),
-                1,
-                [1.0].as_ptr(),
-                r.as_mut_ptr(),
-            ),
-            Func::SetRealInputDerivatives => (a.set_real_input_derivatives)(
-                c,
-                [THETA_IN].as_ptr(),
-                1,
-                [1].as_ptr(),
-                [0.0].as_ptr(),
-            ),
-            Func::GetRealOutputDerivatives => (a.get_real_output_derivatives)(
-                c,
-                [THETA].as_ptr(),
-                1,
-                [1].as_ptr(),
-                r.as_mut_ptr(),
-            ),
-            Func::DoStep => (a.do_step)(c, 0.0, 1e-3, 0),
-            Func::CancelStep => (a.cancel_step)(c),
-            Func::GetStatus => (a.get_status)(c, DO_STEP_STATUS, n.as_mut_ptr()),
-            Func::GetRealStatus => (a.get_real_status)(c, LAST_SUCCESSFUL_TIME, r.as_mut_ptr()),
-            Func::GetIntegerStatus => (a.get_integer_status)(c, DO_STEP_STATUS, n.as_mut_ptr()),
-            Func::GetBooleanStatus => (a.get_boolean_status)(c, TERMINATED, n.as_mut_ptr()),
-            Func::GetStringStatus => (a.get_string_status)(c, PENDING_STATUS, s.as_mut_ptr()),
-        }
-    };
-    Some(status)
-}
-
-/// The state after a legal call of `func` in `state` that returned `status` (the snapshot used
-/// by fmi2SetFMUstate is taken in `state` itself).
-fn expected_after(state: State, func: Func, status: c_int) -> State {
-    match (func, status) {
-        (_, ERROR) => State::Error,
-        (Func::DoStep, DISCARD) => State::StepFailed,
-        (_, DISCARD) => state,
-        (Func::EnterInitializationMode, _) => State::InitializationMode,
-        (Func::ExitInitializationMode, _) => State::StepComplete,
-        (Func::Terminate, _) => State::Terminated,
-        (Func::Reset, _) => State::Instantiated,
-        // initialized snapshots (after fmi2ExitInitializationMode) restore to stepComplete
-        (Func::SetFMUstate, _) => match state {
-            State::StepComplete | State::Terminated => State::StepComplete,
-            _ => State::Instantiated,
-        },
-        _ => state,
-    }
+    calls::drive(state).unwrap_or_else(|| panic!("{state:?} is not reachable"))
 }
 
 // ---------------------------------------------------------------------------------- tests
@@ -260,12 +32,12 @@ fn expected_after(state: State, func: Func, status: c_int) -> State {
 #[test]
 fn all_34_functions_are_exported() {
     let a = api();
-    assert_eq!(STATE_TABLE.len(), 34);
-    for rule in STATE_TABLE {
-        let name = CString::new(rule.name).expect("name");
+    assert_eq!(TABLE.len(), 34);
+    for row in TABLE {
+        let name = CString::new(row.name).expect("name");
         // SAFETY: only looks the symbol up.
         let found = unsafe { a.lib.get::<*const c_void>(name.as_bytes_with_nul()) };
-        assert!(found.is_ok(), "{} not exported", rule.name);
+        assert!(found.is_ok(), "{} not exported", row.name);
     }
     // SAFETY: static strings of the library.
     unsafe {
@@ -274,42 +46,60 @@ fn all_34_functions_are_exported() {
     }
 }
 
+/// The probe tells the reachable states apart, but for stepFailed and terminated (they differ
+/// only in fmi2Terminate, which is not harmless): `assert_state_named` tells those apart.
 #[test]
 fn probe_tells_states_apart() {
-    let prints: HashSet<[bool; 4]> = REACHABLE.iter().map(|&s| expected_probe(s)).collect();
-    assert_eq!(prints.len(), REACHABLE.len());
+    let told: Vec<State> = REACHABLE
+        .into_iter()
+        .filter(|&s| s != State::StepFailed)
+        .collect();
+    let prints: HashSet<[bool; 4]> = told.iter().map(|&s| expected_probe(s)).collect();
+    assert_eq!(prints.len(), told.len());
+    assert_eq!(
+        expected_probe(State::StepFailed),
+        expected_probe(State::Terminated)
+    );
 }
 
-/// The heart of it: in every reachable state, every function either works (no "Illegal call
-/// sequence"; the state afterwards is what the standard says) or, where the table forbids it,
-/// returns fmi2Error, logs "<fn>: Illegal call sequence (state <state>)" and changes nothing.
+/// The heart of it: every function in every state a master can reach. Allowed by the
+/// standard's table: no "Illegal call sequence", a status, a reason logged with a failing one,
+/// and the state afterwards that the standard gives for that status (`fmi2::expected_after`,
+/// with the FMU's declared deviations). Forbidden: fmi2Error, the log
+/// "<fn>: Illegal call sequence (state <state>)", and the state `fmi2::expected_after_forbidden`
+/// gives. The state afterwards is checked by the probe and by the name the FMU gives it; every
+/// call that ended in error is followed by fmi2Reset, which must bring the instance back (it
+/// initializes and steps again).
 #[test]
 fn every_function_in_every_reachable_state_follows_the_table() {
+    let mut unreachable = Vec::new();
+    let mut cells = 0;
     for state in REACHABLE {
-        for rule in STATE_TABLE {
-            let func = rule.func;
-            if matches!(
-                func,
-                Func::GetTypesPlatform | Func::GetVersion | Func::Instantiate
-            ) {
-                continue; // no instance
+        for row in TABLE {
+            let func = row.func;
+            if func.without_instance() {
+                continue;
             }
-            let mut i = drive(state);
+            let Some(mut i) = calls::drive(state) else {
+                unreachable.push(state);
+                break;
+            };
+            cells += 1;
             let snapshot = i.snapshot();
             i.clear_log();
             let status = call(&mut i, func, snapshot);
             let log = i.log();
             let illegal = format!(
                 "{}: Illegal call sequence (state {})",
-                rule.name,
+                row.name,
                 state.name()
             );
             let ctx = format!(
                 "{} in {}: status {status:?}, log {log:#?}",
-                rule.name,
+                row.name,
                 state.name()
             );
-            if func.allowed_in(state) {
+            let after = if func.allowed_in(state) {
                 assert!(
                     !log.iter()
                         .any(|e| e.message.contains("Illegal call sequence")),
@@ -321,12 +111,12 @@ fn every_function_in_every_reachable_state_follows_the_table() {
                     assert!(
                         log.iter().any(|e| e.status == status
                             && e.category == "logStatusError"
-                            && e.message.starts_with(rule.name)),
+                            && e.message.starts_with(row.name)),
                         "a failing call says why: {ctx}"
                     );
                 }
-                let after = expected_after(state, func, status);
-                assert_eq!(i.probe(), expected_probe(after), "state after: {ctx}");
+                // the snapshot handed to fmi2SetFMUstate was taken in `state` itself
+                expected_after(func, state, status, Some(Recorded::in_state(state)))
             } else {
                 assert_eq!(status, Some(ERROR), "{ctx}");
                 assert!(
@@ -335,10 +125,17 @@ fn every_function_in_every_reachable_state_follows_the_table() {
                         && e.message == illegal),
                     "{ctx}"
                 );
-                assert_eq!(i.probe(), expected_probe(state), "state unchanged: {ctx}");
+                expected_after_forbidden(state)
+            };
+            assert_eq!(i.probe(), expected_probe(after), "state after: {ctx}");
+            assert_state_named(&i, after, &format!("state after: {ctx}"));
+            if after == State::Error {
+                assert_recovers(&i, &ctx);
             }
         }
     }
+    assert!(unreachable.is_empty(), "{unreachable:?}");
+    assert_eq!(cells, REACHABLE.len() * 31);
 }
 
 #[test]
@@ -908,16 +705,16 @@ fn do_step_ends_in_the_state_its_status_says() {
     let i = drive(State::StepComplete);
     // SAFETY: live instance.
     let st = unsafe { (a.do_step)(i.c, 0.0, 1e-3, 0) };
-    let after = match st {
-        OK | WARNING => State::StepComplete,
-        DISCARD => State::StepFailed,
-        ERROR => {
-            assert!(i.has_error("fmi2DoStep"), "{:?}", i.errors());
-            State::Error
-        }
-        s => panic!("fmi2DoStep returned {s}"),
-    };
+    assert!(
+        matches!(st, OK | WARNING | DISCARD | ERROR),
+        "fmi2DoStep returned {st}"
+    );
+    if st == ERROR {
+        assert!(i.has_error("fmi2DoStep"), "{:?}", i.errors());
+    }
+    let after = expected_after(Func::DoStep, State::StepComplete, st, None);
     assert_eq!(i.probe(), expected_probe(after));
+    assert_state_named(&i, after, "after fmi2DoStep");
 }
 
 #[test]

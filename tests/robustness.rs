@@ -1,14 +1,15 @@
-//! Robustness of the FMUs (issue 4), through the real packaged shared library (the `.so` inside
-//! `target/fmu/LeadScrewBasic.fmu`; see `robustness/library.rs`): build it first with
-//! `cargo run --release -p packaging`.
+//! Robustness of the FMUs through the C ABI of the shared library (the cdylib cargo built with
+//! this test, `leadscrew_testkit::paths::library`), and of the FMU-state deserializer in
+//! process:
 //!
-//! 1. the call-sequence matrix: every function in every state, from the table the FMU uses;
-//! 2. bad pointers and values; 3. bad numbers; 4. FMU-state bytes; 5. many instances, threads,
-//!    memory (RSS, valgrind); 6. a long stick-slip run (energy balance, event rate).
+//! 1. failed steps; 2. bad pointers and values; 3. bad numbers; 4. FMU-state bytes; 5. many
+//!    instances, threads, memory (RSS, valgrind); 6. a long stick-slip run (energy balance,
+//!    event rate), and the work limit that makes stepFailed reachable.
 //!
-//! stepFailed is unreachable: `fmi2DoStep` never returns `fmi2Discard` (every failure of a step,
-//! bad arguments or numerics, is `fmi2Error`; see `step_failed_is_unreachable`), so the matrix
-//! covers the other five states and checks that nothing ever lands in stepFailed.
+//! The call-sequence matrix (every function in every reachable state, stepFailed included) is
+//! `tests/fmi_state_machine.rs`'s. stepFailed is reached only through the work limit `max_steps`
+//! (`work_limit_discards_into_step_failed`): every other failure of a step, bad arguments or
+//! numerics, is fmi2Error (`failed_steps_are_errors`).
 //!
 //! Tests that measure memory or run valgrind re-run this test binary as a child process with
 //! one `#[ignore]`d child test, so that the other tests' threads do not disturb the numbers.
@@ -18,269 +19,24 @@ use std::ptr;
 
 use leadscrew_fmu::instance::{Instance, Phase};
 use leadscrew_models::table::{Causality, Start, VarType, MODELS};
+use leadscrew_models::vr::{IN_CONTACT, MODE, THETA, THETA_IN};
 use leadscrew_models::{vr, ModelKind};
+use leadscrew_testkit::calls::{self, assert_recovers, expected_probe, MODEL};
+use leadscrew_testkit::ffi::*;
+use leadscrew_testkit::fmi2::State;
+use leadscrew_testkit::fnv::{fnv1a, with_checksum as fix_checksum};
 
-#[path = "common/ffi.rs"]
-mod ffi;
-#[path = "robustness/library.rs"]
-mod library;
 #[path = "robustness/seeds.rs"]
 mod seeds;
-#[allow(dead_code)]
-#[path = "../src/fmi2/states.rs"]
-mod states;
 
-use ffi::*;
-use library::api;
-use states::{Func, State, STATE_TABLE};
-
-// ------------------------------------------------------------------------ 1. call sequences
-
-/// The states of the matrix (issue 4): all six a master can reach (stepFailed through the work
-/// limit `max_steps`, see `work_limit_discards_into_step_failed`).
-const MATRIX_STATES: [State; 6] = [
-    State::Instantiated,
-    State::InitializationMode,
-    State::StepComplete,
-    State::StepFailed,
-    State::Terminated,
-    State::Error,
-];
-
-fn expected_probe(state: State) -> [bool; 4] {
-    [
-        Func::GetReal,
-        Func::SetReal,
-        Func::GetRealStatus,
-        Func::GetRealOutputDerivatives,
-    ]
-    .map(|f| f.allowed_in(state))
-}
-
-const MODEL: ModelKind = ModelKind::Backlash; // Real, Integer, Enumeration and Boolean variables
-const THETA_IN: Vr = vr::THETA_IN;
-const THETA: Vr = vr::THETA;
-const MODE: Vr = vr::MODE;
-const IN_CONTACT: Vr = vr::IN_CONTACT;
-const R_M: Vr = vr::R_M;
-
-/// A new instance driven into `state` by legal calls; `None` for a state no call sequence
-/// reaches (stepInProgress, stepCanceled, fatal).
+/// A new instance driven into `state`, which a master can reach.
 fn drive(state: State) -> Option<Inst> {
-    let a = api();
-    let i = Inst::new(MODEL);
-    // SAFETY: live instance, valid arguments.
-    unsafe {
-        match state {
-            State::Instantiated => {}
-            State::Error => {
-                assert_eq!(i.set_real(R_M, f64::NAN), ERROR);
-            }
-            State::StepFailed => {
-                assert_eq!(i.set_integer(vr::MAX_STEPS, 1), OK);
-                i.init(&[(vr::OMEGA_IN, 2.0)]);
-                assert_eq!(i.do_step(0.0, 1e-3), DISCARD, "{:?}", i.errors());
-            }
-            State::InitializationMode | State::StepComplete | State::Terminated => {
-                assert_eq!((a.setup_experiment)(i.c, 0, 0.0, 0.0, 0, 0.0), OK);
-                assert_eq!((a.enter_initialization_mode)(i.c), OK);
-                if state != State::InitializationMode {
-                    assert_eq!((a.exit_initialization_mode)(i.c), OK);
-                }
-                if state == State::Terminated {
-                    assert_eq!((a.terminate)(i.c), OK);
-                }
-            }
-            _ => return None,
-        }
-    }
-    assert_eq!(i.probe(), expected_probe(state), "drive({state:?})");
-    i.clear_log();
-    Some(i)
+    calls::drive(state)
 }
 
-/// After `fmi2Reset` the instance is as new: it initializes and steps.
-fn assert_recovers(i: &Inst, ctx: &str) {
-    assert_eq!(i.reset(), OK, "fmi2Reset: {ctx}");
-    assert_eq!(i.probe(), expected_probe(State::Instantiated), "{ctx}");
-    i.init(&[(vr::OMEGA_IN, 2.0)]);
-    assert_eq!(i.do_step(0.0, 1e-3), OK, "{ctx}: {:?}", i.errors());
-    assert!(i.get_real(vr::THETA).is_finite());
-}
+// ---------------------------------------------------------------------------- 1. failed steps
 
-/// Calls `func` on `i` with harmless, valid arguments; `None` for fmi2FreeInstance (void; the
-/// instance is gone afterwards).
-fn call(i: &mut Inst, func: Func, snapshot: FmuState) -> Option<c_int> {
-    let a = api();
-    let c = i.c;
-    let mut r = [0.0f64; 4];
-    let mut n = [0 as c_int; 4];
-    let mut s: [*const c_char; 4] = [ptr::null(); 4];
-    let mut new_state: FmuState = ptr::null_mut();
-    let mut size = 0usize;
-    let mut buf = vec![0 as c_char; 1 << 16];
-    // SAFETY: live instance; every array has the length given.
-    let status = unsafe {
-        match func {
-            Func::GetTypesPlatform | Func::GetVersion | Func::Instantiate => return Some(OK),
-            Func::SetDebugLogging => (a.set_debug_logging)(c, 1, 0, ptr::null()),
-            Func::FreeInstance => {
-                (a.free_instance)(c);
-                i.c = ptr::null_mut();
-                return None;
-            }
-            Func::SetupExperiment => (a.setup_experiment)(c, 1, 1e-6, 0.0, 1, 10.0),
-            Func::EnterInitializationMode => (a.enter_initialization_mode)(c),
-            Func::ExitInitializationMode => (a.exit_initialization_mode)(c),
-            Func::Terminate => (a.terminate)(c),
-            Func::Reset => (a.reset)(c),
-            Func::GetReal => (a.get_real)(c, [THETA, R_M].as_ptr(), 2, r.as_mut_ptr()),
-            Func::GetInteger => (a.get_integer)(c, [MODE].as_ptr(), 1, n.as_mut_ptr()),
-            Func::GetBoolean => (a.get_boolean)(c, [IN_CONTACT].as_ptr(), 1, n.as_mut_ptr()),
-            Func::GetString => (a.get_string)(c, ptr::null(), 0, s.as_mut_ptr()),
-            Func::SetReal => (a.set_real)(c, [THETA_IN].as_ptr(), 1, [0.25].as_ptr()),
-            Func::SetInteger => (a.set_integer)(c, ptr::null(), 0, ptr::null()),
-            Func::SetBoolean => (a.set_boolean)(c, ptr::null(), 0, ptr::null()),
-            Func::SetString => (a.set_string)(c, ptr::null(), 0, ptr::null()),
-            Func::GetFMUstate => (a.get_fmu_state)(c, &mut new_state),
-            Func::SetFMUstate => (a.set_fmu_state)(c, snapshot),
-            Func::FreeFMUstate => {
-                let mut p = snapshot;
-                (a.free_fmu_state)(c, &mut p)
-            }
-            Func::SerializedFMUstateSize => (a.serialized_fmu_state_size)(c, snapshot, &mut size),
-            Func::SerializeFMUstate => {
-                (a.serialize_fmu_state)(c, snapshot, buf.as_mut_ptr(), buf.len())
-            }
-            Func::DeSerializeFMUstate => {
-                (a.deserialize_fmu_state)(c, buf.as_ptr(), 0, &mut new_state)
-            }
-            Func::GetDirectionalDerivative => (a.get_directional_derivative)(
-                c,
-                [THETA].as_ptr(),
-                1,
-                [THETA_IN].as_ptr(),
-                1,
-                [1.0].as_ptr(),
-                r.as_mut_ptr(),
-            ),
-            Func::SetRealInputDerivatives => (a.set_real_input_derivatives)(
-                c,
-                [THETA_IN].as_ptr(),
-                1,
-                [1].as_ptr(),
-                [0.0].as_ptr(),
-            ),
-            Func::GetRealOutputDerivatives => (a.get_real_output_derivatives)(
-                c,
-                [THETA].as_ptr(),
-                1,
-                [1].as_ptr(),
-                r.as_mut_ptr(),
-            ),
-            Func::DoStep => (a.do_step)(c, 0.0, 1e-3, 0),
-            Func::CancelStep => (a.cancel_step)(c),
-            Func::GetStatus => (a.get_status)(c, DO_STEP_STATUS, n.as_mut_ptr()),
-            Func::GetRealStatus => (a.get_real_status)(c, LAST_SUCCESSFUL_TIME, r.as_mut_ptr()),
-            Func::GetIntegerStatus => (a.get_integer_status)(c, DO_STEP_STATUS, n.as_mut_ptr()),
-            Func::GetBooleanStatus => (a.get_boolean_status)(c, TERMINATED, n.as_mut_ptr()),
-            Func::GetStringStatus => (a.get_string_status)(c, PENDING_STATUS, s.as_mut_ptr()),
-        }
-    };
-    Some(status)
-}
-
-/// The state after a legal call of `func` in `state` that returned `status` (the snapshot used
-/// by fmi2SetFMUstate is taken in `state` itself).
-fn expected_after(state: State, func: Func, status: c_int) -> State {
-    match (func, status) {
-        (_, ERROR) => State::Error,
-        (Func::DoStep, DISCARD) => State::StepFailed,
-        (_, DISCARD) => state,
-        (Func::EnterInitializationMode, _) => State::InitializationMode,
-        (Func::ExitInitializationMode, _) => State::StepComplete,
-        (Func::Terminate, _) => State::Terminated,
-        (Func::Reset, _) => State::Instantiated,
-        // initialized snapshots (after fmi2ExitInitializationMode) restore to stepComplete
-        (Func::SetFMUstate, _) => match state {
-            State::StepComplete | State::StepFailed | State::Terminated => State::StepComplete,
-            _ => State::Instantiated,
-        },
-        _ => state,
-    }
-}
-
-/// Issue 4.1: every function in every state of the matrix. Allowed: no "Illegal call
-/// sequence", a status, the state the status says. Forbidden: fmi2Error, the log
-/// "<fn>: Illegal call sequence (state <state>)", the state unchanged. Every call that ended in
-/// error is followed by fmi2Reset, which must bring the instance back (it initializes and
-/// steps again).
-#[test]
-fn call_matrix_every_function_in_every_state() {
-    let mut unreachable = Vec::new();
-    let mut cells = 0;
-    for state in MATRIX_STATES {
-        for rule in STATE_TABLE {
-            let func = rule.func;
-            if matches!(
-                func,
-                Func::GetTypesPlatform | Func::GetVersion | Func::Instantiate
-            ) {
-                continue; // no instance
-            }
-            let Some(mut i) = drive(state) else {
-                unreachable.push(state);
-                break;
-            };
-            cells += 1;
-            let snapshot = i.snapshot();
-            i.clear_log();
-            let status = call(&mut i, func, snapshot);
-            let log = i.log();
-            let ctx = format!("{} in {}: {status:?}, {log:#?}", rule.name, state.name());
-            let illegal = format!(
-                "{}: Illegal call sequence (state {})",
-                rule.name,
-                state.name()
-            );
-            let after = if func.allowed_in(state) {
-                assert!(
-                    !log.iter()
-                        .any(|e| e.message.contains("Illegal call sequence")),
-                    "{ctx}"
-                );
-                let Some(status) = status else { continue }; // freed
-                assert!(matches!(status, OK | WARNING | DISCARD | ERROR), "{ctx}");
-                if status == ERROR || status == DISCARD {
-                    assert!(
-                        log.iter().any(|e| e.status == status
-                            && e.category == "logStatusError"
-                            && e.message.starts_with(rule.name)),
-                        "a failing call says why: {ctx}"
-                    );
-                }
-                expected_after(state, func, status)
-            } else {
-                assert_eq!(status, Some(ERROR), "{ctx}");
-                assert!(
-                    log.iter().any(|e| e.status == ERROR
-                        && e.category == "logStatusError"
-                        && e.message == illegal),
-                    "{ctx}"
-                );
-                state
-            };
-            assert_eq!(i.probe(), expected_probe(after), "state after: {ctx}");
-            if after == State::Error {
-                assert_recovers(&i, &ctx);
-            }
-        }
-    }
-    assert!(unreachable.is_empty(), "{unreachable:?}");
-    assert_eq!(cells, 6 * 31);
-}
-
-/// Issue 4.1: every way a step can fail other than the work limit — bad step sizes, a
+/// Every way a step can fail other than the work limit — bad step sizes, a
 /// communication point that is not the FMU's time, a step past stopTime, and numerics that give
 /// up (a coupling spring so stiff that the step size falls below round-off; lift-off of the
 /// antibacklash nut) — is fmi2Error, and fmi2Reset brings the instance back from each.
@@ -471,7 +227,7 @@ fn call_all_with(c: Comp) -> Vec<(&'static str, c_int)> {
     }
 }
 
-/// Issue 4.2: a NULL component, and a pointer to memory that is not a component, is fmi2Error
+/// A NULL component, and a pointer to memory that is not a component, is fmi2Error
 /// for each of the 30 functions that return a status; fmi2FreeInstance ignores both.
 #[test]
 fn null_and_foreign_components_are_errors_everywhere() {
@@ -495,7 +251,7 @@ fn null_and_foreign_components_are_errors_everywhere() {
     );
 }
 
-/// Issue 4.2: every array argument of every function, NULL with n > 0: fmi2Error naming the
+/// Every array argument of every function, NULL with n > 0: fmi2Error naming the
 /// function and the argument; fmi2Reset brings the instance back.
 #[test]
 fn null_arrays_with_counts_are_errors_naming_the_argument() {
@@ -649,7 +405,7 @@ fn child_freed_component() {
     println!("FREED-OK");
 }
 
-/// Issue 4.2, a bug found and fixed (`Component::free` in `src/fmi2/component.rs`): the magic
+/// A bug found and fixed (`Component::free` in `src/fmi2/component.rs`): the magic
 /// survived the free, so `fmi2Reset` on a freed component returned fmi2OK (writing freed
 /// memory) and a second `fmi2FreeInstance` was a double free (glibc aborted the master:
 /// "free(): double free detected in tcache 2"). Now both are refused (best effort: until the
@@ -663,7 +419,7 @@ fn calls_with_a_freed_component_are_refused() {
 /// A value reference that no model has.
 const UNKNOWN_VRS: [Vr; 3] = [9999, u32::MAX, 1000];
 
-/// Issue 4.2: unknown value references (for every model, every getter and setter) and value
+/// Unknown value references (for every model, every getter and setter) and value
 /// references of the wrong type (every variable of every model, through the getters of the
 /// other types) are fmi2Error naming the value reference.
 #[test]
@@ -741,7 +497,7 @@ fn unknown_and_wrong_type_value_references_are_errors() {
     }
 }
 
-/// Issue 4.2: nvr larger than the variable table: 1000 value references (every variable of the
+/// Nvr larger than the variable table: 1000 value references (every variable of the
 /// model, repeated) are read in one call; 1000 input values set in one call; a count so large
 /// that the array cannot exist is an error, not a read.
 #[test]
@@ -789,7 +545,7 @@ fn nvr_larger_than_the_table() {
     }
 }
 
-/// Issue 4.2: instance names (NULL and empty are refused and logged; '%' and non-ASCII are
+/// Instance names (NULL and empty are refused and logged; '%' and non-ASCII are
 /// passed through verbatim) and resource URIs (NULL, `file:/`, `file:///`, percent-encoded, no
 /// trailing slash, not a file URI, empty: the FMU needs no resources, so all are accepted).
 #[test]
@@ -854,7 +610,7 @@ fn instance_names_and_resource_locations() {
     }
 }
 
-/// Issue 4.2: without a logger (NULL function pointer, NULL environment) the whole life of an
+/// Without a logger (NULL function pointer, NULL environment) the whole life of an
 /// instance works, errors included; a NULL callback struct is refused.
 #[test]
 fn a_null_logger_is_fine() {
@@ -910,7 +666,7 @@ fn a_null_logger_is_fine() {
     }
 }
 
-/// Issue 4.2: '%' in the instance name, in arguments that end up in messages (categories,
+/// '%' in the instance name, in arguments that end up in messages (categories,
 /// GUIDs), in every call logged with logCalls: every message reaches the logger with each '%'
 /// doubled, and the name verbatim.
 #[test]
@@ -943,7 +699,7 @@ fn percent_signs_are_escaped_in_every_message() {
 
 const NON_FINITE: [f64; 3] = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY];
 
-/// Issue 4.3: NaN, +Inf and -Inf for every Real parameter and input of every model, in every
+/// NaN, +Inf and -Inf for every Real parameter and input of every model, in every
 /// phase where the variable may be set (parameters: instantiated and initializationMode;
 /// inputs: also stepComplete): fmi2Error with a log naming the variable and the value, and the
 /// value is not taken (fmi2Reset, then the start value is still there).
@@ -1005,7 +761,7 @@ fn non_finite_values_are_refused_for_every_real_parameter_and_input() {
     assert!(checked > 7 * 20 * 6, "{checked}");
 }
 
-/// Issue 4.3: NaN/Inf input derivatives are refused naming the variable.
+/// NaN/Inf input derivatives are refused naming the variable.
 #[test]
 fn non_finite_input_derivatives_are_refused() {
     let a = api();
@@ -1026,7 +782,7 @@ fn non_finite_input_derivatives_are_refused() {
     }
 }
 
-/// Issue 4.3: step sizes zero, negative, NaN, infinite; a communication point that is not the
+/// Step sizes zero, negative, NaN, infinite; a communication point that is not the
 /// FMU's time (before, after, NaN); a step past stopTime: each fmi2Error with its reason, and
 /// the FMU's time unchanged. A step that ends exactly on stopTime is fine.
 #[test]
@@ -1074,7 +830,7 @@ fn bad_steps_are_refused_with_their_reason() {
     assert!(i.has_error("past stopTime"));
 }
 
-/// Issue 4.3: tolerances. What `Instance::setup_experiment` does: non-finite or <= 0 is
+/// Tolerances. What `Instance::setup_experiment` does: non-finite or <= 0 is
 /// fmi2Error; outside [1e-13, 1e-3] it is clamped, with fmi2Warning and a log saying the value
 /// used; not defined: the default, whatever the number. Also startTime NaN and stopTime before
 /// startTime are errors.
@@ -1155,27 +911,9 @@ fn tolerances_are_refused_or_clamped_with_a_warning() {
 
 // ------------------------------------------------------------------------------ 4. FMU state
 
-/// FNV-1a 64, the checksum of `src/instance/serial.rs`.
-fn fnv1a(data: &[u8]) -> u64 {
-    let mut h = 0xcbf2_9ce4_8422_2325u64;
-    for b in data {
-        h ^= u64::from(*b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
-
-/// `bytes` with a correct checksum (the last 8 bytes) for the rest.
-fn fix_checksum(mut bytes: Vec<u8>) -> Vec<u8> {
-    let n = bytes.len() - 8;
-    let sum = fnv1a(&bytes[..n]);
-    bytes[n..].copy_from_slice(&sum.to_le_bytes());
-    bytes
-}
-
 /// The README's load, -50 N, except for the antibacklash model, whose main nut half lifts off
 /// under it within the first millisecond when driven at 2 rad/s from rest (fmi2Error, see
-/// `step_failed_is_unreachable`): no load there.
+/// `failed_steps_are_errors`): no load there.
 fn load_of(kind: ModelKind) -> f64 {
     if kind == ModelKind::Antibacklash {
         0.0
@@ -1197,7 +935,7 @@ fn states_of(kind: ModelKind) -> Vec<(&'static str, Vec<u8>)> {
     out
 }
 
-/// Issue 4.4: the bytes start with the magic `LSFMUST\0`, the format version (4), the model
+/// The bytes start with the magic `LSFMUST\0`, the format version (4), the model
 /// identifier, and end with the FNV-1a checksum of everything before; an intact state
 /// deserializes and restores.
 #[test]
@@ -1239,7 +977,7 @@ fn assert_rejected(i: &Inst, bytes: &[u8], why: &str, ctx: &str) {
     );
 }
 
-/// Issue 4.4: every truncation (each length from 0 to n - 1) of every state of every model is
+/// Every truncation (each length from 0 to n - 1) of every state of every model is
 /// rejected. The data is copied to a buffer of exactly that length, so a read past it would be
 /// a heap overflow (valgrind/ASan would see it; the fuzz target checks the same under ASan).
 #[test]
@@ -1256,7 +994,7 @@ fn truncated_states_are_rejected_at_every_length() {
     }
 }
 
-/// Issue 4.4: a flipped bit anywhere (each byte position, a different bit each time, and all
+/// A flipped bit anywhere (each byte position, a different bit each time, and all
 /// 8 bits at every 7th position) is rejected: the magic, the version, the model id or the
 /// checksum catches it.
 #[test]
@@ -1285,7 +1023,7 @@ fn bit_flips_are_rejected_everywhere() {
     }
 }
 
-/// Issue 4.4: a state of another model (every pair), another version (checksum made right),
+/// A state of another model (every pair), another version (checksum made right),
 /// a wrong magic, and extra bytes are rejected, each with its reason.
 #[test]
 fn foreign_versioned_and_padded_states_are_rejected() {
@@ -1351,7 +1089,7 @@ fn offsets(kind: ModelKind, fresh_len: usize) -> (usize, usize, usize) {
 /// Bytes of the integrator's restart hints, which follow its error norm.
 const HINT_BYTES: usize = 8 * leadscrew_numerics::integrator::HINTS;
 
-/// Issue 4.4, the deserializer's own checks behind a valid checksum (bugs found by the fuzz
+/// The deserializer's own checks behind a valid checksum (bugs found by the fuzz
 /// target `deserialize`, fixed in `src/instance/serial.rs`): a negative error norm of the step
 /// controller made the next fmi2DoStep loop forever (NaN step size); a stopTime that is NaN or
 /// before startTime was taken as it was. Both are rejected now; so are an out-of-range
@@ -1601,7 +1339,7 @@ fn run_child(wrapper: &[&str], name: &str) -> (bool, String, String) {
     )
 }
 
-/// Issue 4.5: 10,000 instantiate/free cycles (each a full life: initialize, steps, FMU states,
+/// 10,000 instantiate/free cycles (each a full life: initialize, steps, FMU states,
 /// an error, a reset) leave the resident memory where it was after a warm-up of 1,000: less
 /// than 1 MiB of growth (a leak of one instance per cycle would be tens of MiB).
 #[test]
@@ -1637,11 +1375,11 @@ fn child_short_sequence() {
     assert!(statuses.iter().all(|&(_, s)| s == ERROR));
 }
 
-/// Issue 4.5: `valgrind --leak-check=full --error-exitcode=1` over a short sequence (every
+/// `valgrind --leak-check=full --error-exitcode=1` over a short sequence (every
 /// model's life, the error paths) is clean: no invalid read or write, no use of uninitialized
 /// memory, nothing definitely or possibly lost (`robustness/valgrind.supp` names the one
 /// allocation of the test harness's std that valgrind counts as possibly lost). Skipped (with a
-/// note) where valgrind is not installed. About 20 s.
+/// note) where valgrind is not installed.
 #[test]
 fn valgrind_finds_no_errors_and_no_leaks() {
     if std::process::Command::new("valgrind")
@@ -1694,7 +1432,7 @@ fn trajectory(i: &Inst, kind: ModelKind, n: usize) -> Vec<u64> {
     bits
 }
 
-/// Issue 4.5: 8 instances of different models (all 7, and the basic model again with another
+/// 8 instances of different models (all 7, and the basic model again with another
 /// load) stepped concurrently from 8 threads give bit-identical outputs to the same instances
 /// stepped one after the other.
 #[test]
@@ -1784,13 +1522,13 @@ fn stick_slip_run(windows: usize, window: f64) -> Vec<f64> {
     rates
 }
 
-/// Issue 4.6, short (CI): 2 simulated minutes in 4 windows of 30 s (~15 s).
+/// Short: 2 simulated minutes in 4 windows of 30 s.
 #[test]
 fn stick_slip_two_minutes_keeps_energy_and_event_rate() {
     stick_slip_run(4, 30.0);
 }
 
-/// Issue 4.6: one simulated hour (3.6 million steps of 1 ms) in 6 windows of 10 minutes:
+/// One simulated hour (3.6 million steps of 1 ms) in 6 windows of 10 minutes:
 /// energy balance to 1e-6 relative, events per second equal within 3 % in every window.
 /// About 6 minutes; run it with
 /// `cargo test --release --test robustness -- --ignored stick_slip_one_hour --nocapture`.

@@ -5,14 +5,7 @@
 
 use leadscrew_fmu::instance::{Instance, Phase};
 use leadscrew_models::{vr, ModelKind};
-use std::path::PathBuf;
-
-/// The seed folder of fuzz target `target`.
-pub fn dir(target: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/fuzz/seeds")
-        .join(target)
-}
+pub use leadscrew_testkit::paths::fuzz_seed_dir as dir;
 
 /// The state seeds: (file name, bytes).
 pub fn states() -> Vec<(String, Vec<u8>)> {
