@@ -1,5 +1,6 @@
-//! The basic model (5.3) against the closed-form checks 1–5 of MODELS.md, through the safe
-//! `Instance` API (the C ABI is covered by the FMI and Python tests).
+//! The basic model (5.3) against the closed-form checks 1–5 of docs/physics.md §9, through the
+//! safe `Instance` API (the C ABI is covered by the FMI and Python tests). The closed forms are
+//! `leadscrew_testkit::oracle`'s.
 
 mod common;
 use common::*;
@@ -7,16 +8,16 @@ use leadscrew_models::{vr, ModelKind};
 
 const B: ModelKind = ModelKind::Basic;
 
-/// ξ of (5.11).
-fn xi(mu_s: f64, tl: f64) -> f64 {
-    (mu_s - tl) / (1.0 + mu_s * tl)
-}
-
-/// Check 1: steady sliding at constant input speed against a constant load.
-/// k(θ_i − θ) = (c − r_m² tan λ ξ c_x) ω + r_m ξ (R − F0 s) + T0 s.
+/// Check 1 (docs/physics.md §9): steady sliding at constant input speed against a constant load,
+/// k(θ_i − θ) = (c − r_m² tan λ ξ c_x) ω + r_m ξ (R − F0 s) + T0 s, on the flank of the
+/// consistent N, and N itself as (5.19) corrected.
 #[test]
 fn check1_steady_sliding_torque() {
-    let (r_m, c, c_x, f0, t0) = (0.005, 1e-3, 10.0, 2.0, 0.005);
+    let c = 1e-3;
+    let b = Basic {
+        c,
+        ..Basic::defaults()
+    };
     for (omega, load) in [(50.0, -50.0), (20.0, 30.0), (-40.0, -20.0)] {
         let mut inst = instance(
             B,
@@ -29,34 +30,25 @@ fn check1_steady_sliding_torque() {
         )
         .expect("init");
         run(&mut inst, 1e-3, 600, |_| {}).expect("steps");
-        let tl = lead_angle().tan();
         let s: f64 = omega.signum();
-        let v_s = r_m * omega / lead_angle().cos();
-        let mu = mu_default(v_s);
         // consistent flank: N has the sign of the numerator of N (A > 0 here)
         let n = r(&inst, vr::N);
-        let mu_s = mu * (v_s * n).signum();
-        let x = xi(mu_s, tl);
-        let expected = (c - r_m * r_m * tl * x * c_x) * omega + r_m * x * (load - f0 * s) + t0 * s;
+        let sigma = n.signum();
+        let expected = b.steady_torque_on(omega, load, sigma);
         let got = r(&inst, vr::TAU_COUPLING);
         assert!(
             ((got - expected) / expected).abs() < 1e-6,
             "omega {omega} load {load}: tau {got} vs closed form {expected}"
         );
+        assert_eq!(
+            expected,
+            b.steady_torque(omega, load),
+            "omega {omega} load {load}: the FMU's flank {sigma} is the consistent one"
+        );
         assert_eq!(i(&inst, vr::MODE), s as i32);
         // the sign of N: the flank that carries R plus the friction forces
-        let expected_n = {
-            let i_ = 2e-6;
-            let m = 5.0;
-            let th = r(&inst, vr::THETA);
-            let th_i = omega * inst.time();
-            let k = 100.0;
-            let num = (load - f0 * s) * i_ - i_ * c_x * r_m * tl * omega
-                + m * r_m * tl * (k * (th - th_i) + c * omega + t0 * s);
-            let cl = lead_angle().cos();
-            let sl = lead_angle().sin();
-            num / ((cl + mu_s * sl) * (i_ - r_m * r_m * tl * x * m))
-        };
+        let twist = b.k * (r(&inst, vr::THETA) - omega * inst.time());
+        let expected_n = b.normal_force(omega, load, twist, sigma);
         assert!(
             ((n - expected_n) / expected_n).abs() < 1e-6,
             "N {n} vs (5.19 corrected) {expected_n}"
@@ -101,8 +93,8 @@ fn check2_energy_conserved_without_friction() {
     assert!((w - de).abs() < 1e-7 * e0.abs(), "W_input {w} vs dE {de}");
 }
 
-/// Check 3: efficiency of the threads at steady motion against a resisting load,
-/// η = tan λ (1 − μ tan λ)/(tan λ + μ). The supports get a little damping so that the start
+/// Check 3 (docs/physics.md §9): efficiency of the threads at steady motion against a resisting
+/// load, η = tan λ (1 − μ tan λ)/(tan λ + μ). The supports get a little damping so that the start
 /// transient dies out; its torque c ω is taken off the input.
 #[test]
 fn check3_efficiency() {
@@ -118,8 +110,9 @@ fn check3_efficiency() {
     ]);
     let mut inst = instance(B, &set, 1e-10).expect("init");
     run(&mut inst, 1e-3, 300, |_| {}).expect("steps");
-    let tl = lead_angle().tan();
-    let mu = mu_default(0.005 * omega / lead_angle().cos());
+    let b = Basic::defaults();
+    let tl = b.tan_lambda();
+    let mu = b.tustin.mu(b.slip_speed(omega));
     let eta = tl * (1.0 - mu * tl) / (tl + mu);
     let w = r(&inst, vr::OMEGA);
     let p_in = (r(&inst, vr::TAU_COUPLING) - c * w) * w;
@@ -131,7 +124,7 @@ fn check3_efficiency() {
     );
 }
 
-/// Check 4: self-locking. With the motor side free (k = 0), no support or bearing friction and
+/// Check 4 (docs/physics.md §9): self-locking. With the motor side free (k = 0), no support or bearing friction and
 /// an assisting load, the drive stays at rest when μ(0) > tan λ and back-drives when μ(0) < tan λ.
 #[test]
 fn check4_self_locking_both_sides() {
@@ -175,7 +168,8 @@ fn check4_self_locking_both_sides() {
     }
 }
 
-/// Check 5 (configurations): 5.3.1–5.3.3 give identical trajectories for equal I and m.
+/// Check 5 (f) (docs/physics.md §9): the configurations 5.3.1–5.3.3 give identical trajectories
+/// for equal I and m.
 #[test]
 fn check5_configurations_identical() {
     let run_cfg = |cfg: i32| {
@@ -212,15 +206,15 @@ fn check5_configurations_identical() {
 }
 
 /// The stick phases of the stick-slip demonstration: while mode == 0 the screw does not turn and
-/// the coupling torque stays below the breakaway torque (check 1 with μ(0), ω → 0).
+/// the coupling torque stays below the breakaway torque (docs/physics.md §9, check 1 with μ(0),
+/// ω → 0).
 #[test]
 fn stick_slip_stick_phases_hold_below_breakaway() {
     let load = -50.0;
     let set = [P::R(vr::OMEGA_IN, 2.0), P::R(vr::F_LOAD, load)];
     let mut inst = instance(B, &set, 1e-8).expect("init");
-    let tl = lead_angle().tan();
-    let x = xi(-0.2, tl); // forward breakaway, N < 0
-    let breakaway = 0.005 * x * (load - 2.0) + 0.005;
+    // forward breakaway, N < 0
+    let breakaway = Basic::defaults().breakaway_torque(load, 1.0, -1.0);
     let mut stuck = 0;
     run(&mut inst, 1e-4, 500, |inst| {
         if i(inst, vr::MODE) == 0 {
@@ -288,12 +282,13 @@ fn painleve_is_reported() {
     assert!(msg.contains("effective inertia"), "{msg}");
     // the effective inertia at the breakaway coefficient for the positive flank (N > 0 with an
     // assisting load, forward slip: μ_s = +μ): I − r_m² tan λ ξ m < 0
-    let tl = lead_angle().tan();
-    let x = xi(0.2, tl);
+    let b = Basic::defaults();
+    let tl = b.tan_lambda();
+    let x = xi(b.tustin.mu_coulomb, tl);
     assert!(2e-6 - 0.005f64.powi(2) * tl * x * 20.0 < 0.0);
     // self-locked at rest, it stays stuck until the forward breakaway torque is reached, and the
     // instability comes after that, where the named effective inertia is <= 0 or vanishing
-    let t_break = (0.005 * x * (100.0 - 2.0) + 0.005) / (100.0 * 5.0);
+    let t_break = b.breakaway_torque(100.0, 1.0, 1.0) / (b.k * 5.0);
     let num = |key: &str| -> f64 {
         let i = msg.find(key).expect("key in message") + key.len();
         let rest = msg[i..].trim_start();

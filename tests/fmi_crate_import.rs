@@ -1,13 +1,14 @@
 //! The packaged `LeadScrewBasic.fmu` imported with the `fmi` crate (an FMI 2.0 importer written
 //! elsewhere): it unzips the FMU, parses our modelDescription.xml with its own schema, loads the
 //! shared library and calls it through the C ABI. The run is checked against closed-form check 1
-//! of MODELS.md (steady sliding torque), computed here.
+//! of docs/physics.md §9 (steady sliding torque, `leadscrew_testkit::oracle`).
 //!
 //! Needs `cargo run --release -p packaging` first (tests/run does it).
 
 use fmi::fmi2::import::Fmi2Import;
 use fmi::fmi2::instance::{CoSimulation, Common};
 use fmi::traits::FmiImport;
+use leadscrew_testkit::oracle::Basic;
 
 fn fmu_path() -> std::path::PathBuf {
     let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/fmu/LeadScrewBasic.fmu");
@@ -51,15 +52,12 @@ fn basic_fmu_through_the_fmi_crate_reproduces_check_1() {
         .expect("get");
     let (tau, n) = (out[0], out[1]);
 
-    // check 1: k(θ_i − θ) = (c − r_m² tan λ ξ c_x) ω + r_m ξ (R − F0 s) + T0 s
-    let (r_m, c_x, f0, t0) = (0.005, 10.0, 2.0, 0.005);
-    let lambda = (0.002f64 / (2.0 * std::f64::consts::PI * r_m)).atan();
-    let tl = lambda.tan();
-    let v_s = r_m * omega / lambda.cos();
-    let mu = 0.2 + 0.08 * ((-v_s / 0.005).exp() - 1.0) + 0.002 * v_s;
-    let mu_s = mu * (v_s * n).signum();
-    let xi = (mu_s - tl) / (1.0 + mu_s * tl);
-    let expected = (c - r_m * r_m * tl * xi * c_x) * omega + r_m * xi * (load - f0) + t0;
+    // check 1: k(θ_i − θ) = (c − r_m² tan λ ξ c_x) ω + r_m ξ (R − F0 s) + T0 s on N's flank
+    let expected = Basic {
+        c,
+        ..Basic::defaults()
+    }
+    .steady_torque_on(omega, load, n.signum());
     assert!(
         ((tau - expected) / expected).abs() < 1e-6,
         "tau {tau} vs closed form {expected}"

@@ -1,6 +1,7 @@
-//! Physics of the six models beyond the basic one (issue 3): energy conservation and balance,
-//! the limits of MODELS.md check 5, the antibacklash preload torque and lift-off, the backlash
-//! dead band, and the kinematic constraint instability of the 3-coordinate rigid models.
+//! Physics of the six models beyond the basic one: energy conservation and balance
+//! (docs/physics.md §8), the limits of check 5 (§9), the antibacklash preload torque and lift-off
+//! (§4.2), the backlash dead band (§4.4), and the kinematic constraint instability of the
+//! 3-coordinate rigid models (§5.4).
 
 mod common;
 use common::*;
@@ -215,10 +216,11 @@ fn max_diff(a: &[f64], b: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Check 5: backlash with δ_b = 0 and n = 0 is the thread compliance model in the stick-slip
-/// demonstration: the two torque traces at rtol 1e-12 agree to within the integration errors of
-/// the two runs (each measured against its own run at rtol 1e-13; the models watch different
-/// event functions, so their step sequences differ), and that is below 3e-9 of the torque scale.
+/// Check 5 (a) (docs/physics.md §9): backlash with δ_b = 0 and n = 0 is the thread compliance
+/// model in the stick-slip demonstration: the two torque traces at rtol 1e-12 agree to within
+/// the integration errors of the two runs (each measured against its own run at rtol 1e-13; the
+/// models watch different event functions, so their step sequences differ), and that is below
+/// 3e-9 of the torque scale.
 #[test]
 fn backlash_without_gap_equals_thread_compliance() {
     let scenario = [P::R(vr::OMEGA_IN, 2.0), P::R(vr::F_LOAD, -50.0)];
@@ -349,23 +351,20 @@ fn nut_compliance_approaches_basic() {
     assert_converges(&stiff, &rigid, [1e4, 1e5, 1e6], "5.8 -> 5.3 as k2 grows");
 }
 
-fn xi(mu_s: f64, tl: f64) -> f64 {
-    (mu_s - tl) / (1.0 + mu_s * tl)
-}
-
 /// 5.4: at steady sliding the preload adds the resisting torque r_m (ξ1 + ξ2) P to the steady
-/// torque of the reduced equation.
+/// torque of the reduced equation (docs/physics.md §4.2).
 #[test]
 fn antibacklash_preload_torque() {
     // A fast, well damped drive: with P = 1000 N the preload friction torque is large, and a
     // slower or less damped drive settles into a stick-slip limit cycle instead of steady sliding.
-    let (omega, load, c, c_x, f0, t0, r_m) = (200.0, -20.0, 1e-2, 10.0, 2.0, 0.005, 0.005);
+    let (omega, load, c) = (200.0, -20.0, 1e-2);
     let p = 1e5 * 1e-2;
-    let tl = lead_angle().tan();
-    let mu_s = mu_default(r_m * omega / lead_angle().cos()); // N1 > 0, forward
-    let (x1, x2) = (xi(mu_s, tl), (mu_s + tl) / (1.0 - mu_s * tl));
-    let without = (c - r_m * r_m * tl * x1 * c_x) * omega + r_m * x1 * (load - f0) + t0;
-    let expected = r_m * (x1 + x2) * p;
+    let b = Basic {
+        c,
+        ..Basic::defaults()
+    };
+    let mu_s = b.tustin.mu(b.slip_speed(omega)); // N1 > 0, forward
+    let (without, expected) = b.antibacklash_steady_torque(omega, load, p);
     // Start sliding at the predicted steady state: a start from rest makes the nut's inertia
     // lift the main half off at the breakaway (correctly reported), not a steady state. If the
     // FMU's steady torque were another, the drive would leave this state and settle there.
@@ -473,7 +472,8 @@ fn backlash_dead_band_on_reversal() {
     assert!(ev >= changes, "every contact change is an event");
 }
 
-/// The effective inertia of the rigid 3-coordinate models, from MODELS.md's A = w·M⁻¹(v_n − μ_s v_t):
+/// The effective inertia of the rigid 3-coordinate models, from A = w·M⁻¹(v_n − μ_s v_t)
+/// (docs/physics.md §5.4):
 /// 5.6: I(1 + m/m1) − r_m² tan λ ξ m;  5.8: I m (1/m − r_m² tan λ ξ (1/I + 1/I2)).
 fn eff_56(i_: f64, m: f64, m1: f64, x: f64) -> f64 {
     let tl = lead_angle().tan();
@@ -623,8 +623,8 @@ fn backlash_clamp_pull() {
 /// θ_i → θ_i + a. Started a = 1e5 rad away (a long run at speed) the drive must do what it does
 /// at a = 0: the same torque, normal force and speed to round-off amplified by the dynamics,
 /// and about the same integration work (integrating the absolute angle, the error test was
-/// swamped by its round-off: 80 times the steps for the basic model at this angle). Both a
-/// stick-slip run and a start-up at 20 rad/s, which passes whole radians.
+/// swamped by its round-off). Both a stick-slip run and a start-up at 20 rad/s, which passes
+/// whole radians.
 #[test]
 fn invariant_under_rigid_motion() {
     let a = 1e5 + 0.37;
@@ -667,8 +667,8 @@ fn invariant_under_rigid_motion() {
                 // sequences differ and they differ by up to twice the global error at rtol 1e-10
                 // (about 1e-9 of each signal for the rigid models). Where the nut position is a
                 // state, its far start value, 31.8 m, carries 3.6e-15 m of round-off, a relative
-                // 1e-8 of the thread deflection, which the backlash impacts amplify (3.9e-7
-                // seen). θ (minus the offset) is compared on at least 1 rad.
+                // 1e-8 of the thread deflection, which the backlash impacts amplify. θ (minus the
+                // offset) is compared on at least 1 rad.
                 let rel = if compliant { 1e-6 } else { 1e-8 };
                 let tol = rel * if c == 3 { scale.max(1.0) } else { scale };
                 for (k, (x, y)) in near.iter().zip(&far).enumerate() {
@@ -764,7 +764,7 @@ fn invariant_under_time_shift() {
                 let scale = near.iter().fold(0.0f64, |m, x| m.max(x[c].abs()));
                 // The master's grid at 1e4 s resolves time to ulp(1e4) = 1.8e-12 s, so each
                 // 1 ms interval differs from its twin at t = 0 by up to 2e-9 (relative), which
-                // the start-up transients amplify (8.7e-8 seen for the antibacklash nut).
+                // the start-up transients amplify.
                 let rel = 1e-6;
                 let tol = rel * if c == 3 { scale.max(1.0) } else { scale };
                 for (k, (x, y)) in near.iter().zip(&far).enumerate() {
@@ -785,11 +785,10 @@ fn invariant_under_time_shift() {
 }
 
 /// Accuracy through communication points, every model: 2 s of stick-slip (ω_in 2 rad/s,
-/// F_load −50 N, 490 to 12,800 events) in 1 ms doSteps at rtol 1e-10 ends within 1e-10 rad
-/// (2.5e-11 of θ) of the same run in one doStep at rtol 1e-12. DOP853 (rtol ≤ 1e-6) stays far
-/// inside its tolerance here, 2.5e-14 to 3.8e-11 rad; with dop853.f's error estimate unguarded
-/// (see `integrator/dop853.rs`, `step`) it accepted grossly wrong steps after breakaways near
-/// communication points, and the basic model ended 9.0e-10 rad off.
+/// F_load −50 N, more than 400 events) in 1 ms doSteps at rtol 1e-10 ends within 1e-10 rad
+/// (2.5e-11 of θ) of the same run in one doStep at rtol 1e-12. With DOP853's own error estimate
+/// unguarded (see `crates/numerics/src/integrator/dop853.rs`, `step`) it accepted grossly wrong
+/// steps after breakaways near communication points.
 #[test]
 fn accurate_through_communication_points() {
     for &kind in ModelKind::ALL {

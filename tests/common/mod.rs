@@ -1,8 +1,10 @@
-//! Helpers shared by the Rust integration tests: drive an `Instance` like a master does.
+//! Helpers of the integration tests that drive an `Instance` in process, as a master does (the
+//! closed forms are `leadscrew_testkit::oracle`'s).
 #![allow(dead_code)]
 
 use leadscrew_fmu::instance::{FmuError, Instance, Phase};
 use leadscrew_models::{vr, ModelKind};
+pub use leadscrew_testkit::oracle::{xi, Basic};
 
 /// A parameter or start value to set before initialization.
 pub enum P {
@@ -55,12 +57,12 @@ pub fn i(inst: &Instance, v: u32) -> i32 {
 
 /// The default lead angle of the table (2 mm per turn on r_m = 5 mm).
 pub fn lead_angle() -> f64 {
-    (0.002f64 / (2.0 * std::f64::consts::PI * 0.005)).atan()
+    Basic::defaults().lambda
 }
 
-/// The Tustin law (5.1) with the defaults of the table, written out independently.
+/// The Tustin law (5.1) with the defaults of the table (docs/physics.md §2.1).
 pub fn mu_default(v_s: f64) -> f64 {
-    0.2 + 0.08 * ((-v_s.abs() / 0.005).exp() - 1.0) + 0.002 * v_s.abs()
+    Basic::defaults().tustin.mu(v_s)
 }
 
 /// Stored energy computed from the outputs, independently of the FMU's E_stored:

@@ -203,9 +203,21 @@ pub fn nut_is_a_state(kind: ModelKind) -> bool {
 mod tests {
     use super::*;
 
+    /// The table's start values are the defaults of docs/physics.md §1.1 (the closed forms of the
+    /// tests used to write these numbers out).
     #[test]
     fn defaults_are_the_tables() {
         let b = Basic::defaults();
+        assert_eq!((b.c, b.t0, b.c_x, b.f0), (1e-4, 0.005, 10.0, 2.0));
+        assert_eq!(
+            b.tustin,
+            Tustin {
+                mu_coulomb: 0.2,
+                mu_stribeck: 0.08,
+                mu_viscous: 0.002,
+                v_stribeck: 0.005
+            }
+        );
         assert_eq!(b.r_m, 0.005);
         // 2 mm per turn on r_m = 5 mm
         assert_eq!(
