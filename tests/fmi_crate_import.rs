@@ -3,27 +3,24 @@
 //! shared library and calls it through the C ABI. The run is checked against closed-form check 1
 //! of docs/physics.md §9 (steady sliding torque, `leadscrew_testkit::oracle`).
 //!
-//! Needs `cargo run --release -p packaging` first (tests/run does it).
+//! It checks the shipped file, `target/fmu/LeadScrewBasic.fmu` of the packaging step: without
+//! it the test is skipped with a message, and `bash tests/run`, which packages first, makes it
+//! required (`LEADSCREW_REQUIRE_PACKAGED`).
 
 use fmi::fmi2::import::Fmi2Import;
 use fmi::fmi2::instance::{CoSimulation, Common};
 use fmi::traits::FmiImport;
+use leadscrew_models::ModelKind;
 use leadscrew_testkit::oracle::Basic;
-
-fn fmu_path() -> std::path::PathBuf {
-    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/fmu/LeadScrewBasic.fmu");
-    assert!(
-        p.exists(),
-        "{} is missing: run `cargo run --release -p packaging` first",
-        p.display()
-    );
-    p
-}
+use leadscrew_testkit::paths::packaged_fmu_or_skip;
 
 #[test]
 fn basic_fmu_through_the_fmi_crate_reproduces_check_1() {
-    let import: Fmi2Import =
-        fmi::import::from_path(fmu_path()).expect("the fmi crate reads the FMU");
+    let test = "basic_fmu_through_the_fmi_crate_reproduces_check_1";
+    let Some(fmu) = packaged_fmu_or_skip(ModelKind::Basic, test) else {
+        return;
+    };
+    let import: Fmi2Import = fmi::import::from_path(fmu).expect("the fmi crate reads the FMU");
     let md = import.model_description();
     let vr = |name: &str| {
         md.model_variables

@@ -1528,13 +1528,12 @@ fn stick_slip_two_minutes_keeps_energy_and_event_rate() {
     stick_slip_run(4, 30.0);
 }
 
-/// One simulated hour (3.6 million steps of 1 ms) in 6 windows of 10 minutes:
-/// energy balance to 1e-6 relative, events per second equal within 3 % in every window.
-/// About 6 minutes; run it with
-/// `cargo test --release --test robustness -- --ignored stick_slip_one_hour --nocapture`.
+/// One simulated hour (3.6 million steps of 1 ms) in 6 windows of 10 minutes: energy balance to
+/// 1e-6 relative, events per second equal within 3 % in every window. The long tier (see the
+/// ignore message; `LEADSCREW_LONG=1 bash tests/run` runs it).
 #[test]
-#[ignore = "about 6 minutes: cargo test --release --test robustness -- --ignored stick_slip_one_hour --nocapture"]
-fn stick_slip_one_hour_keeps_energy_and_event_rate() {
+#[ignore = "long: about 40 s (2 minutes on a busy machine): cargo test --release --test robustness -- --ignored long_stick_slip_one_hour --nocapture"]
+fn long_stick_slip_one_hour_keeps_energy_and_event_rate() {
     stick_slip_run(6, 600.0);
 }
 
