@@ -3,11 +3,12 @@
 //! pointers that are live, freed, foreign or junk, serialized buffers that are intact, truncated,
 //! bit-flipped or of another model, and values that are NaN/±Inf/huge.
 //!
-//! The input is a byte program: one opcode byte per call, then the bytes its arguments need
-//! (missing bytes read as 0). An oracle follows the state machine (the very table of
-//! `src/fmi2/states.rs`) and checks after every call:
+//! The input is a byte program: one opcode byte per call (the function: its row of the
+//! standard's table, `leadscrew_testkit::fmi2::TABLE`), then the bytes its arguments need
+//! (missing bytes read as 0). An oracle follows the state machine of the standard
+//! (`leadscrew_testkit::fmi2`, with the FMU's declared deviations) and checks after every call:
 //! - a call the table forbids returns fmi2Error and logs "Illegal call sequence"; one it allows
-//!   never logs that, and the state afterwards is what its status says;
+//!   never logs that, and the state afterwards is what the standard gives for its status;
 //! - FMU-state functions succeed exactly for live snapshots of the same instance; a damaged or
 //!   foreign serialized state never deserializes;
 //! - no call panics inside the FMU (its panic guard would log "internal error": the logger
@@ -28,19 +29,16 @@ use std::cell::RefCell;
 use std::ffi::{c_char, c_int, c_void, CStr};
 use std::ptr;
 
+// The 34 functions are the rlib's, linked (`ffi::linked` declares them): the very code the
+// fuzzer instruments.
+use leadscrew_fmu as _;
 use leadscrew_models::ModelKind;
+use leadscrew_testkit::ffi::linked::*;
+use leadscrew_testkit::ffi::{self, Callbacks, Comp, FmuState, Vr, DISCARD, ERROR, OK, WARNING};
+use leadscrew_testkit::fmi2::{
+    expected_after, expected_after_forbidden, Func, Recorded, State, TABLE,
+};
 use libfuzzer_sys::fuzz_target;
-
-// The C types and the 34 functions, declared as linked from the crate's rlib (`ffi::linked`):
-// shared with the tests that load the library.
-#[path = "../../common/ffi.rs"]
-mod ffi;
-#[allow(dead_code)]
-#[path = "../../../src/fmi2/states.rs"]
-mod states;
-use ffi::linked::*;
-use ffi::{Callbacks, Comp, FmuState, Vr, DISCARD, ERROR, OK, WARNING};
-use states::{Func, State};
 
 // ----------------------------------------------------------------------------------- logging
 
@@ -133,7 +131,8 @@ struct Slot {
     c: Comp,
     kind: ModelKind,
     state: State,
-    /// Whether the instance is initialized (an initialized snapshot restores to stepComplete)
+    /// Whether the instance has left initialization mode since it was instantiated or reset (the
+    /// FMU restores an initialized snapshot to stepComplete: `fmi2::Deviation`)
     initialized: bool,
     /// Whether it was given a logger (else the log checks are skipped)
     logged: bool,
@@ -142,13 +141,14 @@ struct Slot {
 struct Snap {
     slot: usize,
     p: FmuState,
-    initialized: bool,
+    /// The state it was recorded in, and whether the instance was initialized then
+    recorded: Recorded,
 }
 
 struct Buffer {
     bytes: Vec<u8>,
     kind: ModelKind,
-    initialized: bool,
+    recorded: Recorded,
 }
 
 #[derive(Default)]
@@ -296,7 +296,7 @@ impl World {
     fn step(&mut self, b: &mut Bytes) {
         let op = b.u8();
         let k = usize::from(op & 0x80 != 0);
-        let func = states::STATE_TABLE[(op & 0x7f) as usize % 34].func;
+        let func = TABLE[(op & 0x7f) as usize % 34].func;
         match func {
             Func::Instantiate => return self.instantiate(k, b),
             Func::FreeInstance => return self.free_slot(k),
@@ -332,6 +332,9 @@ impl World {
         let null_vals = nulls & 2 != 0;
         let mut want = None;
         let mut new_initialized = initialized;
+        let here = Recorded { state, initialized };
+        // the snapshot fmi2SetFMUstate restores
+        let mut restored = None;
         // SAFETY: every array has at least the length given (or is NULL on purpose); the
         // component is live; snapshot pointers may be stale or junk: the FMU checks its own list
         // before it dereferences one.
@@ -408,7 +411,7 @@ impl World {
                                 self.snaps.push(Snap {
                                     slot: k,
                                     p,
-                                    initialized,
+                                    recorded: here,
                                 });
                             } else {
                                 // keep the pool small: free it again
@@ -419,7 +422,7 @@ impl World {
                     } else if let Some(i) = live {
                         want = Some(OK);
                         if st == OK {
-                            self.snaps[i].initialized = initialized;
+                            self.snaps[i].recorded = here;
                         }
                     } else {
                         want = Some(ERROR);
@@ -433,7 +436,8 @@ impl World {
                     match live {
                         Some(i) => {
                             want = Some(OK);
-                            new_initialized = self.snaps[i].initialized;
+                            new_initialized = self.snaps[i].recorded.initialized;
+                            restored = Some(self.snaps[i].recorded);
                         }
                         None => want = Some(ERROR),
                     }
@@ -487,7 +491,7 @@ impl World {
                         self.buffers.push(Buffer {
                             bytes: buf,
                             kind,
-                            initialized: self.snaps[live.unwrap_or(0)].initialized,
+                            recorded: self.snaps[live.unwrap_or(0)].recorded,
                         });
                     }
                     st
@@ -516,12 +520,12 @@ impl World {
                             fmi2DeSerializeFMUstate(c, bytes.as_ptr().cast(), bytes.len(), &mut p);
                         want = Some(if intact { OK } else { ERROR });
                         if st == OK && func.allowed_in(state) {
-                            let init = self.buffers[i].initialized;
+                            let recorded = self.buffers[i].recorded;
                             if self.snaps.len() < 8 {
                                 self.snaps.push(Snap {
                                     slot: k,
                                     p,
-                                    initialized: init,
+                                    recorded,
                                 });
                             } else {
                                 assert_eq!(fmi2FreeFMUstate(c, &mut p), OK);
@@ -594,31 +598,16 @@ impl World {
         check_status(func, state, status, &log, logged, want);
         // the state afterwards
         let after = if !func.allowed_in(state) {
-            state
+            expected_after_forbidden(state)
         } else {
-            match (func, status) {
-                (_, ERROR) => State::Error,
-                (Func::DoStep, DISCARD) => State::StepFailed,
-                (_, DISCARD) => state,
-                (Func::EnterInitializationMode, _) => State::InitializationMode,
-                (Func::ExitInitializationMode, _) => {
-                    new_initialized = true;
-                    State::StepComplete
+            if matches!(status, OK | WARNING) {
+                match func {
+                    Func::ExitInitializationMode => new_initialized = true,
+                    Func::Reset => new_initialized = false,
+                    _ => {}
                 }
-                (Func::Terminate, _) => State::Terminated,
-                (Func::Reset, _) => {
-                    new_initialized = false;
-                    State::Instantiated
-                }
-                (Func::SetFMUstate, _) => {
-                    if new_initialized {
-                        State::StepComplete
-                    } else {
-                        State::Instantiated
-                    }
-                }
-                _ => state,
             }
+            expected_after(func, state, status, restored)
         };
         if let Some(s) = &mut self.slots[k] {
             s.state = after;

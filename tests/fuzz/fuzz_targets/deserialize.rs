@@ -11,8 +11,7 @@
 //!   bytes (the round trip is stable);
 //! - an accepted, initialized state whose parameters are the table's start values can be stepped
 //!   (the step may fail with an error; it must not panic). Only those: how long a step takes with
-//!   extreme parameters is the numerics' business (a state with the damping c_x = 2.8e15, valid
-//!   as a parameter, makes one 0.1 ms step run for hours: reported, not a deserializer bug).
+//!   extreme but valid parameters is the numerics' business, not the deserializer's.
 //!
 //! Run (stable toolchain; RUSTC_BOOTSTRAP=1 lets cargo-fuzz's -Z flags through):
 //!
@@ -27,17 +26,8 @@
 use leadscrew_fmu::instance::Instance;
 use leadscrew_models::table::{Causality, Start};
 use leadscrew_models::ModelKind;
+use leadscrew_testkit::fnv::with_checksum;
 use libfuzzer_sys::fuzz_target;
-
-/// FNV-1a 64, as `src/instance/serial.rs` computes the checksum.
-fn fnv1a(data: &[u8]) -> u64 {
-    let mut h = 0xcbf2_9ce4_8422_2325u64;
-    for b in data {
-        h ^= u64::from(*b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
 
 fn check(kind: ModelKind, bytes: &[u8]) {
     let Ok(inst) = Instance::from_bytes(kind, bytes) else {
@@ -67,10 +57,7 @@ fuzz_target!(|data: &[u8]| {
         check(kind, data);
     }
     if data.len() >= 8 {
-        let mut fixed = data.to_vec();
-        let n = fixed.len() - 8;
-        let sum = fnv1a(&fixed[..n]);
-        fixed[n..].copy_from_slice(&sum.to_le_bytes());
+        let fixed = with_checksum(data.to_vec());
         for &kind in ModelKind::ALL {
             check(kind, &fixed);
         }
