@@ -1,5 +1,5 @@
-//! The FMU benchmark (ISSUE 6): every packaged model driven through the FMI 2.0 Co-Simulation
-//! C ABI, as a master drives it, with wall-clock timings, the integrator's counters and the heap
+//! The FMU benchmark: every model driven through the FMI 2.0 Co-Simulation C ABI, as a master
+//! drives it, with wall-clock timings, the integrator's counters and the heap
 //! allocations inside `fmi2DoStep`; and the scipy peer of the basic model's stick-slip.
 //!
 //! ```text
@@ -16,12 +16,14 @@
 //!
 //! What it loads: the library built with the cargo feature `bench-counters` (exported counters
 //! and a counting global allocator), `cargo build --release --lib --features bench-counters
-//! --target-dir target/bench`, which the benchmark runs first (skip with `--no-build`); the GUID
-//! of each model is read from the packaged `target/fmu/<Model>.fmu` (its `modelDescription.xml`),
-//! so the packaging step must have run (`cargo run --release -p packaging`; the benchmark runs it
-//! when an `.fmu` is missing). `--packaged` loads instead the shared library inside the packaged
-//! `.fmu` (unzipped to a temporary folder): the shipped binary, timed without counters; `--lib
-//! PATH` loads the shared library at PATH (e.g. a build of another commit).
+//! --target-dir target/bench`, which the benchmark runs first (skip with `--no-build`; its own
+//! target folder, so that the other feature set does not rebuild `target/release`'s library).
+//! The models, their GUIDs and value references are the variable table's
+//! (`leadscrew_models::table`). `--packaged` loads instead the shared library inside the
+//! packaged `target/fmu/LeadScrewBasic.fmu` (unzipped to a temporary folder; the benchmark runs
+//! the packaging step, `cargo run --release -p packaging`, when it is missing): the shipped
+//! binary, timed without counters; `--lib PATH` loads the shared library at PATH (e.g. a build
+//! of another commit).
 //!
 //! Options: `--reps N` (repetitions per timing, median quoted; default 5), `--rtol X` (default
 //! 1e-10), `--threads N` (threads of the sweep besides the 1-thread run; default 2),
@@ -48,102 +50,67 @@
 //! (100 N) the main nut half lifts off at the first stick-slip breakaway against F_load = −50 N
 //! (reported by the FMU as fmi2Error "antibacklash contact lost", which is the physics).
 
-use std::ffi::{c_int, CString};
+use std::ffi::c_int;
 use std::io::Read as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-// The C ABI, the loaded library (`Api`, with the counters of the feature build) and the
-// capturing logger: shared with the tests.
-#[path = "../tests/common/ffi.rs"]
-mod ffi;
+use leadscrew_models::table::MODELS;
+use leadscrew_models::values::Values;
+use leadscrew_models::vr::{DELTA_N, F_LOAD, K, K_C, K_N, OMEGA, OMEGA_IN, THETA, V, X};
+use leadscrew_models::ModelKind;
+// The C ABI, the loaded library (`Api`, with the counters of the feature build), the capturing
+// logger and the closed forms: shared with the tests.
+use leadscrew_testkit::ffi::{Api, Inst, Vr, OK};
+use leadscrew_testkit::oracle::{nut_is_a_state, Basic};
+use leadscrew_testkit::paths::{target_dir, workspace_root};
+
 #[path = "floor/dopri5_basic.rs"]
 mod floor;
-use ffi::{callbacks, Api, Capture, Comp, Vr, CO_SIMULATION, OK};
 
 /// Tolerance of the reference run of the accuracy comparison (see its use).
 const REF_RTOL: f64 = 1e-11;
 
-// --------------------------------------------------------------------- value references used
+// ------------------------------------------------------------------------------ the models
 
-const VR_K: Vr = 5;
-const VR_OMEGA_IN: Vr = 21;
-const VR_F_LOAD: Vr = 22;
-const VR_THETA: Vr = 30;
-const VR_OMEGA: Vr = 31;
-const VR_X: Vr = 32;
-const VR_V: Vr = 33;
-const VR_DELTA_N: Vr = 51;
-const VR_K_C: Vr = 60;
+/// The antibacklash nut's delta_n in every run (see the module doc): P = k_n delta_n = 1000 N.
+const ANTIBACKLASH_DELTA_N: f64 = 1e-2;
 
-/// The models, by identifier (the order of MODELS.md).
-const MODELS: [&str; 7] = [
-    "LeadScrewBasic",
-    "LeadScrewAntibacklash",
-    "LeadScrewThreadCompliance",
-    "LeadScrewBacklash",
-    "LeadScrewSupportCompliance",
-    "LeadScrewThreadSupportCompliance",
-    "LeadScrewNutCompliance",
-];
-
-/// Whether x and v are states of `model` (compliant threads), so that v has a start value.
-fn compliant_threads(model: &str) -> bool {
-    matches!(
-        model,
-        "LeadScrewThreadCompliance" | "LeadScrewBacklash" | "LeadScrewThreadSupportCompliance"
-    )
-}
-
-/// The coupling torque of steady sliding at input speed `omega` > 0 against the load `load`, with
-/// the default parameters (MODELS.md closed-form check 1, the flank of N chosen consistent; for
-/// the antibacklash nut (5.4) with its preload torque r_m (ξ1 + ξ2) P, P = 1000 N).
-fn steady_torque(model: &str, omega: f64, load: f64) -> f64 {
-    use floor::{C, C_X, F0, I, LAMBDA, M, R_M, T0};
-    let (r_m, lambda, inertia, m, c, t0, c_x, f0) = (R_M, LAMBDA, I, M, C, T0, C_X, F0);
-    let tl = lambda.tan();
-    let v_s = r_m * omega / lambda.cos();
-    let mu = floor::mu_of(v_s);
-    let xi = |mu_s: f64| (mu_s - tl) / (1.0 + mu_s * tl);
-    let torque = |x: f64| (c - r_m * r_m * tl * x * c_x) * omega + r_m * x * (load - f0) + t0;
-    if model == "LeadScrewAntibacklash" {
-        let p = 1000.0;
-        let (x1, x2) = (xi(mu), (mu + tl) / (1.0 - mu * tl));
-        return torque(x1) + r_m * (x1 + x2) * p;
+/// The coupling torque of steady sliding of `kind` at input speed `omega` > 0 against the load
+/// `load`, with the default parameters: closed-form check 1 of docs/physics.md §9 on the flank of
+/// the consistent N; for the antibacklash nut (5.4) with its preload torque r_m (ξ1 + ξ2) P.
+fn steady_torque(kind: ModelKind, omega: f64, load: f64) -> f64 {
+    let b = Basic::defaults();
+    if kind == ModelKind::Antibacklash {
+        let k_n = Values::start(kind).real[K_N as usize];
+        let (without, preload) =
+            b.antibacklash_steady_torque(omega, load, k_n * ANTIBACKLASH_DELTA_N);
+        return without + preload;
     }
-    for sigma in [1.0, -1.0] {
-        let x = xi(mu * sigma);
-        let tau = torque(x);
-        // the numerator of N (its denominator is positive away from Painlevé)
-        let n = (load - f0) * inertia - inertia * c_x * r_m * tl * omega
-            + m * r_m * tl * (-tau + c * omega + t0);
-        if n * sigma >= 0.0 {
-            return tau;
-        }
-    }
-    f64::NAN
+    b.steady_torque(omega, load)
 }
 
 /// Start values of steady sliding at input speed `omega` against `load`: the screw turning at
 /// `omega` with the coupling wound to the steady torque (θ(0) = −τ/k, θ_i(0) = 0) and the nut
 /// moving with it (x = r_m tan λ θ, v = r_m tan λ ω where they are states), everything else at
 /// rest: the drive settles into sliding within a few coupling periods.
-fn sliding_start(model: &str, omega: f64, load: f64) -> Vec<(Vr, f64)> {
-    let theta = -steady_torque(model, omega, load) / 100.0;
-    let mut v = vec![(VR_THETA, theta), (VR_OMEGA, omega)];
-    if compliant_threads(model) {
-        let lead = floor::R_M * floor::LAMBDA.tan();
-        v.push((VR_X, lead * theta));
-        v.push((VR_V, lead * omega));
+fn sliding_start(kind: ModelKind, omega: f64, load: f64) -> Vec<(Vr, f64)> {
+    let b = Basic::defaults();
+    let theta = -steady_torque(kind, omega, load) / b.k;
+    let mut v = vec![(THETA, theta), (OMEGA, omega)];
+    if nut_is_a_state(kind) {
+        let lead = b.lead();
+        v.push((X, lead * theta));
+        v.push((V, lead * omega));
     }
     v
 }
 
-/// Parameters every run of `model` gets besides the scenario's (see the module doc).
-fn model_parameters(model: &str) -> Vec<(Vr, f64)> {
-    if model == "LeadScrewAntibacklash" {
-        vec![(VR_DELTA_N, 1e-2)]
+/// Parameters every run of `kind` gets besides the scenario's (see the module doc).
+fn model_parameters(kind: ModelKind) -> Vec<(Vr, f64)> {
+    if kind == ModelKind::Antibacklash {
+        vec![(DELTA_N, ANTIBACKLASH_DELTA_N)]
     } else {
         Vec::new()
     }
@@ -151,11 +118,9 @@ fn model_parameters(model: &str) -> Vec<(Vr, f64)> {
 
 // ------------------------------------------------------------------------------- one instance
 
-/// One FMU instance through the C ABI.
-struct Fmu<'a> {
-    api: &'a Api,
-    c: Comp,
-    capture: Box<Capture>,
+/// One FMU instance through the C ABI, and its time.
+struct Fmu {
+    inst: Inst,
     t: f64,
 }
 
@@ -188,41 +153,19 @@ impl Counters {
 /// 3 s to settle to round-off. The timed part is then sliding in steady state.
 const STEADY_SETTLE: usize = 3000;
 
-impl<'a> Fmu<'a> {
-    /// Instantiates `guid`, sets the parameters and inputs, initializes at t = 0 with `rtol`.
+impl Fmu {
+    /// Instantiates `kind`, sets the parameters and inputs, initializes at t = 0 with `rtol`.
     /// `event_log`: only the category logEvents is enabled (for the accuracy runs).
     fn new(
-        api: &'a Api,
-        guid: &str,
+        api: &'static Api,
+        kind: ModelKind,
         reals: &[(Vr, f64)],
         rtol: f64,
         event_log: bool,
-    ) -> Result<Fmu<'a>, String> {
-        let capture = Box::<Capture>::default();
-        let cb = callbacks(&capture);
-        let name = c"bench";
-        let guid_c = CString::new(guid).map_err(|e| e.to_string())?;
-        // SAFETY: valid NUL-terminated strings and callbacks; the FMU copies them.
-        let c = unsafe {
-            (api.instantiate)(
-                name.as_ptr(),
-                CO_SIMULATION,
-                guid_c.as_ptr(),
-                c"file:///tmp".as_ptr(),
-                &cb,
-                0,
-                0,
-            )
-        };
-        if c.is_null() {
-            return Err(format!("fmi2Instantiate failed: {}", capture.text()));
-        }
-        let f = Fmu {
-            api,
-            c,
-            capture,
-            t: 0.0,
-        };
+    ) -> Result<Fmu, String> {
+        let inst = Inst::try_instantiate(api, kind, "bench", false, Some(c"file:///tmp"))?;
+        let c = inst.c;
+        let f = Fmu { inst, t: 0.0 };
         if event_log {
             let cats = [c"logEvents".as_ptr()];
             // SAFETY: live instance, one category string.
@@ -253,7 +196,10 @@ impl<'a> Fmu<'a> {
         if status == OK {
             Ok(())
         } else {
-            Err(format!("{what}: status {status}: {}", self.capture.text()))
+            Err(format!(
+                "{what}: status {status}: {}",
+                self.inst.capture.text()
+            ))
         }
     }
 
@@ -261,15 +207,16 @@ impl<'a> Fmu<'a> {
     #[inline(never)]
     fn steps(&mut self, n: usize, h: f64) -> Result<(), String> {
         let t0 = self.t;
-        let do_step = self.api.do_step;
+        let do_step = self.inst.api.do_step;
+        let c = self.inst.c;
         for i in 0..n {
             let t = t0 + i as f64 * h;
             // SAFETY: live instance.
-            let s = unsafe { do_step(self.c, t, h, 1) };
+            let s = unsafe { do_step(c, t, h, 1) };
             if s != OK {
                 return Err(format!(
                     "fmi2DoStep at t = {t}: status {s}: {}",
-                    self.capture.text()
+                    self.inst.capture.text()
                 ));
             }
         }
@@ -280,17 +227,17 @@ impl<'a> Fmu<'a> {
     fn real(&self, vr: Vr) -> f64 {
         let mut v = f64::NAN;
         // SAFETY: live instance, arrays of one element.
-        unsafe { (self.api.get_real)(self.c, &vr, 1, &mut v) };
+        unsafe { (self.inst.api.get_real)(self.inst.c, &vr, 1, &mut v) };
         v
     }
 
     fn counters(&self) -> Counters {
-        let Some(f) = self.api.counters else {
+        let Some(f) = self.inst.api.counters else {
             return Counters::default();
         };
         let mut out = [0u64; 6];
         // SAFETY: live instance; `out` has 6 elements.
-        let n = unsafe { f(self.c, out.as_mut_ptr(), out.len()) };
+        let n = unsafe { f(self.inst.c, out.as_mut_ptr(), out.len()) };
         if n < 5 {
             return Counters::default();
         }
@@ -305,7 +252,7 @@ impl<'a> Fmu<'a> {
 
     /// The times of the events logged (logEvents: "event N at t = T s: ...").
     fn event_times(&self) -> Vec<f64> {
-        let msgs = self.capture.messages();
+        let msgs = self.inst.capture.messages();
         msgs.iter()
             .filter_map(|m| {
                 let rest = m.strip_prefix("event ")?;
@@ -318,28 +265,10 @@ impl<'a> Fmu<'a> {
     }
 }
 
-impl Drop for Fmu<'_> {
+impl Drop for Fmu {
     fn drop(&mut self) {
-        // SAFETY: live instance, freed exactly once here.
-        unsafe {
-            (self.api.terminate)(self.c);
-            (self.api.free_instance)(self.c);
-        }
-    }
-}
-
-impl Capture {
-    /// The messages logged, each format string's "%%" read as '%' (the FMU passes no variadic
-    /// argument: its messages have every '%' doubled).
-    fn messages(&self) -> Vec<String> {
-        self.log()
-            .into_iter()
-            .map(|e| e.message.replace("%%", "%"))
-            .collect()
-    }
-
-    fn text(&self) -> String {
-        self.messages().join(" | ")
+        // SAFETY: live instance (`Inst` frees it afterwards).
+        unsafe { (self.inst.api.terminate)(self.inst.c) };
     }
 }
 
@@ -349,7 +278,7 @@ impl Capture {
 #[derive(Clone)]
 struct Run {
     scenario: &'static str,
-    model: &'static str,
+    model: ModelKind,
     reals: Vec<(Vr, f64)>,
     h: f64,
     n: usize,
@@ -387,7 +316,7 @@ fn median(v: &[f64]) -> f64 {
     }
 }
 
-fn measure(api: &Api, guids: &Guids, run: &Run, rtol: f64, reps: usize) -> Measured {
+fn measure(api: &'static Api, run: &Run, rtol: f64, reps: usize) -> Measured {
     let mut m = Measured {
         run: run.clone(),
         walls: Vec::new(),
@@ -402,7 +331,7 @@ fn measure(api: &Api, guids: &Guids, run: &Run, rtol: f64, reps: usize) -> Measu
     reals.extend_from_slice(&run.reals);
     for rep in 0..reps {
         let a0 = api.allocations();
-        let mut fmu = match Fmu::new(api, guids.get(run.model), &reals, rtol, false) {
+        let mut fmu = match Fmu::new(api, run.model, &reals, rtol, false) {
             Ok(f) => f,
             Err(e) => {
                 m.error = Some(e);
@@ -493,7 +422,7 @@ fn print_row(m: &Measured, counters: bool) {
             "-".into()
         }
     };
-    let name = m.run.model.trim_start_matches("LeadScrew");
+    let name = m.run.model.def().identifier.trim_start_matches("LeadScrew");
     let head = format!(
         "| {} | {name} | {}{} × {} s | {} |",
         m.run.scenario,
@@ -543,8 +472,8 @@ fn print_row(m: &Measured, counters: bool) {
 /// the wall time, the doStep time summed over instances, the heap allocations inside doStep
 /// and the RHS evaluations.
 fn sweep(
-    api: &Api,
-    guid: &str,
+    api: &'static Api,
+    kind: ModelKind,
     count: usize,
     threads: usize,
     rtol: f64,
@@ -563,8 +492,8 @@ fn sweep(
                     let mut rhs = 0;
                     for &i in idx {
                         let k = 50.0 + 100.0 * i as f64 / (count.max(2) - 1) as f64;
-                        let reals = [(VR_K, k), (VR_OMEGA_IN, 2.0), (VR_F_LOAD, -50.0)];
-                        let mut fmu = Fmu::new(api, guid, &reals, rtol, false)?;
+                        let reals = [(K, k), (OMEGA_IN, 2.0), (F_LOAD, -50.0)];
+                        let mut fmu = Fmu::new(api, kind, &reals, rtol, false)?;
                         let a = api.allocations();
                         let ts = Instant::now();
                         fmu.steps(1000, 1e-3)?;
@@ -605,18 +534,24 @@ struct Trajectory {
     grid: Vec<f64>,
 }
 
-fn trajectory(api: &Api, guid: &str, rtol: f64, h: f64, t_end: f64) -> Result<Trajectory, String> {
-    let reals = [(VR_OMEGA_IN, 2.0), (VR_F_LOAD, -50.0)];
-    let mut fmu = Fmu::new(api, guid, &reals, rtol, true)?;
+fn trajectory(
+    api: &'static Api,
+    kind: ModelKind,
+    rtol: f64,
+    h: f64,
+    t_end: f64,
+) -> Result<Trajectory, String> {
+    let reals = [(OMEGA_IN, 2.0), (F_LOAD, -50.0)];
+    let mut fmu = Fmu::new(api, kind, &reals, rtol, true)?;
     let n = (t_end / h).round() as usize;
     let mut grid = Vec::new();
     for _ in 0..n {
         fmu.steps(1, h)?;
-        grid.push(fmu.real(VR_THETA));
+        grid.push(fmu.real(THETA));
     }
     Ok(Trajectory {
-        theta: fmu.real(VR_THETA),
-        omega: fmu.real(VR_OMEGA),
+        theta: fmu.real(THETA),
+        omega: fmu.real(OMEGA),
         events: fmu.event_times(),
         grid,
     })
@@ -654,26 +589,6 @@ struct Peer {
     traj: Trajectory,
 }
 
-fn json_number(s: &str, key: &str) -> Option<f64> {
-    let k = format!("\"{key}\": ");
-    let i = s.find(&k)? + k.len();
-    let tail = &s[i..];
-    let end = tail.find([',', '}'])?;
-    tail[..end].trim().parse().ok()
-}
-
-fn json_array(s: &str, key: &str) -> Option<Vec<f64>> {
-    let k = format!("\"{key}\": [");
-    let i = s.find(&k)? + k.len();
-    let tail = &s[i..];
-    let end = tail.find(']')?;
-    let body = tail[..end].trim();
-    if body.is_empty() {
-        return Some(Vec::new());
-    }
-    body.split(',').map(|x| x.trim().parse().ok()).collect()
-}
-
 fn run_peer(python: &Path, script: &Path, rtol: f64, reps: usize) -> Result<Peer, String> {
     let out = Command::new(python)
         .arg(script)
@@ -687,73 +602,44 @@ fn run_peer(python: &Path, script: &Path, rtol: f64, reps: usize) -> Result<Peer
             String::from_utf8_lossy(&out.stderr)
         ));
     }
-    let s = String::from_utf8_lossy(&out.stdout);
-    let get = |k: &str| json_number(&s, k).ok_or_else(|| format!("peer output lacks {k}"));
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout)
+        .map_err(|e| format!("scipy peer output is not JSON: {e}"))?;
+    let get = |k: &str| {
+        json[k]
+            .as_f64()
+            .ok_or_else(|| format!("peer output lacks the number {k}"))
+    };
+    let array = |k: &str| -> Result<Vec<f64>, String> {
+        json[k]
+            .as_array()
+            .and_then(|v| v.iter().map(serde_json::Value::as_f64).collect())
+            .ok_or_else(|| format!("peer output lacks the array of numbers {k}"))
+    };
     Ok(Peer {
         wall: get("wall_median")?,
         nfev: get("nfev")? as u64,
         traj: Trajectory {
             theta: get("theta_end")?,
             omega: get("omega_end")?,
-            events: json_array(&s, "event_times").ok_or("peer output lacks event_times")?,
-            grid: json_array(&s, "grid_theta").ok_or("peer output lacks grid_theta")?,
+            events: array("event_times")?,
+            grid: array("grid_theta")?,
         },
     })
 }
 
 // ------------------------------------------------------------------------------ build, paths
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn target_dir() -> PathBuf {
-    std::env::var_os("CARGO_TARGET_DIR")
-        .map(|t| root().join(t))
-        .unwrap_or_else(|| root().join("target"))
-}
-
 fn cargo(args: &[&str]) -> Result<(), String> {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let status = Command::new(&cargo)
         .args(args)
-        .current_dir(root())
+        .current_dir(workspace_root())
         .status()
         .map_err(|e| format!("cargo: {e}"))?;
     if status.success() {
         Ok(())
     } else {
         Err(format!("cargo {} failed", args.join(" ")))
-    }
-}
-
-/// The GUIDs of the packaged FMUs, and where their shared library is.
-struct Guids {
-    guids: Vec<(String, String)>,
-}
-
-impl Guids {
-    fn read(fmu_dir: &Path) -> Result<Guids, String> {
-        let mut guids = Vec::new();
-        for m in MODELS {
-            let xml = read_zip_entry(&fmu_dir.join(format!("{m}.fmu")), "modelDescription.xml")?;
-            let xml = String::from_utf8_lossy(&xml);
-            let i = xml
-                .find("guid=\"")
-                .ok_or_else(|| format!("{m}: no guid in modelDescription.xml"))?
-                + 6;
-            let end = xml[i..].find('"').ok_or("unterminated guid")? + i;
-            guids.push((m.to_string(), xml[i..end].to_string()));
-        }
-        Ok(Guids { guids })
-    }
-
-    fn get(&self, model: &str) -> &str {
-        self.guids
-            .iter()
-            .find(|(m, _)| m == model)
-            .map(|(_, g)| g.as_str())
-            .unwrap_or("")
     }
 }
 
@@ -796,7 +682,7 @@ fn parse() -> Result<Opts, String> {
         lib: None,
         sweep_reps: 1,
         models: None,
-        python: root().join("venv/bin/python"),
+        python: workspace_root().join("venv/bin/python"),
     };
     let mut it = std::env::args().skip(1);
     while let Some(a) = it.next() {
@@ -847,12 +733,8 @@ fn real_main() -> Result<(), String> {
         None => s != "startup",
         Some(v) => v.iter().any(|x| x == s),
     };
-    let fmu_dir = target_dir().join("fmu");
-    if o.build
-        && MODELS
-            .iter()
-            .any(|m| !fmu_dir.join(format!("{m}.fmu")).exists())
-    {
+    let packaged = leadscrew_testkit::paths::packaged_fmu(ModelKind::Basic);
+    if o.build && o.packaged && !packaged.exists() {
         cargo(&["run", "--release", "-p", "packaging"])?;
     }
     let bench_target = target_dir().join("bench");
@@ -870,15 +752,11 @@ fn real_main() -> Result<(), String> {
             &td,
         ])?;
     }
-    let guids = Guids::read(&fmu_dir)?;
     let _tmp;
     let lib_path = if let Some(p) = &o.lib {
         p.clone()
     } else if o.packaged {
-        let so = read_zip_entry(
-            &fmu_dir.join("LeadScrewBasic.fmu"),
-            "binaries/linux64/LeadScrewBasic.so",
-        )?;
+        let so = read_zip_entry(&packaged, "binaries/linux64/LeadScrewBasic.so")?;
         let dir = std::env::temp_dir().join(format!("fmu_bench_{}", std::process::id()));
         std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
         let p = dir.join("LeadScrewBasic.so");
@@ -888,9 +766,10 @@ fn real_main() -> Result<(), String> {
     } else {
         bench_target
             .join("release")
-            .join(libloading::library_filename("leadscrew_fmu"))
+            .join(leadscrew_testkit::paths::library_file_name())
     };
-    let api = Api::load(&lib_path)?;
+    // one library for the whole run (instances hold it as `&'static`)
+    let api: &'static Api = Box::leak(Box::new(Api::load(&lib_path)?));
     let counters = api.counters.is_some();
     println!(
         "library: {}{}",
@@ -910,21 +789,19 @@ fn real_main() -> Result<(), String> {
     print_header(o.rtol);
     let mut add = |r: Run, reps: usize| {
         if let Some(ms) = &o.models {
-            if !ms
-                .iter()
-                .any(|m| r.model == m || r.model == format!("LeadScrew{m}"))
-            {
+            let id = r.model.def().identifier;
+            if !ms.iter().any(|m| id == m || id == format!("LeadScrew{m}")) {
                 return;
             }
         }
-        let m = measure(&api, &guids, &r, o.rtol, reps);
+        let m = measure(api, &r, o.rtol, reps);
         print_row(&m, counters);
         rows.push(m);
     };
-    let sliding = vec![(VR_OMEGA_IN, 50.0), (VR_F_LOAD, -50.0)];
-    let stick = vec![(VR_OMEGA_IN, 2.0), (VR_F_LOAD, -50.0)];
+    let sliding = vec![(OMEGA_IN, 50.0), (F_LOAD, -50.0)];
+    let stick = vec![(OMEGA_IN, 2.0), (F_LOAD, -50.0)];
     if want("steady") {
-        for m in MODELS {
+        for m in MODELS.iter().map(|m| m.kind) {
             let mut reals = sliding.clone();
             reals.extend(sliding_start(m, 50.0, -50.0));
             add(
@@ -941,7 +818,7 @@ fn real_main() -> Result<(), String> {
         }
     }
     if want("startup") {
-        for m in MODELS {
+        for m in MODELS.iter().map(|m| m.kind) {
             add(
                 Run {
                     scenario: "start-up to 50 rad/s from rest",
@@ -956,7 +833,7 @@ fn real_main() -> Result<(), String> {
         }
     }
     if want("stickslip") {
-        for m in MODELS {
+        for m in MODELS.iter().map(|m| m.kind) {
             add(
                 Run {
                     scenario: "stick-slip",
@@ -974,7 +851,7 @@ fn real_main() -> Result<(), String> {
         add(
             Run {
                 scenario: "one big step",
-                model: "LeadScrewBasic",
+                model: ModelKind::Basic,
                 reals: stick.clone(),
                 h: 10.0,
                 n: 1,
@@ -985,11 +862,11 @@ fn real_main() -> Result<(), String> {
     }
     if want("stiff") {
         let mut reals = stick.clone();
-        reals.push((VR_K_C, 1e10));
+        reals.push((K_C, 1e10));
         add(
             Run {
                 scenario: "stiff threads (k_c = 1e10)",
-                model: "LeadScrewThreadCompliance",
+                model: ModelKind::ThreadCompliance,
                 reals,
                 h: 1e-3,
                 n: 1000,
@@ -1000,7 +877,7 @@ fn real_main() -> Result<(), String> {
     }
 
     if want("sweep") {
-        let guid = guids.get("LeadScrewBasic");
+        let basic = ModelKind::Basic;
         // one run per configuration: the whole sweep is 1000 simulated seconds of stick-slip
         let reps = o.sweep_reps;
         println!();
@@ -1016,7 +893,7 @@ fn real_main() -> Result<(), String> {
             let mut walls = Vec::new();
             let mut last = (0.0, 0.0, 0, 0);
             for _ in 0..reps {
-                last = sweep(&api, guid, count, threads, o.rtol)?;
+                last = sweep(api, basic, count, threads, o.rtol)?;
                 walls.push(last.0);
             }
             let w = median(&walls);
@@ -1048,24 +925,22 @@ fn real_main() -> Result<(), String> {
     }
 
     if want("scipy") {
-        let guid = guids.get("LeadScrewBasic");
+        let basic = ModelKind::Basic;
         println!();
-        // The reference is the FMU at rtol 1e-11, not at 1e-13: there its 22 M evaluations
-        // accumulate round-off, and θ(10 s) lands 1.7e-11 rad off the runs at 3.2e-10 … 1e-11,
-        // which agree with each other to 2e-12 and with scipy at 1e-13 (both printed below as
-        // cross-checks).
+        // The reference is the FMU at rtol 1e-11, not at 1e-13: there its evaluations accumulate
+        // round-off (the FMU and scipy at 1e-13 are printed below as cross-checks).
         println!("accuracy of the basic stick-slip (omega_in 2 rad/s, F_load -50 N, 10 s) against the FMU at rtol {REF_RTOL:e} (one 10 s doStep; grid: 1 ms doSteps at {REF_RTOL:e})");
-        let reference = trajectory(&api, guid, REF_RTOL, 10.0, 10.0)?;
-        let ref_grid = trajectory(&api, guid, REF_RTOL, 1e-3, 10.0)?;
-        let big = trajectory(&api, guid, o.rtol, 10.0, 10.0)?;
-        let small = trajectory(&api, guid, o.rtol, 1e-3, 10.0)?;
+        let reference = trajectory(api, basic, REF_RTOL, 10.0, 10.0)?;
+        let ref_grid = trajectory(api, basic, REF_RTOL, 1e-3, 10.0)?;
+        let big = trajectory(api, basic, o.rtol, 10.0, 10.0)?;
+        let small = trajectory(api, basic, o.rtol, 1e-3, 10.0)?;
         let big_wall = rows
             .iter()
             .find(|m| m.run.scenario == "one big step")
             .map(|m| median(&m.walls));
         let small_wall = rows
             .iter()
-            .find(|m| m.run.scenario == "stick-slip" && m.run.model == "LeadScrewBasic")
+            .find(|m| m.run.scenario == "stick-slip" && m.run.model == ModelKind::Basic)
             .map(|m| median(&m.walls));
         println!("| run | wall s | RHS | events | |Δθ(10 s)| rad | |Δω(10 s)| rad/s | max |Δ event time| | max |Δθ| on the 1 ms grid |");
         println!("|---|---|---|---|---|---|---|---|");
@@ -1086,7 +961,7 @@ fn real_main() -> Result<(), String> {
         };
         let rhs_of = |s: &str| {
             rows.iter()
-                .find(|m| m.run.scenario == s && m.run.model == "LeadScrewBasic")
+                .find(|m| m.run.scenario == s && m.run.model == ModelKind::Basic)
                 .map_or("-".into(), |m| m.counters.rhs.to_string())
         };
         line(
@@ -1101,7 +976,7 @@ fn real_main() -> Result<(), String> {
             rhs_of("stick-slip"),
             &small,
         );
-        // The floor of the issue: a minimal DOPRI5 of the same model with events and no FMI
+        // The floor: a minimal DOPRI5 of the same model with events and no FMI
         // layer (benches/floor), timed in this same run.
         let mut floor_walls = Vec::new();
         let mut floor_run = None;
@@ -1138,7 +1013,7 @@ fn real_main() -> Result<(), String> {
                 );
             }
         }
-        let script = root().join("benches/scipy_peer.py");
+        let script = workspace_root().join("benches/scipy_peer.py");
         if o.scipy && o.python.exists() {
             let peer = run_peer(&o.python, &script, o.rtol, o.reps.clamp(1, 3))?;
             line(
@@ -1154,7 +1029,7 @@ fn real_main() -> Result<(), String> {
                 peer_ref.nfev.to_string(),
                 &peer_ref.traj,
             );
-            let fmu13 = trajectory(&api, guid, 1e-13, 10.0, 10.0)?;
+            let fmu13 = trajectory(api, basic, 1e-13, 10.0, 10.0)?;
             line(
                 "FMU one 10 s doStep, rtol 1e-13 (round-off of 22 M evaluations)",
                 None,
@@ -1190,14 +1065,14 @@ fn real_main() -> Result<(), String> {
             ] {
                 let run = Run {
                     scenario: "one big step",
-                    model: "LeadScrewBasic",
-                    reals: vec![(VR_OMEGA_IN, 2.0), (VR_F_LOAD, -50.0)],
+                    model: ModelKind::Basic,
+                    reals: vec![(OMEGA_IN, 2.0), (F_LOAD, -50.0)],
                     h: 10.0,
                     n: 1,
                     settle: 0,
                 };
-                let m = measure(&api, &guids, &run, rtol, o.reps);
-                let t = trajectory(&api, guid, rtol, 10.0, 10.0)?;
+                let m = measure(api, &run, rtol, o.reps);
+                let t = trajectory(api, basic, rtol, 10.0, 10.0)?;
                 let err = (t.theta - reference.theta).abs();
                 line(
                     &format!("FMU one 10 s doStep, rtol {rtol:.1e}"),

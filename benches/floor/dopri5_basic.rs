@@ -1,4 +1,4 @@
-//! The floor the benchmark compares with (issue 6): the basic stick-slip integrated by a minimal
+//! The floor the benchmark compares with: the basic stick-slip integrated by a minimal
 //! Dormand–Prince 5(4) with events, in plain Rust, without the FMI layer, the generic kernel or
 //! any of the FMU's integrator machinery (no carried stages, no restart hints, no DOP853).
 //!
@@ -10,26 +10,7 @@
 //! h · clamp(0.9 err^(-1/5), 0.2, 10), first step 1e-6 s after every start and event, events
 //! located by Illinois on the 4th-order dense output to 1e-15 s.
 
-// The FMU's default parameters (crates/models/models.toml), which the benchmark's closed
-// forms (`steady_torque`, `sliding_start`) use too.
-pub const R_M: f64 = 0.005;
-pub const LAMBDA: f64 = 0.063_576_181_678_283_12;
-pub const I: f64 = 2e-6;
-pub const M: f64 = 5.0;
-const K: f64 = 100.0;
-pub const C: f64 = 1e-4;
-pub const T0: f64 = 0.005;
-pub const C_X: f64 = 10.0;
-pub const F0: f64 = 2.0;
-const MU1: f64 = 0.2;
-const MU2: f64 = 0.08;
-const MU3: f64 = 0.002;
-const V0: f64 = 0.005;
-
-/// The thread friction coefficient at sliding speed `speed` = s v_s (s held by the mode), (5.1).
-pub fn mu_of(speed: f64) -> f64 {
-    MU1 + MU2 * ((-speed / V0).exp() - 1.0) + MU3 * speed
-}
+use leadscrew_testkit::oracle::{self, xi, Tustin};
 
 /// What one run of the floor gives.
 #[derive(Clone, Copy, Debug)]
@@ -48,52 +29,81 @@ enum Mode {
     Slip(f64, f64),
 }
 
-struct Basic {
+/// The basic model (5.3) with the FMU's default parameters (the variable table's start values,
+/// `leadscrew_testkit::oracle::Basic::defaults`, as the benchmark's closed forms).
+struct Model {
     omega_in: f64,
     load: f64,
+    r_m: f64,
+    i: f64,
+    m: f64,
+    k: f64,
+    c: f64,
+    t0: f64,
+    c_x: f64,
+    f0: f64,
+    tustin: Tustin,
     tl: f64,
     cl: f64,
     sl: f64,
     rt: f64,
 }
 
-impl Basic {
-    fn new(omega_in: f64, load: f64) -> Basic {
-        Basic {
+impl Model {
+    fn new(omega_in: f64, load: f64) -> Model {
+        let p = oracle::Basic::defaults();
+        Model {
             omega_in,
             load,
-            tl: LAMBDA.tan(),
-            cl: LAMBDA.cos(),
-            sl: LAMBDA.sin(),
-            rt: R_M * LAMBDA.tan(),
+            r_m: p.r_m,
+            i: p.inertia,
+            m: p.m,
+            k: p.k,
+            c: p.c,
+            t0: p.t0,
+            c_x: p.c_x,
+            f0: p.f0,
+            tustin: p.tustin,
+            tl: p.lambda.tan(),
+            cl: p.lambda.cos(),
+            sl: p.lambda.sin(),
+            rt: p.r_m * p.lambda.tan(),
         }
     }
 
-    /// θ̈, N and the effective inertia while slipping in direction s on flank sigma.
+    /// θ̈, N and the effective inertia while slipping in direction s on flank sigma: the
+    /// reduced equation (5.18) and N (5.19) corrected (docs/physics.md §4.1), in the peer's
+    /// order of operations.
     fn slip_terms(&self, theta: f64, omega: f64, t: f64, s: f64, sigma: f64) -> (f64, f64, f64) {
-        let mu = mu_of(s * R_M * omega / self.cl);
+        let (r_m, i, m, k, c, t0, c_x, f0) = (
+            self.r_m, self.i, self.m, self.k, self.c, self.t0, self.c_x, self.f0,
+        );
+        // the thread friction at the sliding speed s v_s, the sign held by the mode (§2.4)
+        let mu = self.tustin.mu_held(s * r_m * omega / self.cl);
         let mu_s = mu * s * sigma;
-        let xi = (mu_s - self.tl) / (1.0 + mu_s * self.tl);
-        let i_eff = I - R_M * R_M * self.tl * xi * M;
+        let xi = xi(mu_s, self.tl);
+        let i_eff = i - r_m * r_m * self.tl * xi * m;
         let th_i = self.omega_in * t;
-        let num = K * (th_i - theta)
-            - (C - R_M * R_M * self.tl * xi * C_X) * omega
-            - R_M * xi * (self.load - F0 * s)
-            - T0 * s;
-        let n_num = (self.load - F0 * s) * I - I * C_X * self.rt * omega
-            + M * self.rt * (K * (theta - th_i) + C * omega + T0 * s);
+        let num = k * (th_i - theta)
+            - (c - r_m * r_m * self.tl * xi * c_x) * omega
+            - r_m * xi * (self.load - f0 * s)
+            - t0 * s;
+        let n_num = (self.load - f0 * s) * i - i * c_x * self.rt * omega
+            + m * self.rt * (k * (theta - th_i) + c * omega + t0 * s);
         let normal = n_num / ((self.cl + mu_s * self.sl) * i_eff);
         (num / i_eff, normal, i_eff)
     }
 
-    /// The breakaway numerator for slipping from rest in direction s (with that trial's flank).
+    /// The breakaway numerator for slipping from rest in direction s (with that trial's flank):
+    /// the coupling torque less the breakaway torque (docs/physics.md §9, check 1 with μ(0)).
     fn breakaway(&self, theta: f64, t: f64, s: f64) -> f64 {
+        let (r_m, i, m, k, t0, f0) = (self.r_m, self.i, self.m, self.k, self.t0, self.f0);
         let th_i = self.omega_in * t;
-        let n_num = (self.load - F0 * s) * I + M * self.rt * (K * (theta - th_i) + T0 * s);
+        let n_num = (self.load - f0 * s) * i + m * self.rt * (k * (theta - th_i) + t0 * s);
         let sigma = if n_num >= 0.0 { 1.0 } else { -1.0 };
-        let mu_s = MU1 * s * sigma;
-        let xi = (mu_s - self.tl) / (1.0 + mu_s * self.tl);
-        K * (th_i - theta) - R_M * xi * (self.load - F0 * s) - T0 * s
+        let mu_s = self.tustin.mu_coulomb * s * sigma;
+        let xi = xi(mu_s, self.tl);
+        k * (th_i - theta) - r_m * xi * (self.load - f0 * s) - t0 * s
     }
 
     fn flank_at(&self, theta: f64, omega: f64, t: f64, s: f64) -> Result<f64, String> {
@@ -220,7 +230,7 @@ impl Dense {
 
 /// The basic stick-slip (θ_i = ω_in t, R = load) from rest over [0, t_end] at rtol.
 pub fn simulate(omega_in: f64, load: f64, rtol: f64, t_end: f64) -> Result<FloorRun, String> {
-    let model = Basic::new(omega_in, load);
+    let model = Model::new(omega_in, load);
     let atol = rtol * 1e-3;
     let mut run = FloorRun {
         theta: 0.0,
