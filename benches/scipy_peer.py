@@ -4,7 +4,9 @@ written the way a researcher would without the FMU: scipy.integrate.solve_ivp (D
 reduced equation (5.18), with terminal events for slip stop, breakaway and flank change, and
 the integrator restarted in the new mode after each event.
 
-Written from the physics of MODELS.md only (not from the Rust code):
+Written from the physics of docs/physics.md only (not from the Rust code): the Tustin law §2.1,
+xi §1.3, the reduced equation (5.18) and N (5.19) as corrected §4.1 (§10.1), the breakaway
+trials §5.5:
 
     slipping in direction s = +-1 on flank sigma = sgn N (both held between events):
         mu_s = mu(v_s) s sigma,  v_s = r_m omega / cos(lambda),
