@@ -511,9 +511,14 @@ mod tests {
                     != after(Func::SetFMUstate, s, OK, Some(s))
             })
             .collect();
-        assert_eq!(differ, [InitializationMode, StepFailed, Terminated, Error]);
+        if deviates(Deviation::SetFmuStateByInitialization) {
+            assert_eq!(differ, [InitializationMode, StepFailed, Terminated, Error]);
+        } else {
+            assert!(differ.is_empty(), "{differ:?}");
+        }
         for s in reachable {
-            assert_eq!(expected_after_forbidden(s), s);
+            let kept = deviates(Deviation::ForbiddenCallKeepsState);
+            assert_eq!(expected_after_forbidden(s), if kept { s } else { Error });
             assert_eq!(after(Func::CancelStep, s, ERROR, None), Error);
         }
     }
