@@ -229,13 +229,16 @@ fn call_all_with(c: Comp) -> Vec<(&'static str, c_int)> {
 
 /// A NULL component, and a pointer to memory that is not a component, is fmi2Error
 /// for each of the 30 functions that return a status; fmi2FreeInstance ignores both.
+///
+/// The foreign memory must be at least as large as a component: the FMU reads the magic where
+/// the component's layout puts it, which is not at its start (4240 bytes in, in one build), so a
+/// shorter block is read past its end, and that faulted now and then when the block lay at the
+/// end of the mapped heap.
 #[test]
 fn null_and_foreign_components_are_errors_everywhere() {
     let a = api();
-    #[repr(align(8))]
-    struct Junk([u8; 256]);
-    let mut junk = Box::new(Junk([0u8; 256]));
-    let foreign: Comp = (&mut *junk as *mut Junk).cast();
+    let mut junk = vec![0u64; 1 << 13]; // 64 KiB, 8-byte aligned
+    let foreign: Comp = junk.as_mut_ptr().cast();
     for c in [ptr::null_mut(), foreign] {
         let statuses = call_all_with(c);
         assert_eq!(statuses.len(), 30);
@@ -246,7 +249,7 @@ fn null_and_foreign_components_are_errors_everywhere() {
         unsafe { (a.free_instance)(c) };
     }
     assert!(
-        junk.0.iter().all(|&b| b == 0),
+        junk.iter().all(|&b| b == 0),
         "the foreign memory is not written"
     );
 }
