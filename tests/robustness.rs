@@ -21,7 +21,7 @@ use leadscrew_fmu::instance::{Instance, Phase};
 use leadscrew_models::table::{Causality, Start, VarType, MODELS};
 use leadscrew_models::vr::{IN_CONTACT, MODE, THETA, THETA_IN};
 use leadscrew_models::{vr, ModelKind};
-use leadscrew_testkit::calls::{self, assert_recovers, expected_probe, MODEL};
+use leadscrew_testkit::calls::{assert_recovers, drive, expected_probe, MODEL};
 use leadscrew_testkit::ffi::*;
 use leadscrew_testkit::fmi2::State;
 use leadscrew_testkit::fnv::{fnv1a, with_checksum as fix_checksum};
@@ -29,17 +29,12 @@ use leadscrew_testkit::fnv::{fnv1a, with_checksum as fix_checksum};
 #[path = "robustness/seeds.rs"]
 mod seeds;
 
-/// A new instance driven into `state`, which a master can reach.
-fn drive(state: State) -> Option<Inst> {
-    calls::drive(state)
-}
-
 // ---------------------------------------------------------------------------- 1. failed steps
 
-/// Every way a step can fail other than the work limit — bad step sizes, a
-/// communication point that is not the FMU's time, a step past stopTime, and numerics that give
-/// up (a coupling spring so stiff that the step size falls below round-off; lift-off of the
-/// antibacklash nut) — is fmi2Error, and fmi2Reset brings the instance back from each.
+/// Every way a step can fail other than the work limit — bad step sizes, a communication point that
+/// is not the FMU's time, a step past stopTime, and numerics that give up (a coupling spring so
+/// stiff that the step size falls below round-off; lift-off of the antibacklash nut) — is
+/// fmi2Error, and fmi2Reset brings the instance back from each.
 #[test]
 fn failed_steps_are_errors() {
     let a = api();
@@ -227,8 +222,8 @@ fn call_all_with(c: Comp) -> Vec<(&'static str, c_int)> {
     }
 }
 
-/// A NULL component, and a pointer to memory that is not a component, is fmi2Error
-/// for each of the 30 functions that return a status; fmi2FreeInstance ignores both.
+/// A NULL component, and a pointer to memory that is not a component, is fmi2Error for each of the
+/// 30 functions that return a status; fmi2FreeInstance ignores both.
 ///
 /// The foreign memory must be at least as large as a component: the FMU reads the magic where
 /// the component's layout puts it, which is not at its start (4240 bytes in, in one build), so a
@@ -254,8 +249,8 @@ fn null_and_foreign_components_are_errors_everywhere() {
     );
 }
 
-/// Every array argument of every function, NULL with n > 0: fmi2Error naming the
-/// function and the argument; fmi2Reset brings the instance back.
+/// Every array argument of every function, NULL with n > 0: fmi2Error naming the function and the
+/// argument; fmi2Reset brings the instance back.
 #[test]
 fn null_arrays_with_counts_are_errors_naming_the_argument() {
     type Case = (&'static str, &'static str, fn(Comp) -> c_int);
@@ -408,11 +403,11 @@ fn child_freed_component() {
     println!("FREED-OK");
 }
 
-/// A bug found and fixed (`Component::free` in `src/fmi2/component.rs`): the magic
-/// survived the free, so `fmi2Reset` on a freed component returned fmi2OK (writing freed
-/// memory) and a second `fmi2FreeInstance` was a double free (glibc aborted the master:
-/// "free(): double free detected in tcache 2"). Now both are refused (best effort: until the
-/// allocator reuses the memory). Runs in a child process, since the old behaviour kills it.
+/// A bug found and fixed (`Component::free` in `src/fmi2/component.rs`): the magic survived the
+/// free, so `fmi2Reset` on a freed component returned fmi2OK (writing freed memory) and a second
+/// `fmi2FreeInstance` was a double free (glibc aborted the master: "free(): double free detected in
+/// tcache 2"). Now both are refused (best effort: until the allocator reuses the memory). Runs in a
+/// child process, since the old behaviour kills it.
 #[test]
 fn calls_with_a_freed_component_are_refused() {
     let (ok, out, err) = run_child(&[], "child_freed_component");
@@ -422,9 +417,9 @@ fn calls_with_a_freed_component_are_refused() {
 /// A value reference that no model has.
 const UNKNOWN_VRS: [Vr; 3] = [9999, u32::MAX, 1000];
 
-/// Unknown value references (for every model, every getter and setter) and value
-/// references of the wrong type (every variable of every model, through the getters of the
-/// other types) are fmi2Error naming the value reference.
+/// Unknown value references (for every model, every getter and setter) and value references of the
+/// wrong type (every variable of every model, through the getters of the other types) are fmi2Error
+/// naming the value reference.
 #[test]
 fn unknown_and_wrong_type_value_references_are_errors() {
     let a = api();
@@ -500,9 +495,9 @@ fn unknown_and_wrong_type_value_references_are_errors() {
     }
 }
 
-/// Nvr larger than the variable table: 1000 value references (every variable of the
-/// model, repeated) are read in one call; 1000 input values set in one call; a count so large
-/// that the array cannot exist is an error, not a read.
+/// Nvr larger than the variable table: 1000 value references (every variable of the model,
+/// repeated) are read in one call; 1000 input values set in one call; a count so large that the
+/// array cannot exist is an error, not a read.
 #[test]
 fn nvr_larger_than_the_table() {
     let a = api();
@@ -548,9 +543,9 @@ fn nvr_larger_than_the_table() {
     }
 }
 
-/// Instance names (NULL and empty are refused and logged; '%' and non-ASCII are
-/// passed through verbatim) and resource URIs (NULL, `file:/`, `file:///`, percent-encoded, no
-/// trailing slash, not a file URI, empty: the FMU needs no resources, so all are accepted).
+/// Instance names (NULL and empty are refused and logged; '%' and non-ASCII are passed through
+/// verbatim) and resource URIs (NULL, `file:/`, `file:///`, percent-encoded, no trailing slash, not
+/// a file URI, empty: the FMU needs no resources, so all are accepted).
 #[test]
 fn instance_names_and_resource_locations() {
     let a = api();
@@ -613,8 +608,8 @@ fn instance_names_and_resource_locations() {
     }
 }
 
-/// Without a logger (NULL function pointer, NULL environment) the whole life of an
-/// instance works, errors included; a NULL callback struct is refused.
+/// Without a logger (NULL function pointer, NULL environment) the whole life of an instance works,
+/// errors included; a NULL callback struct is refused.
 #[test]
 fn a_null_logger_is_fine() {
     let a = api();
@@ -669,9 +664,9 @@ fn a_null_logger_is_fine() {
     }
 }
 
-/// '%' in the instance name, in arguments that end up in messages (categories,
-/// GUIDs), in every call logged with logCalls: every message reaches the logger with each '%'
-/// doubled, and the name verbatim.
+/// '%' in the instance name, in arguments that end up in messages (categories, GUIDs), in every
+/// call logged with logCalls: every message reaches the logger with each '%' doubled, and the name
+/// verbatim.
 #[test]
 fn percent_signs_are_escaped_in_every_message() {
     let a = api();
@@ -702,10 +697,10 @@ fn percent_signs_are_escaped_in_every_message() {
 
 const NON_FINITE: [f64; 3] = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY];
 
-/// NaN, +Inf and -Inf for every Real parameter and input of every model, in every
-/// phase where the variable may be set (parameters: instantiated and initializationMode;
-/// inputs: also stepComplete): fmi2Error with a log naming the variable and the value, and the
-/// value is not taken (fmi2Reset, then the start value is still there).
+/// NaN, +Inf and -Inf for every Real parameter and input of every model, in every phase where the
+/// variable may be set (parameters: instantiated and initializationMode; inputs: also
+/// stepComplete): fmi2Error with a log naming the variable and the value, and the value is not
+/// taken (fmi2Reset, then the start value is still there).
 #[test]
 fn non_finite_values_are_refused_for_every_real_parameter_and_input() {
     let mut checked = 0;
@@ -785,9 +780,9 @@ fn non_finite_input_derivatives_are_refused() {
     }
 }
 
-/// Step sizes zero, negative, NaN, infinite; a communication point that is not the
-/// FMU's time (before, after, NaN); a step past stopTime: each fmi2Error with its reason, and
-/// the FMU's time unchanged. A step that ends exactly on stopTime is fine.
+/// Step sizes zero, negative, NaN, infinite; a communication point that is not the FMU's time
+/// (before, after, NaN); a step past stopTime: each fmi2Error with its reason, and the FMU's time
+/// unchanged. A step that ends exactly on stopTime is fine.
 #[test]
 fn bad_steps_are_refused_with_their_reason() {
     let a = api();
@@ -833,10 +828,9 @@ fn bad_steps_are_refused_with_their_reason() {
     assert!(i.has_error("past stopTime"));
 }
 
-/// Tolerances. What `Instance::setup_experiment` does: non-finite or <= 0 is
-/// fmi2Error; outside [1e-13, 1e-3] it is clamped, with fmi2Warning and a log saying the value
-/// used; not defined: the default, whatever the number. Also startTime NaN and stopTime before
-/// startTime are errors.
+/// Tolerances. What `Instance::setup_experiment` does: non-finite or <= 0 is fmi2Error; outside
+/// [1e-13, 1e-3] it is clamped, with fmi2Warning and a log saying the value used; not defined: the
+/// default, whatever the number. Also startTime NaN and stopTime before startTime are errors.
 #[test]
 fn tolerances_are_refused_or_clamped_with_a_warning() {
     let a = api();
@@ -938,9 +932,8 @@ fn states_of(kind: ModelKind) -> Vec<(&'static str, Vec<u8>)> {
     out
 }
 
-/// The bytes start with the magic `LSFMUST\0`, the format version (4), the model
-/// identifier, and end with the FNV-1a checksum of everything before; an intact state
-/// deserializes and restores.
+/// The bytes start with the magic `LSFMUST\0`, the format version (4), the model identifier, and
+/// end with the FNV-1a checksum of everything before; an intact state deserializes and restores.
 #[test]
 fn serialized_states_carry_magic_version_model_and_checksum() {
     for m in MODELS {
@@ -980,9 +973,9 @@ fn assert_rejected(i: &Inst, bytes: &[u8], why: &str, ctx: &str) {
     );
 }
 
-/// Every truncation (each length from 0 to n - 1) of every state of every model is
-/// rejected. The data is copied to a buffer of exactly that length, so a read past it would be
-/// a heap overflow (valgrind/ASan would see it; the fuzz target checks the same under ASan).
+/// Every truncation (each length from 0 to n - 1) of every state of every model is rejected. The
+/// data is copied to a buffer of exactly that length, so a read past it would be a heap overflow
+/// (valgrind/ASan would see it; the fuzz target checks the same under ASan).
 #[test]
 fn truncated_states_are_rejected_at_every_length() {
     for m in MODELS {
@@ -997,9 +990,8 @@ fn truncated_states_are_rejected_at_every_length() {
     }
 }
 
-/// A flipped bit anywhere (each byte position, a different bit each time, and all
-/// 8 bits at every 7th position) is rejected: the magic, the version, the model id or the
-/// checksum catches it.
+/// A flipped bit anywhere (each byte position, a different bit each time, and all 8 bits at every
+/// 7th position) is rejected: the magic, the version, the model id or the checksum catches it.
 #[test]
 fn bit_flips_are_rejected_everywhere() {
     for m in MODELS {
@@ -1026,8 +1018,8 @@ fn bit_flips_are_rejected_everywhere() {
     }
 }
 
-/// A state of another model (every pair), another version (checksum made right),
-/// a wrong magic, and extra bytes are rejected, each with its reason.
+/// A state of another model (every pair), another version (checksum made right), a wrong magic, and
+/// extra bytes are rejected, each with its reason.
 #[test]
 fn foreign_versioned_and_padded_states_are_rejected() {
     let all: Vec<(ModelKind, Vec<u8>)> = MODELS
@@ -1092,11 +1084,11 @@ fn offsets(kind: ModelKind, fresh_len: usize) -> (usize, usize, usize) {
 /// Bytes of the integrator's restart hints, which follow its error norm.
 const HINT_BYTES: usize = 8 * leadscrew_numerics::integrator::HINTS;
 
-/// The deserializer's own checks behind a valid checksum (bugs found by the fuzz
-/// target `deserialize`, fixed in `src/instance/serial.rs`): a negative error norm of the step
-/// controller made the next fmi2DoStep loop forever (NaN step size); a stopTime that is NaN or
-/// before startTime was taken as it was. Both are rejected now; so are an out-of-range
-/// tolerance and a non-finite time.
+/// The deserializer's own checks behind a valid checksum (bugs found by the fuzz target
+/// `deserialize`, fixed in `src/instance/serial.rs`): a negative error norm of the step controller
+/// made the next fmi2DoStep loop forever (NaN step size); a stopTime that is NaN or before
+/// startTime was taken as it was. Both are rejected now; so are an out-of-range tolerance and a
+/// non-finite time.
 #[test]
 fn crafted_states_with_valid_checksums_are_validated() {
     for m in MODELS {
@@ -1342,9 +1334,9 @@ fn run_child(wrapper: &[&str], name: &str) -> (bool, String, String) {
     )
 }
 
-/// 10,000 instantiate/free cycles (each a full life: initialize, steps, FMU states,
-/// an error, a reset) leave the resident memory where it was after a warm-up of 1,000: less
-/// than 1 MiB of growth (a leak of one instance per cycle would be tens of MiB).
+/// 10,000 instantiate/free cycles (each a full life: initialize, steps, FMU states, an error, a
+/// reset) leave the resident memory where it was after a warm-up of 1,000: less than 1 MiB of
+/// growth (a leak of one instance per cycle would be tens of MiB).
 #[test]
 fn instantiate_free_cycles_keep_resident_memory_flat() {
     let (ok, out, err) = run_child(&[], "child_instantiate_free_cycles");
@@ -1378,11 +1370,11 @@ fn child_short_sequence() {
     assert!(statuses.iter().all(|&(_, s)| s == ERROR));
 }
 
-/// `valgrind --leak-check=full --error-exitcode=1` over a short sequence (every
-/// model's life, the error paths) is clean: no invalid read or write, no use of uninitialized
-/// memory, nothing definitely or possibly lost (`robustness/valgrind.supp` names the one
-/// allocation of the test harness's std that valgrind counts as possibly lost). Skipped (with a
-/// note) where valgrind is not installed.
+/// `valgrind --leak-check=full --error-exitcode=1` over a short sequence (every model's life, the
+/// error paths) is clean: no invalid read or write, no use of uninitialized memory, nothing
+/// definitely or possibly lost (`robustness/valgrind.supp` names the one allocation of the test
+/// harness's std that valgrind counts as possibly lost). Skipped (with a note) where valgrind is
+/// not installed.
 #[test]
 fn valgrind_finds_no_errors_and_no_leaks() {
     if std::process::Command::new("valgrind")
@@ -1435,9 +1427,9 @@ fn trajectory(i: &Inst, kind: ModelKind, n: usize) -> Vec<u64> {
     bits
 }
 
-/// 8 instances of different models (all 7, and the basic model again with another
-/// load) stepped concurrently from 8 threads give bit-identical outputs to the same instances
-/// stepped one after the other.
+/// 8 instances of different models (all 7, and the basic model again with another load) stepped
+/// concurrently from 8 threads give bit-identical outputs to the same instances stepped one after
+/// the other.
 #[test]
 fn eight_threads_give_bit_identical_results_to_serial() {
     let setups: Vec<(ModelKind, f64)> = MODELS
