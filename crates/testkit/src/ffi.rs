@@ -1,23 +1,16 @@
-//! The FMI 2.0 C ABI as a master sees it, shared by every test that calls the 34 exported
-//! `fmi2*` functions rather than the Rust API: `tests/fmi_state_machine.rs`, `tests/robustness.rs`,
-//! `benches/fmu_bench.rs` and the fuzz target `tests/fuzz/fuzz_targets/call_sequence.rs`, each
-//! including this file with `#[path = ".../common/ffi.rs"] mod ffi;`.
+//! The FMI 2.0 C ABI as a master sees it, for every test, benchmark and fuzz target that calls
+//! the 34 exported `fmi2*` functions rather than the Rust API.
 //!
-//! It owns:
 //! - the C types and constants of `fmi2TypesPlatform.h` / `fmi2FunctionTypes.h` (components,
 //!   value references, statuses, the callback struct and logger types);
 //! - the 34 function signatures, written once (`fmi2_functions!`), from which come both [`Api`],
 //!   the function pointers of a library loaded with libloading ([`Api::load`]; plus the
 //!   benchmark's optional extension symbols), and [`linked`], the same functions declared as
 //!   linked from the crate's rlib (what the fuzz target calls, so that libFuzzer sees the
-//!   instrumented code);
+//!   instrumented code; the target must link `leadscrew_fmu` for them);
 //! - a logger that captures every message of an instance ([`Capture`], [`callbacks`]);
-//! - [`Inst`], one instance of a loaded library with its log, and [`api_once`], the one library
-//!   of a test binary.
-//!
-//! Which library a binary loads is the binary's business (the state-machine test takes
-//! `target/release`, the robustness test the packaged `.fmu`, the benchmark its own build):
-//! [`env_library`] and [`target_dir`] are the parts they share.
+//! - [`api`], the one library of a test process ([`crate::paths::library`]), and [`Inst`], one
+//!   instance of a loaded library with its log.
 //!
 //! The logger: a Rust function cannot be C-variadic on stable Rust, so the logger is a plain
 //! `extern "C"` function of the five fixed arguments, transmuted to the variadic
@@ -26,12 +19,9 @@
 //! adds the vector register count in %al, which the callee ignores) and on AArch64 (fixed
 //! arguments are passed in registers either way); the FMU passes no variadic argument anyway
 //! (its format strings have every '%' doubled).
-//!
-//! Every user takes only part of it, hence `allow(dead_code)`.
-#![allow(dead_code)]
 
 use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::ptr;
 use std::sync::{Mutex, OnceLock};
 
@@ -48,6 +38,8 @@ pub const OK: c_int = 0;
 pub const WARNING: c_int = 1;
 pub const DISCARD: c_int = 2;
 pub const ERROR: c_int = 3;
+pub const FATAL: c_int = 4;
+pub const PENDING: c_int = 5;
 
 pub const MODEL_EXCHANGE: c_int = 0;
 pub const CO_SIMULATION: c_int = 1;
@@ -209,24 +201,11 @@ impl Api {
 
 // ---------------------------------------------------------------------------- which library
 
-/// The library named by the environment variable `LEADSCREW_FMU_LIB`, if set.
-pub fn env_library() -> Option<PathBuf> {
-    std::env::var_os("LEADSCREW_FMU_LIB").map(PathBuf::from)
-}
-
-/// Cargo's target folder: `CARGO_TARGET_DIR` (relative to the crate root) or `target`.
-pub fn target_dir() -> PathBuf {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    std::env::var_os("CARGO_TARGET_DIR")
-        .map(|t| root.join(t))
-        .unwrap_or_else(|| root.join("target"))
-}
-
-/// The library of this test binary, loaded by `load` on the first call (once per process; a
-/// binary passes the same `load` everywhere, see its `api()`). Panics with `load`'s error.
-pub fn api_once(load: impl FnOnce() -> Result<Api, String>) -> &'static Api {
+/// The library of this process, [`crate::paths::library`], loaded on the first call. Panics
+/// with the reason if it cannot be loaded.
+pub fn api() -> &'static Api {
     static API: OnceLock<Result<Api, String>> = OnceLock::new();
-    match API.get_or_init(load) {
+    match API.get_or_init(|| crate::paths::library().and_then(|p| Api::load(&p))) {
         Ok(api) => api,
         Err(e) => panic!("{e}"),
     }
@@ -254,14 +233,31 @@ impl Capture {
     pub fn log(&self) -> Vec<Entry> {
         self.entries.lock().map(|v| v.clone()).unwrap_or_default()
     }
+
+    /// The messages logged, each format string's "%%" read as '%' (the FMU passes no variadic
+    /// argument: its messages have every '%' doubled).
+    pub fn messages(&self) -> Vec<String> {
+        self.log()
+            .into_iter()
+            .map(|e| e.message.replace("%%", "%"))
+            .collect()
+    }
+
+    /// The messages, joined by " | ".
+    pub fn text(&self) -> String {
+        self.messages().join(" | ")
+    }
 }
 
 /// A C string of the FMU, `<NULL>` for NULL.
-pub fn text(p: *const c_char) -> String {
+///
+/// # Safety
+/// `p` is NULL or points to a NUL-terminated string.
+pub unsafe fn text(p: *const c_char) -> String {
     if p.is_null() {
         return "<NULL>".into();
     }
-    // SAFETY: the FMU passes NUL-terminated strings.
+    // SAFETY: the caller's.
     unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
 }
 
@@ -278,11 +274,14 @@ extern "C" fn capture_logger(
         }
         // SAFETY: `env` is the Capture of the instance (it outlives the instance).
         let capture = unsafe { &*(env as *const Capture) };
-        let entry = Entry {
-            name: text(name),
-            status,
-            category: text(category),
-            message: text(message),
+        // SAFETY: the FMU passes NUL-terminated strings (or NULL).
+        let entry = unsafe {
+            Entry {
+                name: text(name),
+                status,
+                category: text(category),
+                message: text(message),
+            }
         };
         if let Ok(mut v) = capture.entries.lock() {
             v.push(entry);
@@ -320,9 +319,7 @@ pub fn is_escaped(format: &str) -> bool {
 
 // ---------------------------------------------------------------------------- an instance
 
-/// One instance of a loaded library, with its own log. A test binary adds its own
-/// constructors (`Inst::new`, `Inst::named`: its library and resource location) on top of
-/// [`Inst::instantiate`].
+/// One instance of a loaded library, with its own log.
 pub struct Inst {
     pub api: &'static Api,
     pub c: Comp,
@@ -332,7 +329,21 @@ pub struct Inst {
 // SAFETY: an instance is used by one thread at a time (moved, never shared), as FMI allows.
 unsafe impl Send for Inst {}
 
+/// The resource location the tests pass: an FMU of this crate needs no resources, so it must
+/// not matter that the folder does not exist.
+pub const RESOURCES: &CStr = c"file:///nonexistent/resources/";
+
 impl Inst {
+    /// An instance of `kind` of [`api`], named "inst", logging off.
+    pub fn new(kind: ModelKind) -> Inst {
+        Inst::named(kind, "inst", false)
+    }
+
+    /// An instance of `kind` of [`api`] named `name`, with [`RESOURCES`].
+    pub fn named(kind: ModelKind, name: &str, logging_on: bool) -> Inst {
+        Inst::instantiate(api(), kind, name, logging_on, Some(RESOURCES))
+    }
+
     /// `fmi2Instantiate` of a Co-Simulation instance of `kind`, logging into its own capture;
     /// panics if it fails.
     pub fn instantiate(
@@ -342,11 +353,23 @@ impl Inst {
         logging_on: bool,
         resources: Option<&CStr>,
     ) -> Inst {
+        Inst::try_instantiate(api, kind, name, logging_on, resources)
+            .unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// [`Inst::instantiate`], the failure as an error naming what the FMU logged.
+    pub fn try_instantiate(
+        api: &'static Api,
+        kind: ModelKind,
+        name: &str,
+        logging_on: bool,
+        resources: Option<&CStr>,
+    ) -> Result<Inst, String> {
         let capture = Box::<Capture>::default();
         let cb = callbacks(&capture);
-        let name = CString::new(name).expect("name");
-        let guid = CString::new(kind.def().guid).expect("guid");
-        // SAFETY: valid arguments.
+        let name = CString::new(name).map_err(|e| e.to_string())?;
+        let guid = CString::new(kind.def().guid).map_err(|e| e.to_string())?;
+        // SAFETY: valid arguments; the FMU copies the strings and the callback struct.
         let c = unsafe {
             (api.instantiate)(
                 name.as_ptr(),
@@ -358,8 +381,10 @@ impl Inst {
                 c_int::from(logging_on),
             )
         };
-        assert!(!c.is_null(), "fmi2Instantiate failed: {:?}", capture.log());
-        Inst { api, c, capture }
+        if c.is_null() {
+            return Err(format!("fmi2Instantiate failed: {:?}", capture.log()));
+        }
+        Ok(Inst { api, c, capture })
     }
 
     pub fn log(&self) -> Vec<Entry> {
@@ -417,6 +442,9 @@ impl Inst {
     }
 
     /// The serialized bytes of snapshot `s`.
+    // An FMU state is a handle the FMU checks against its own list before it reads it (the
+    // tests hand it stale and foreign ones on purpose); this code never dereferences it.
+    #[allow(clippy::not_unsafe_ptr_arg_deref)]
     pub fn serialize(&self, s: FmuState) -> Vec<u8> {
         let a = self.api;
         let mut n = 0usize;
