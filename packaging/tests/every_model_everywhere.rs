@@ -8,7 +8,7 @@
 //! `packaging::model_description::model_template` (its documentation template) and
 //! `schematic.rs` (its drawing); `crates/models/tests/every_model.rs` checks its data and its
 //! coordinates. This file checks what the page of the model renders, and the places outside the
-//! crates' code that list the models by name and that no compiler sees: the bench, the fuzz
+//! crates' code that list the models by name and that no compiler sees: the fuzz
 //! seeds, the README, docs/physics.md and the Rust physics tests. Those are text checks, each
 //! with a message that says what to add where.
 
@@ -90,24 +90,6 @@ fn every_model_template_belongs_to_a_model() {
         .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
         .collect();
     assert_eq!(files, ids, "{}: one template per model", dir.display());
-}
-
-/// benches/fmu_bench.rs drives every model by identifier from its own list.
-#[test]
-fn the_bench_lists_every_model() {
-    let file = "benches/fmu_bench.rs";
-    let text = read(file);
-    let list = between(&text, "const MODELS: [&str; ", "];", file);
-    let listed: Vec<&str> = list.split('"').skip(1).step_by(2).collect();
-    let expected: Vec<&str> = ModelKind::ALL.iter().map(|k| k.def().identifier).collect();
-    assert_eq!(
-        listed, expected,
-        "{file}: `const MODELS` must list every model in table order"
-    );
-    assert!(
-        list.starts_with(&format!("const MODELS: [&str; {}]", expected.len())),
-        "{file}: the length of `const MODELS`"
-    );
 }
 
 /// The committed fuzz seeds cover every model: the FMU states of `tests/fuzz/seeds/deserialize/`

@@ -717,6 +717,16 @@ fn check_model(m: &ModelDef) {
 
 #[test]
 fn packaged_fmus_match_the_table() {
+    // it checks the shipped files: skipped (with a message) where packaging has not run, and
+    // required under tests/run
+    if leadscrew_testkit::paths::packaged_fmu_or_skip(
+        ModelKind::Basic,
+        "packaged_fmus_match_the_table",
+    )
+    .is_none()
+    {
+        return;
+    }
     assert_eq!(MODELS.len(), ModelKind::ALL.len());
     for m in MODELS {
         check_model(m);
