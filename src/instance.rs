@@ -4,7 +4,7 @@
 //! translates every C call into one call here and every [`FmuError`] into a status and a log line.
 
 use leadscrew_kernel::data::{ElementRole, NQ, X};
-use leadscrew_kernel::simulation::Simulation;
+use leadscrew_kernel::simulation::{EventRecord, Simulation};
 use leadscrew_kernel::Excitation;
 use leadscrew_models::table::{drive, Causality, Initial, VarDef, VarType, Variability};
 use leadscrew_models::values::Values;
@@ -72,7 +72,7 @@ pub struct Instance {
     /// The running simulation, after initialization
     sim: Option<Simulation>,
     event_logging: bool,
-    log: VecDeque<String>,
+    log: VecDeque<EventRecord>,
 }
 
 /// The inputs with derivatives, in the order of `Instance::input_der`.
@@ -127,6 +127,11 @@ impl Instance {
 
     /// The oldest message of the event log not yet taken, if any.
     pub fn pop_log(&mut self) -> Option<String> {
+        self.log.pop_front().map(|e| e.to_string())
+    }
+
+    /// The oldest event of the log not yet taken, if any (the event log as data).
+    pub fn pop_event(&mut self) -> Option<EventRecord> {
         self.log.pop_front()
     }
 

@@ -24,7 +24,9 @@ impl Kernel {
         }
         for g in 0..md.ng {
             if mode.slip[g] != 0 {
-                push(EventKind::SlipStop(g));
+                if !self.stops_with_lower(mode, g) {
+                    push(EventKind::SlipStop(g));
+                }
             } else if mode.implied == 0 {
                 push(EventKind::Breakaway(g, 1));
                 push(EventKind::Breakaway(g, -1));
@@ -33,6 +35,26 @@ impl Kernel {
         md.law
             .events(mode, mode.slip[gt] != 0, md.preload.as_ref(), &mut push);
         (ev, k)
+    }
+
+    /// Whether slipping group `g`'s velocity is tied to that of a lower slipping group by the
+    /// groups stuck in `mode` (its direction lies in the span of theirs and that group's): the
+    /// two stop at the same instant (the screw supports and the nut bearing of a compliant model
+    /// while the threads stick, §3.6), and only the lower one's SlipStop is watched, so that
+    /// which of the two fires does not hang on round-off.
+    fn stops_with_lower(&self, mode: &Mode, g: usize) -> bool {
+        let (base, _) = self.stuck_rank(mode);
+        (0..g).any(|h| {
+            if mode.slip[h] == 0 {
+                return false;
+            }
+            let mut with_h = *mode;
+            with_h.slip[h] = 0;
+            let (rank_h, _) = self.stuck_rank(&with_h);
+            let mut with_both = with_h;
+            with_both.slip[g] = 0;
+            rank_h > base && self.stuck_rank(&with_both).0 == rank_h
+        })
     }
 
     /// Values of the mode's event functions at (t, y); each is > 0 inside the mode's domain.
@@ -124,6 +146,66 @@ impl Kernel {
                 EventKind::Contact(side) => md.law.contact_event(mode, side, delta),
                 EventKind::Unclamp => md.law.unclamp_event(mode, delta, ddelta),
                 EventKind::Indeterminate => self.indeterminate_margin(t, y, mode, exc).0,
+            };
+        }
+    }
+
+    /// The time derivatives of the mode's event functions at (t, y), given `dy` = f(t, y), where
+    /// they have a closed form (docs/physics.md §6.3); NaN where not. They let the integrator see
+    /// a pair of crossings inside one step (a slip excursion shorter than the step):
+    /// - SlipStop: the group velocity is linear in ṗ, so its rate is the same combination of p̈;
+    /// - Breakaway of a frozen mode: affine in θ_i and R (§5.6), so its rate is exact from θ̇_i
+    ///   and Ṙ;
+    /// - Flank, Unclamp and Contact of a compliant law: affine in δ and δ̇ (§3.3), with δ̈ = v_n ·
+    ///   q̈ (the compliant models have q = p).
+    ///
+    /// Unknown (NaN): the breakaway of a group stuck while others slip, the rigid pair's flank,
+    /// the antibacklash lift-off, the Painlevé function and the end of an indeterminate stick.
+    pub fn event_slopes(
+        &self,
+        t: f64,
+        y: &[f64; NY],
+        info: &ModeInfo,
+        exc: &Excitation,
+        dy: &[f64; NY],
+        out: &mut [f64; NEV],
+    ) {
+        let md = &self.md;
+        let d = md.d;
+        let mode = &info.mode;
+        // δ̇ and δ̈ of a compliant law (q = p there)
+        let rates = || {
+            let mut qd = [0.0; NQ];
+            let mut qdd = [0.0; NQ];
+            qd[..d].copy_from_slice(&y[d..2 * d]);
+            qdd[..d].copy_from_slice(&dy[d..2 * d]);
+            md.deflection(&qd, &qdd)
+        };
+        for (i, e) in info.events[..info.nev].iter().enumerate() {
+            out[i] = match *e {
+                EventKind::SlipStop(g) => sgn(mode.slip[g]) * md.group_velocity(g, &dy[d..2 * d]),
+                EventKind::Breakaway(g, dir) if info.frozen => {
+                    let (th, om) = exc.theta_i(t);
+                    -sgn(dir)
+                        * info.trials[trial_slot(g, dir)].eval_slope(
+                            th,
+                            exc.load(t),
+                            om,
+                            exc.load[1],
+                        )
+                }
+                EventKind::Flank if !md.law.is_rigid() && md.d == md.n => {
+                    let (dd, ddd) = rates();
+                    sgn(mode.flank) * md.law.factor_rate(dd, ddd)
+                }
+                EventKind::Unclamp if md.d == md.n => {
+                    let (dd, ddd) = rates();
+                    -sgn(mode.side) * md.law.factor_rate(dd, ddd)
+                }
+                EventKind::Contact(side) if md.d == md.n => {
+                    md.law.contact_event_rate(mode, side, rates().0)
+                }
+                _ => f64::NAN,
             };
         }
     }

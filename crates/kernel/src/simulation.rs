@@ -49,6 +49,9 @@ impl Ode<NY, NEV> for InMode<'_> {
     fn scale(&self, i: usize) -> f64 {
         self.scale[i]
     }
+    fn event_slopes(&mut self, t: f64, y: &[f64; NY], dy: &[f64; NY], dg: &mut [f64; NEV]) {
+        self.kernel.event_slopes(t, y, self.info, self.exc, dy, dg);
+    }
 }
 
 /// `exc` with θ_i counted from `offset` and time from `t_origin`.
@@ -74,14 +77,14 @@ pub struct Simulation {
     integ: Integrator,
     /// Time
     t: f64,
-    /// Events located since the start
+    /// Events located since the start that changed the mode
     events: u64,
     /// The right-hand side changed since the last step (choose the step size anew)
     fresh: bool,
     /// Absolute scales of the states
     scale: [f64; NY],
     /// Event log (only when enabled)
-    log: Option<Vec<String>>,
+    log: Option<Vec<EventRecord>>,
     /// f and the event functions at the end of the last communication step, for the next one
     carry: Carry<NY, NEV>,
     /// The screw angle, rad (an integer), that the positions in `y` are counted from, with the
@@ -113,7 +116,7 @@ pub struct SimulationState {
     pub mode: Mode,
     /// The integrator's step-size memory, restart hints and counters
     pub integ: Integrator,
-    /// Events located since the start
+    /// Events located since the start that changed the mode
     pub events: u64,
     /// The right-hand side changed since the last step (the step size is chosen anew)
     pub fresh: bool,
@@ -148,6 +151,31 @@ impl CarryKey {
             nev: info.nev,
             exc: [th.to_bits(), om.to_bits(), exc.load(t).to_bits()],
         }
+    }
+}
+
+/// One located event, as the event log records it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EventRecord {
+    /// Its number since the start (1 for the first)
+    pub number: u64,
+    /// Time, s
+    pub t: f64,
+    /// The event function that fired
+    pub kind: EventKind,
+    /// The mode it ended
+    pub from: Mode,
+    /// The mode decided after it
+    pub to: Mode,
+}
+
+impl std::fmt::Display for EventRecord {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "event {} at t = {:.15} s: {:?}; mode {:?} -> {:?}",
+            self.number, self.t, self.kind, self.from, self.to
+        )
     }
 }
 
@@ -323,7 +351,7 @@ impl Simulation {
         &self.info
     }
 
-    /// The number of events located since the start.
+    /// The number of events located since the start that changed the mode.
     pub fn events(&self) -> u64 {
         self.events
     }
@@ -333,8 +361,8 @@ impl Simulation {
         self.log = if on { Some(Vec::new()) } else { None };
     }
 
-    /// The messages of the event log not yet taken, if the log is on.
-    pub fn drain_log(&mut self) -> Option<std::vec::Drain<'_, String>> {
+    /// The events of the log not yet taken, if the log is on.
+    pub fn drain_log(&mut self) -> Option<std::vec::Drain<'_, EventRecord>> {
         self.log.as_mut().map(|log| log.drain(..))
     }
 
@@ -547,7 +575,6 @@ impl Simulation {
                 }
                 Stop::Event { index } => {
                     let kind = self.info.events[index];
-                    self.events += 1;
                     if (self.t - last_event_t).abs()
                         <= 2.0 * leadscrew_numerics::integrator::event_tolerance(self.t)
                     {
@@ -596,11 +623,23 @@ impl Simulation {
         };
         self.info = self.kernel.mode_info(tl, &self.y, mode, exc);
         self.fresh = true;
+        // An event counts where it changes the mode. A crossing after which the same mode
+        // holds (a group whose velocity only touched zero, and slips on in the same direction)
+        // changes nothing in the drive: whether the integrator sees such a grazing touch, and
+        // how often its round-off makes it fire again at the same instant, depends on where the
+        // steps fall, so it is not counted (the restart there is numerical).
+        if mode == prev {
+            return Ok(());
+        }
+        self.events += 1;
         if let Some(log) = &mut self.log {
-            log.push(format!(
-                "event {} at t = {:.15} s: {kind:?}; mode {:?} -> {:?}",
-                self.events, self.t, prev, mode
-            ));
+            log.push(EventRecord {
+                number: self.events,
+                t: self.t,
+                kind,
+                from: prev,
+                to: mode,
+            });
         }
         Ok(())
     }

@@ -51,6 +51,28 @@ impl FrozenTrial {
             ud * self.det[k] / self.d0
         }
     }
+
+    /// The time derivative of [`FrozenTrial::eval`] when θ_i and R change at the rates `dth`
+    /// and `dload`: the function is affine in them on each flank, so this is exact (the flank
+    /// the value chooses, as `eval` chooses it).
+    #[inline]
+    pub fn eval_slope(&self, th: f64, load: f64, dth: f64, dload: f64) -> f64 {
+        let (dt, dr) = (th - self.base[0], load - self.base[1]);
+        let at = |c: &[f64; 3]| c[0] + c[1] * dt + c[2] * dr;
+        let k = if self.flanks == 1 || self.sign[0] * at(&self.normal[0]) >= 0.0 {
+            0
+        } else if self.sign[1] * at(&self.normal[1]) >= 0.0 {
+            1
+        } else {
+            0
+        };
+        let rate = self.ud[k][1] * dth + self.ud[k][2] * dload;
+        if self.d0 == 0.0 || self.det[k] == 0.0 {
+            rate
+        } else {
+            rate * self.det[k] / self.d0
+        }
+    }
 }
 
 impl Kernel {

@@ -69,16 +69,23 @@ pub trait Ode<const NY: usize, const NEV: usize> {
 /// Where an event function that is ≥ 0 at both ends of a step may dip below zero inside it:
 /// the parameter s ∈ (0, 1) of the minimum of the cubic Hermite interpolant p(s) with p(0) =
 /// `g0`, p(1) = `g1`, p′(0) = `d0`, p′(1) = `d1` (the slopes scaled by the step, h dg/dt), if
-/// that minimum is interior and negative; None otherwise, and when a slope is not finite.
+/// that minimum is interior and below −`floor`; None otherwise, and when a slope is not finite.
+/// The floor is the accuracy to which the step knows the function (the caller passes rtol times
+/// its values at the ends): a dip within it is a touch, not a pair of crossings, and taking it
+/// for one made a stiff model at a loose tolerance fire the same touch again and again.
 ///
 /// Why this finds what it claims: p matches the event function's values and first derivatives
 /// at both ends, so it differs from the function by at most h⁴/384 · max|g⁗| over the step. A
 /// pair of crossings whose dip is deeper than that makes p dip below zero too, and the caller
 /// then finds the negative value on the dense output. What it can miss: a dip shallower than
-/// the interpolation error (a tangency to within it), and any pair of crossings of an event
+/// the interpolation error (a tangency to within it), a pair of crossings in the first step
+/// after the function was found at zero (g0 = 0), and any pair of crossings of an event
 /// function whose slope the ODE does not know.
-pub fn hidden_dip(g0: f64, g1: f64, d0: f64, d1: f64) -> Option<f64> {
-    if !(d0.is_finite() && d1.is_finite()) || g0 < 0.0 || g1 < 0.0 {
+pub fn hidden_dip(g0: f64, g1: f64, d0: f64, d1: f64, floor: f64) -> Option<f64> {
+    // g0 = 0: the step starts on the function's zero (a restart where the mode decision found
+    // the function's mode consistent at the crossing, its value clamped at zero): a dip right
+    // after it is that same touch seen again through round-off, not a new pair of crossings.
+    if !(d0.is_finite() && d1.is_finite()) || g0 <= 0.0 || g1 < 0.0 {
         return None;
     }
     // p(s) = g0 + d0 s + a s² + b s³ with p(1) = g1, p′(1) = d1
@@ -90,7 +97,7 @@ pub fn hidden_dip(g0: f64, g1: f64, d0: f64, d1: f64) -> Option<f64> {
     let mut consider = |s: f64| {
         if s > 0.0 && s < 1.0 && 2.0 * a + 6.0 * b * s > 0.0 {
             let v = p(s);
-            if v < 0.0 && best.is_none_or(|(_, bv)| v < bv) {
+            if v < -floor && best.is_none_or(|(_, bv)| v < bv) {
                 best = Some((s, v));
             }
         }
@@ -673,6 +680,7 @@ impl Integrator {
                     (t0, t1, h),
                     (&g_old, &g_new),
                     (&dg_old, &dg_new),
+                    rtol,
                 );
             }
             if let (Some((index, _a, b)), Some(dense)) = (first, interp.as_ref()) {
@@ -712,7 +720,10 @@ impl Integrator {
     /// `h`: where the sign changes from `g_old` (≥ 0) to `g_new` (< 0), and where the sign is
     /// the same at both ends but the function's values and slopes (`dg_old`, `dg_new`, dg/dt)
     /// say that it dips below zero in between ([`hidden_dip`]); such a dip is confirmed on the
-    /// dense output before it counts. The interpolant is built once, by `make`, when a crossing
+    /// dense output before it counts (at rtol ≤ [`DOP853_BELOW`] only: the looser DOPRI5 runs'
+    /// 4th-order dense output does not resolve a stiff model's event functions to their dips,
+    /// and a dip it shows can be a touch the mode decision then keeps, over and over). The
+    /// interpolant is built once, by `make`, when a crossing
     /// needs it (`extra_rhs`: the right-hand-side evaluations that costs). Returns the index of
     /// the event function and the final bracket (a, b) of its crossing.
     #[allow(clippy::too_many_arguments)]
@@ -725,6 +736,7 @@ impl Integrator {
         (t0, t1, h): (f64, f64, f64),
         (g_old, g_new): (&[f64; NEV], &[f64; NEV]),
         (dg_old, dg_new): (&[f64; NEV], &[f64; NEV]),
+        rtol: f64,
     ) -> Option<(usize, f64, f64)> {
         let mut first: Option<(usize, f64, f64)> = None;
         for i in 0..ode.nev() {
@@ -734,13 +746,16 @@ impl Integrator {
             }
             let end = if g1 < 0.0 {
                 Some((t1, g1))
-            } else if let Some(s) = hidden_dip(g0, g1, h * dg_old[i], h * dg_new[i]) {
+            } else if let Some(s) = (rtol <= DOP853_BELOW)
+                .then(|| hidden_dip(g0, g1, h * dg_old[i], h * dg_new[i], rtol * g0.max(g1)))
+                .flatten()
+            {
                 if interp.is_none() {
                     *interp = Some(make(ode));
                     self.stats.rhs += extra_rhs;
                 }
                 match interp.as_ref() {
-                    Some(d) => self.dip(ode, d, i, t0, t1, t0 + s * h),
+                    Some(d) => self.dip(ode, d, i, (t0, t1), t0 + s * h, rtol * g0.max(g1)),
                     None => None,
                 }
             } else {
@@ -763,19 +778,18 @@ impl Integrator {
         first
     }
 
-    /// A point of [t0, t1] where event function `i` is negative on the dense output, looked
-    /// for from the suspected minimum `tm` of its Hermite interpolant: `tm` itself, then a
+    /// A point of [t0, t1] where event function `i` is below −`floor` on the dense output,
+    /// looked for from the suspected minimum `tm` of its Hermite interpolant: `tm` itself, then a
     /// golden-section search for the minimum (at most [`DIP_SEARCH`] evaluations). None if the
-    /// dip does not reach below zero.
-    #[allow(clippy::too_many_arguments)]
+    /// dip does not reach below it.
     fn dip<const NY: usize, const NEV: usize, O: Ode<NY, NEV>, D: Interpolant<NY>>(
         &mut self,
         ode: &mut O,
         dense: &D,
         i: usize,
-        t0: f64,
-        t1: f64,
+        (t0, t1): (f64, f64),
         tm: f64,
+        floor: f64,
     ) -> Option<(f64, f64)> {
         let mut yt = [0.0; NY];
         let mut g = [0.0; NEV];
@@ -786,7 +800,7 @@ impl Integrator {
             g[i]
         };
         let gm = at(tm, &mut self.stats);
-        if gm < 0.0 {
+        if gm < -floor {
             return Some((tm, gm));
         }
         // golden section on [t0, t1], which holds the minimum if the interpolant was right
@@ -795,10 +809,10 @@ impl Integrator {
         let (mut c, mut d) = (b - R * (b - a), a + R * (b - a));
         let (mut gc, mut gd) = (at(c, &mut self.stats), at(d, &mut self.stats));
         for _ in 0..DIP_SEARCH {
-            if gc < 0.0 {
+            if gc < -floor {
                 return Some((c, gc));
             }
-            if gd < 0.0 {
+            if gd < -floor {
                 return Some((d, gd));
             }
             if gc < gd {

@@ -118,6 +118,29 @@ impl ContactLaw {
         }
     }
 
+    /// The rate of the sign factor h when δ and δ̇ change at the rates δ̇ = `ddelta` and δ̈ =
+    /// `dddelta` (h is affine in δ and δ̇); NaN for the rigid pair, whose flank function is a
+    /// Lagrange multiplier with no such closed form.
+    #[inline]
+    pub(crate) fn factor_rate(&self, ddelta: f64, dddelta: f64) -> f64 {
+        match *self {
+            ContactLaw::Rigid { .. } => f64::NAN,
+            ContactLaw::Linear { kc, cc } | ContactLaw::Backlash { kc, cc, .. } => {
+                kc * ddelta + cc * dddelta
+            }
+        }
+    }
+
+    /// The rate of the event function Contact(`side`) in `mode` at deflection rate `ddelta`.
+    #[inline]
+    pub(crate) fn contact_event_rate(&self, mode: &Mode, side: i8, ddelta: f64) -> f64 {
+        match *self {
+            ContactLaw::Backlash { .. } if mode.side == 0 => -crate::sgn(side) * ddelta,
+            ContactLaw::Backlash { .. } => crate::sgn(side) * ddelta,
+            _ => 0.0,
+        }
+    }
+
     /// Whether h is N itself (the linear law), so that a computed N serves as the flank function.
     #[inline]
     pub(crate) fn factor_is_normal(&self) -> bool {

@@ -512,6 +512,7 @@ impl Integrator {
                     (t0, t1, h),
                     (&g_old, &g_new),
                     (&dg_old, &dg_new),
+                    rtol,
                 );
                 if let (Some((index, _a, b)), Some(d)) = (first, interp.as_ref()) {
                     // Restart just past the crossing; the step size stays as a hint.

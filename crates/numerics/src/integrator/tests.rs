@@ -438,19 +438,22 @@ impl Ode<NY, NEV> for Peak {
 fn hidden_dip_of_the_hermite_cubic() {
     // g(s) = (s − 1/2)² − 0.01 on [0, 1]: g = 0.24 at both ends, slopes ∓1, minimum −0.01 at 1/2
     // (a quadratic, so the cubic is exact)
-    let s = hidden_dip(0.24, 0.24, -1.0, 1.0).expect("a dip below zero");
+    let s = hidden_dip(0.24, 0.24, -1.0, 1.0, 0.0).expect("a dip below zero");
     assert!((s - 0.5).abs() < 1e-12, "{s}");
     // the same with the minimum at +0.01: no dip
-    assert_eq!(hidden_dip(0.26, 0.26, -1.0, 1.0), None);
+    assert_eq!(hidden_dip(0.26, 0.26, -1.0, 1.0, 0.0), None);
     // monotone: no interior minimum
-    assert_eq!(hidden_dip(1.0, 0.1, -0.5, -1.0), None);
+    assert_eq!(hidden_dip(1.0, 0.1, -0.5, -1.0, 0.0), None);
+    // a dip within the floor (the accuracy of the values) is a touch, not a pair of crossings
+    assert_eq!(hidden_dip(0.24, 0.24, -1.0, 1.0, 0.02), None);
+    assert!(hidden_dip(0.24, 0.24, -1.0, 1.0, 0.005).is_some());
     // an unknown slope: nothing claimed
-    assert_eq!(hidden_dip(0.24, 0.24, f64::NAN, 1.0), None);
+    assert_eq!(hidden_dip(0.24, 0.24, f64::NAN, 1.0, 0.0), None);
     // an asymmetric cubic, g(s) = 4 s³ − 6 s² + 2.2 s + 0.03 (0.03 and 0.23 at the ends): its
     // minimum is where 12 s² − 12 s + 2.2 = 0, s = (12 + √38.4) / 24, at g ≈ −0.0076
     let g = |s: f64| 4.0 * s * s * s - 6.0 * s * s + 2.2 * s + 0.03;
     let dg = |s: f64| 12.0 * s * s - 12.0 * s + 2.2;
-    let s = hidden_dip(g(0.0), g(1.0), dg(0.0), dg(1.0)).expect("a dip");
+    let s = hidden_dip(g(0.0), g(1.0), dg(0.0), dg(1.0), 0.0).expect("a dip");
     let exact = (12.0 + 38.4f64.sqrt()) / 24.0;
     assert!(
         (s - exact).abs() < 1e-12 && g(exact) < 0.0,
@@ -458,15 +461,18 @@ fn hidden_dip_of_the_hermite_cubic() {
     );
 }
 
-/// Two crossings inside one step at a loose tolerance: found and located with the slopes, at
-/// both methods' tolerances, whatever the step hits; without the slopes the same runs step over
-/// them (the sign test at the step's ends cannot see an even number of changes).
+/// Two crossings inside one step: found and located with the slopes at the tolerances of
+/// DOP853 (rtol ≤ `DOP853_BELOW`, where the dense output confirms the dip), whatever the steps
+/// hit; without the slopes the same run steps over them (the sign test at the step's ends
+/// cannot see an even number of changes).
 #[test]
 fn a_pair_of_crossings_inside_one_step_is_found() {
-    let c: f64 = 0.999; // window |t − 1| < acos(0.999) ≈ 0.0447
+    // window |t − 1| < acos(c) ≈ 0.1 s, dip depth 5e-3: deeper than the Hermite cubic's error
+    // h⁴/384 · max|g⁗| ≈ 1.1e-3 for the 0.8 s steps DOP853 takes at rtol 1e-6
+    let c: f64 = 0.995;
     let t_s: f64 = 1.0;
     let first = t_s - c.acos();
-    for rtol in [1e-3, 1e-5, 1e-7, 1e-9] {
+    for rtol in [1e-6, 1e-8, 1e-10] {
         for slopes in [true, false] {
             let mut ode = Peak { c, slopes };
             let mut integ = Integrator::default();
@@ -477,11 +483,13 @@ fn a_pair_of_crossings_inside_one_step_is_found() {
             let stop = integ.advance(&mut ode, &mut t, &mut y, 3.0, rtol, true, 1_000_000);
             if slopes {
                 assert_eq!(stop, Stop::Event { index: 0 }, "rtol {rtol}");
+                // g = c − cos(t − t_s) crosses with slope sin(acos c) ≈ 0.1: an error of rtol in
+                // y0 moves the crossing by rtol / 0.1
                 assert!(
-                    (t - first).abs() < 10.0 * rtol.max(1e-12),
+                    (t - first).abs() < 100.0 * rtol,
                     "rtol {rtol}: located at {t}, the crossing is at {first}"
                 );
-            } else if rtol == 1e-3 {
+            } else if rtol == 1e-6 {
                 // the point of the test: at this tolerance the steps are longer than the window
                 assert_eq!(stop, Stop::Reached, "rtol {rtol}: the sign test alone");
             }
