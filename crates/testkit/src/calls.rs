@@ -166,7 +166,7 @@ pub fn call(i: &mut Inst, func: Func, snapshot: FmuState) -> Option<c_int> {
 }
 
 /// Asserts that the FMU says `i` is in `state`: `fmi2CancelStep`, forbidden in every reachable
-/// state, must log "fmi2CancelStep: Illegal call sequence (state <state>)". The standard puts
+/// state, must log "fmi2CancelStep: Illegal call sequence (state `<state>`)". The standard puts
 /// an instance in error after that fmi2Error (this FMU keeps the state, see
 /// [`crate::fmi2::Deviation::ForbiddenCallKeepsState`]), so make this the last check on an
 /// instance, or reset it afterwards.

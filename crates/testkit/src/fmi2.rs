@@ -330,8 +330,8 @@ impl Recorded {
 /// A way in which this FMU's state machine departs from the standard's.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Deviation {
-    /// A call the table forbids returns fmi2Error, logs "<fn>: Illegal call sequence (state
-    /// <state>)" and leaves the state as it was (`src/fmi2/component.rs`, `with_component`); the
+    /// A call the table forbids returns fmi2Error, logs "`<fn>`: Illegal call sequence (state
+    /// `<state>`)" and leaves the state as it was (`src/fmi2/component.rs`, `with_component`); the
     /// standard: after fmi2Error the instance is in error.
     ForbiddenCallKeepsState,
     /// `fmi2SetFMUstate` puts the instance in stepComplete if the snapshot's instance had left
