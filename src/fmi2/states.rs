@@ -4,9 +4,8 @@
 //! Association's Reference FMUs). Every exported function checks its row through
 //! [`Func::allowed_in`].
 //!
-//! This file is self-contained (it uses nothing of the crate), so that the integration test
-//! `tests/fmi_state_machine.rs` can include it with `#[path]` and iterate the very table the FMU
-//! uses.
+//! The tests do not read this table: they check the FMU's answers against the standard's own
+//! table, written out independently in `crates/testkit` (`leadscrew_testkit::fmi2`).
 
 /// The state of one instance (the standard's states; `startAndEnd`, before `fmi2Instantiate` and
 /// after `fmi2FreeInstance`, has no instance and so is not one of them).
