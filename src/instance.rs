@@ -78,6 +78,14 @@ pub struct Instance {
 /// The inputs with derivatives, in the order of `Instance::input_der`.
 const INPUTS: [u32; 3] = [vr::THETA_IN, vr::OMEGA_IN, vr::F_LOAD];
 
+/// How many spacings of the doubles at the FMU's time a master's currentCommunicationPoint may
+/// be off it (the rounding of the master's own time sums).
+const SLACK_ULPS: f64 = 16.0;
+
+/// The fewest spacings of the doubles at t that a step t → t + h must span (1 % resolution of
+/// the step's duration).
+const MIN_STEP_ULPS: f64 = 100.0;
+
 /// Relative tolerance when `fmi2SetupExperiment` gives none.
 pub const DEFAULT_TOLERANCE: f64 = 1e-8;
 
@@ -358,6 +366,7 @@ impl Instance {
         }
         let exc = self.excitation(self.time);
         self.write_outputs(&sim, &exc);
+        self.check_finite("fmi2ExitInitializationMode")?;
         self.sim = Some(sim);
         self.initialized = true;
         Ok(())
@@ -431,11 +440,30 @@ impl Instance {
                 "fmi2DoStep: currentCommunicationPoint = {t}, communicationStepSize = {h}: the step size must be finite and > 0"
             )));
         }
-        let slack = 1e-9 * self.time.abs().max(1.0);
+        // The master's t may miss the FMU's time by the rounding of its own sums (t_prev + h
+        // against k h): a few ulps. Anything more is a step that does not follow the last one.
+        let slack = SLACK_ULPS * f64::EPSILON * t.abs().max(self.time.abs());
         if (t - self.time).abs() > slack {
             return Err(FmuError::Error(format!(
-                "fmi2DoStep: currentCommunicationPoint = {t} does not match the FMU's time {}: steps must follow each other",
-                self.time
+                "fmi2DoStep: currentCommunicationPoint = {t:e} s does not match the FMU's time {:e} s (off by {:e} s, more than the {slack:e} s that rounding explains): a step must start where the last one ended; pass that time, or restore an FMU state taken at {t:e} s with fmi2SetFMUstate",
+                self.time,
+                t - self.time
+            )));
+        }
+        // A step must be resolved by the doubles around t: its end t + h must lie at least
+        // MIN_STEP_ULPS spacings of them past t, or the step would be a silent no-op (t + h = t
+        // at t = 1e15 s for h = 1 ms) or integrate a duration rounded by percents.
+        let end = t + h;
+        if !end.is_finite() {
+            return Err(FmuError::Error(format!(
+                "fmi2DoStep: the step's end currentCommunicationPoint + communicationStepSize = {t:e} + {h:e} s overflows: take a smaller step"
+            )));
+        }
+        let spacing = f64::EPSILON * t.abs();
+        if end - t < MIN_STEP_ULPS * spacing {
+            return Err(FmuError::Error(format!(
+                "fmi2DoStep: communicationStepSize = {h:e} s is below the time resolution at currentCommunicationPoint = {t:e} s (doubles there are {spacing:e} s apart; a step must span at least {MIN_STEP_ULPS} of them): start the experiment at a smaller startTime, or take steps of at least {:e} s",
+                MIN_STEP_ULPS * spacing
             )));
         }
         // The step starts at the FMU's own time, which the master's currentCommunicationPoint
@@ -494,7 +522,26 @@ impl Instance {
         if let Some(sim) = self.sim.as_ref() {
             Self::write_values(&mut self.values, self.kind, sim, &exc);
         }
+        self.check_finite("fmi2DoStep")?;
         Ok(Report::Ok)
+    }
+
+    /// An error naming the first output of the model whose value is not finite (the numbers
+    /// overflowed: parameters of absurd magnitude, or an absurd time), if there is one. The
+    /// instance goes to `error` with it: a non-finite number is never returned with fmi2OK.
+    fn check_finite(&self, what: &str) -> Result<(), FmuError> {
+        for d in self.kind.variables() {
+            if d.causality == Causality::Output && d.ty == VarType::Real {
+                let x = self.values.real[d.vr as usize];
+                if !x.is_finite() {
+                    return Err(FmuError::Error(format!(
+                        "{what}: output {} = {x} at t = {:e} s is not finite: the model's numbers overflowed; check the magnitudes of the parameters (and of the inputs and the time)",
+                        d.name, self.time
+                    )));
+                }
+            }
+        }
+        Ok(())
     }
 
     /// `fmi2SetRealInputDerivatives` for one input; only order 1 is supported.

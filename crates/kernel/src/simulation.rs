@@ -10,6 +10,10 @@ use leadscrew_numerics::integrator::{Carry, Integrator, Ode, Start, Stats, Stop}
 /// the event tolerance, are a Zeno accumulation: reported, not simulated.
 const ZENO_LIMIT: u32 = 64;
 
+/// The longest interval, s, over which `max_steps` per second adds up in one call: the work
+/// of one `fmi2DoStep` is at most this many times `max_steps` integrator steps.
+const MAX_BUDGET_SPAN: f64 = 1000.0;
+
 /// Absolute error scale of a velocity per unit of its coordinate's scale, 1/s: see
 /// `Simulation::from_state`.
 const VELOCITY_SCALE_PER_S: f64 = 1e3;
@@ -485,7 +489,9 @@ impl Simulation {
         let local = self.local(exc);
         let exc = &local;
         let span = (t_end - self.t).max(0.0);
-        let allowed = (max_steps as f64 * span.max(1.0)).min(1e15) as u64;
+        // per second of the interval, over at most MAX_BUDGET_SPAN seconds of it: a call never
+        // does more than that many seconds' worth, however long the step (1e300 s)
+        let allowed = (max_steps as f64 * span.clamp(1.0, MAX_BUDGET_SPAN)).min(1e15) as u64;
         let limit = self
             .integ
             .stats

@@ -1,0 +1,140 @@
+//! What a hostile master tries, at the level of one instance: communication points that do not
+//! follow the last step, steps the time cannot resolve or that overflow it, a step of 1e300 s
+//! under a work limit, and parameters whose numbers overflow. Each must end in a clear error (or
+//! fmi2Discard for the work limit), never fmi2OK with a wrong or non-finite number, and never a
+//! hang. (The re-entrant logger is tested in the FFI layer's unit tests, `src/fmi2/tests.rs`.)
+
+use leadscrew_fmu::instance::{FmuError, Instance, Phase, Report};
+use leadscrew_models::{vr, ModelKind};
+
+/// The basic model in the stick-slip scenario, initialized at `t0` with the settings `set`.
+fn basic_at(t0: f64, set: &[(u32, f64)]) -> Result<Instance, FmuError> {
+    let mut inst = Instance::new(ModelKind::Basic);
+    inst.setup_experiment(None, t0, None)?;
+    for &(v, x) in [(vr::OMEGA_IN, 2.0), (vr::F_LOAD, -50.0)].iter().chain(set) {
+        inst.set_real(v, x, Phase::Instantiated)?;
+    }
+    inst.enter_initialization()?;
+    inst.exit_initialization()?;
+    Ok(inst)
+}
+
+fn message(r: Result<Report, FmuError>) -> String {
+    match r {
+        Err(FmuError::Error(m)) => m,
+        other => panic!("expected fmi2Error, got {other:?}"),
+    }
+}
+
+/// A currentCommunicationPoint 0.9 s ahead of the FMU at t = 1e9 s is an error naming both
+/// times (it was taken within 1e-9 |t| = 1 s, and the FMU integrated a 0.901 s step for
+/// h = 1 ms); one that misses by the rounding of a master's sums (a few ulps) is the FMU's time.
+#[test]
+fn a_communication_point_off_the_fmus_time_is_an_error() {
+    let t0 = 1e9;
+    let mut inst = basic_at(t0, &[]).expect("init");
+    assert_eq!(inst.do_step(t0, 1e-3), Ok(Report::Ok));
+    let now = inst.time();
+    let m = message(inst.do_step(now + 0.9, 1e-3));
+    assert!(
+        m.contains("does not match the FMU's time")
+            && m.contains(&format!("{:e}", now + 0.9))
+            && m.contains(&format!("{now:e}")),
+        "{m}"
+    );
+    // the same instance after the error is not asked again; a fresh one takes a few ulps' miss
+    let mut inst = basic_at(t0, &[]).expect("init");
+    assert_eq!(inst.do_step(t0, 1e-3), Ok(Report::Ok));
+    let now = inst.time();
+    let off = f64::from_bits(now.to_bits() + 2);
+    assert_eq!(inst.do_step(off, 1e-3), Ok(Report::Ok));
+    assert!((inst.time() - (off + 1e-3)).abs() <= 2.0 * f64::EPSILON * off);
+}
+
+/// At t0 = 1e15 s a 1 ms step is below the spacing of the doubles (0.125 s): it was a silent
+/// no-op, and then a false "Zeno" error. At 1e12 s, 10 ms steps are 82 spacings: refused too (the
+/// compliant models failed there). At 1e9 s, 1 ms steps are 8,400 spacings: they run.
+#[test]
+fn steps_below_the_time_resolution_are_errors() {
+    for (t0, h) in [(1e15, 1e-3), (1e12, 1e-2)] {
+        let mut inst = basic_at(t0, &[]).expect("init");
+        let m = message(inst.do_step(t0, h));
+        assert!(m.contains("below the time resolution"), "t0 {t0}: {m}");
+    }
+    let mut inst = basic_at(1e9, &[]).expect("init");
+    for i in 0..10 {
+        let t = inst.time();
+        assert_eq!(inst.do_step(t, 1e-3), Ok(Report::Ok), "step {i}");
+    }
+    assert!((inst.time() - (1e9 + 1e-2)).abs() < 1e-6);
+    // a step whose end overflows
+    let mut inst = basic_at(1e308, &[]).expect("init");
+    let m = message(inst.do_step(1e308, 1e308));
+    assert!(m.contains("overflows"), "{m}");
+}
+
+/// `fmi2DoStep(0, 1e300)` with max_steps = 1 returns (fmi2Discard at fmi2LastSuccessfulTime,
+/// after at most 1000 integrator steps) instead of running for ever.
+#[test]
+fn the_work_limit_bounds_a_huge_step() {
+    let mut inst = Instance::new(ModelKind::Basic);
+    inst.setup_experiment(None, 0.0, None).expect("setup");
+    inst.set_real(vr::OMEGA_IN, 2.0, Phase::Instantiated)
+        .expect("set");
+    inst.set_integer(vr::MAX_STEPS, 1, Phase::Instantiated)
+        .expect("set");
+    inst.enter_initialization().expect("enter");
+    inst.exit_initialization().expect("exit");
+    match inst.do_step(0.0, 1e300) {
+        Err(FmuError::Discard(m)) => assert!(m.contains("max_steps"), "{m}"),
+        other => panic!("expected fmi2Discard, got {other:?}"),
+    }
+    let t = inst.time();
+    assert!(t > 0.0 && t < 1e300, "last successful time {t}");
+}
+
+/// Parameters whose numbers overflow: no output is ever returned non-finite with fmi2OK. The
+/// coupling stiffness near the largest double overflows the coupling torque; a preload
+/// k_n δ_n beyond it overflows the normal forces.
+#[test]
+fn overflowing_numbers_are_errors_not_outputs() {
+    let cases: [(ModelKind, &[(u32, f64)]); 3] = [
+        (ModelKind::Basic, &[(vr::K, 1.7e308), (vr::THETA_IN, 10.0)]),
+        (
+            ModelKind::Antibacklash,
+            &[(vr::K_N, 1e308), (vr::DELTA_N, 10.0)],
+        ),
+        (ModelKind::Basic, &[(vr::K, 1e300), (vr::THETA_IN, 1e10)]),
+    ];
+    for (kind, set) in cases {
+        let mut inst = Instance::new(kind);
+        inst.setup_experiment(None, 0.0, None).expect("setup");
+        for &(v, x) in set {
+            inst.set_real(v, x, Phase::Instantiated).expect("set");
+        }
+        inst.enter_initialization().expect("enter");
+        let mut outcome = inst.exit_initialization().map(|_| Report::Ok);
+        if outcome.is_ok() {
+            outcome = inst.do_step(0.0, 1e-3);
+        }
+        match outcome {
+            Ok(_) => {
+                for d in kind.variables() {
+                    if d.ty == leadscrew_models::table::VarType::Real {
+                        let x = inst.get_real(d.vr).expect("read");
+                        assert!(
+                            x.is_finite(),
+                            "{kind:?} {set:?}: {} = {x} with fmi2OK",
+                            d.name
+                        );
+                    }
+                }
+            }
+            Err(FmuError::Error(m)) => assert!(
+                m.contains("not finite") || m.contains("must be"),
+                "{kind:?} {set:?}: {m}"
+            ),
+            Err(e) => panic!("{kind:?} {set:?}: {e:?}"),
+        }
+    }
+}
