@@ -138,3 +138,24 @@ fn overflowing_numbers_are_errors_not_outputs() {
         }
     }
 }
+
+/// Subnormal inertia or mass passed the "> 0" rule and gave wrong physics with fmi2OK (N = 0
+/// under a 50 N load, the screw stuck under 50 times its breakaway torque): refused at
+/// initialization, naming the parameter and the rule; the smallest normal double is accepted.
+#[test]
+fn subnormal_parameters_are_refused() {
+    for (v, name) in [(vr::I, "I"), (vr::M, "m"), (vr::C_X, "c_x")] {
+        let mut inst = Instance::new(ModelKind::Basic);
+        inst.setup_experiment(None, 0.0, None).expect("setup");
+        inst.set_real(v, 1e-310, Phase::Instantiated).expect("set");
+        inst.enter_initialization().expect("enter");
+        match inst.exit_initialization() {
+            Err(FmuError::Error(m)) => assert!(
+                m.contains(&format!("parameter {name} = 1e-310")) && m.contains("smallest normal"),
+                "{m}"
+            ),
+            other => panic!("{name} = 1e-310: {other:?}"),
+        }
+    }
+    basic_at(0.0, &[(vr::C_X, f64::MIN_POSITIVE)]).expect("the smallest normal double is valid");
+}

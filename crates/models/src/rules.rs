@@ -24,6 +24,12 @@ pub(crate) fn check(v: &Values, name: &str, vref: u32, rule: Rule) -> Result<f64
     match rule {
         Rule::Positive if x <= 0.0 => Err(format!("parameter {name} = {x}: must be > 0")),
         Rule::NonNegative if x < 0.0 => Err(format!("parameter {name} = {x}: must be >= 0")),
+        // A subnormal number has lost digits (and its products with the model's other numbers
+        // underflow to zero): I = 1e-310 passed "> 0" and gave N = 0 under a 50 N load.
+        _ if x != 0.0 && !x.is_normal() => Err(format!(
+            "parameter {name} = {x:e}: is below the smallest normal double ({:e}), where the numbers lose their digits; use 0 or a value of at least that size (in the variable's SI unit)",
+            f64::MIN_POSITIVE
+        )),
         _ => Ok(x),
     }
 }
