@@ -35,6 +35,24 @@ impl FrozenTrial {
     /// The value `Kernel::breakaway` gives at excitation values θ_i = `th`, R = `load`.
     #[inline]
     pub fn eval(&self, th: f64, load: f64) -> f64 {
+        let (k, dt, dr) = self.flank_at(th, load);
+        let c = &self.ud[k];
+        self.scaled(k, c[0] + c[1] * dt + c[2] * dr)
+    }
+
+    /// The time derivative of [`FrozenTrial::eval`] when θ_i and R change at the rates `dth`
+    /// and `dload`: the function is affine in them on each flank, so this is exact (on the
+    /// flank the value chooses).
+    #[inline]
+    pub fn eval_slope(&self, th: f64, load: f64, dth: f64, dload: f64) -> f64 {
+        let (k, _, _) = self.flank_at(th, load);
+        self.scaled(k, self.ud[k][1] * dth + self.ud[k][2] * dload)
+    }
+
+    /// The flank tried at θ_i = `th`, R = `load` (the choice of `Kernel::trial`, replayed on the
+    /// affine N), with the excitation's distance from the base point.
+    #[inline]
+    fn flank_at(&self, th: f64, load: f64) -> (usize, f64, f64) {
         let (dt, dr) = (th - self.base[0], load - self.base[1]);
         let at = |c: &[f64; 3]| c[0] + c[1] * dt + c[2] * dr;
         let k = if self.flanks == 1 || self.sign[0] * at(&self.normal[0]) >= 0.0 {
@@ -44,33 +62,16 @@ impl FrozenTrial {
         } else {
             0 // neither flank consistent: as `trial`, the first
         };
-        let ud = at(&self.ud[k]);
+        (k, dt, dr)
+    }
+
+    /// u̇ on flank `k` as `Kernel::breakaway` normalises it, by det / d0.
+    #[inline]
+    fn scaled(&self, k: usize, ud: f64) -> f64 {
         if self.d0 == 0.0 || self.det[k] == 0.0 {
             ud
         } else {
             ud * self.det[k] / self.d0
-        }
-    }
-
-    /// The time derivative of [`FrozenTrial::eval`] when θ_i and R change at the rates `dth`
-    /// and `dload`: the function is affine in them on each flank, so this is exact (the flank
-    /// the value chooses, as `eval` chooses it).
-    #[inline]
-    pub fn eval_slope(&self, th: f64, load: f64, dth: f64, dload: f64) -> f64 {
-        let (dt, dr) = (th - self.base[0], load - self.base[1]);
-        let at = |c: &[f64; 3]| c[0] + c[1] * dt + c[2] * dr;
-        let k = if self.flanks == 1 || self.sign[0] * at(&self.normal[0]) >= 0.0 {
-            0
-        } else if self.sign[1] * at(&self.normal[1]) >= 0.0 {
-            1
-        } else {
-            0
-        };
-        let rate = self.ud[k][1] * dth + self.ud[k][2] * dload;
-        if self.d0 == 0.0 || self.det[k] == 0.0 {
-            rate
-        } else {
-            rate * self.det[k] / self.d0
         }
     }
 }

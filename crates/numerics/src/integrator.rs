@@ -744,31 +744,26 @@ impl Integrator {
             if g0 < 0.0 {
                 continue;
             }
-            let end = if g1 < 0.0 {
-                Some((t1, g1))
-            } else if let Some(s) = (rtol <= DOP853_BELOW)
-                .then(|| hidden_dip(g0, g1, h * dg_old[i], h * dg_new[i], rtol * g0.max(g1)))
-                .flatten()
-            {
-                if interp.is_none() {
-                    *interp = Some(make(ode));
-                    self.stats.rhs += extra_rhs;
-                }
-                match interp.as_ref() {
-                    Some(d) => self.dip(ode, d, i, (t0, t1), t0 + s * h, rtol * g0.max(g1)),
-                    None => None,
-                }
-            } else {
+            let dip = if g1 < 0.0 || rtol > DOP853_BELOW {
                 None
+            } else {
+                hidden_dip(g0, g1, h * dg_old[i], h * dg_new[i], rtol * g0.max(g1))
             };
-            let Some((te, ge)) = end else {
+            if g1 >= 0.0 && dip.is_none() {
                 continue;
-            };
+            }
             if interp.is_none() {
                 *interp = Some(make(ode));
                 self.stats.rhs += extra_rhs;
             }
-            if let Some(d) = interp.as_ref() {
+            let Some(d) = interp.as_ref() else {
+                continue;
+            };
+            let end = match dip {
+                None => Some((t1, g1)),
+                Some(s) => self.dip(ode, d, i, (t0, t1), t0 + s * h, rtol * g0.max(g1)),
+            };
+            if let Some((te, ge)) = end {
                 let (a, b) = self.locate(ode, d, i, t0, te, g0, ge);
                 if first.is_none_or(|(_, _, fb)| b < fb) {
                     first = Some((i, a, b));
