@@ -159,3 +159,46 @@ fn subnormal_parameters_are_refused() {
     }
     basic_at(0.0, &[(vr::C_X, f64::MIN_POSITIVE)]).expect("the smallest normal double is valid");
 }
+
+/// The backlash model with `clamp_pull` (docs/physics.md §8.5): while a pull is clamped, the
+/// spring energy the shrinking overlap releases is dissipated by the damper. W_input =
+/// ΔE_stored + E_dissipated failed by 2.9e-3 of W at c_c = 1e4 and by 1e-5 at the defaults,
+/// at every tolerance; it holds now to the integration's accuracy at every communication point.
+#[test]
+fn clamped_backlash_books_the_energy_it_releases() {
+    for c_c in [1e4, 100.0 /* the default */, 3e3] {
+        for tol in [1e-8, 1e-11] {
+            let mut inst = Instance::new(ModelKind::Backlash);
+            inst.setup_experiment(Some(tol), 0.0, None).expect("setup");
+            for (v, x) in [(vr::OMEGA_IN, 2.0), (vr::F_LOAD, -50.0), (vr::C_C, c_c)] {
+                inst.set_real(v, x, Phase::Instantiated).expect("set");
+            }
+            inst.set_boolean(vr::CLAMP_PULL, true, Phase::Instantiated)
+                .expect("set");
+            inst.set_event_logging(true);
+            inst.enter_initialization().expect("enter");
+            inst.exit_initialization().expect("exit");
+            let e0 = inst.get_real(vr::E_STORED).expect("read");
+            let mut clamps = 0;
+            for i in 0..100 {
+                inst.do_step(i as f64 * 5e-4, 5e-4).expect("step");
+                let w = inst.get_real(vr::W_INPUT).expect("read");
+                let e = inst.get_real(vr::E_STORED).expect("read");
+                let d = inst.get_real(vr::E_DISSIPATED).expect("read");
+                assert!(
+                    (w - (e - e0) - d).abs() <= 1e-7 * w.abs().max(1e-9),
+                    "c_c {c_c}, tol {tol}, t {}: W {w} against dE + D {}",
+                    inst.time(),
+                    e - e0 + d
+                );
+                while let Some(ev) = inst.pop_event() {
+                    // a clamp begins: in contact (side ≠ 0) with N held at zero (flank 0)
+                    if ev.to.side != 0 && ev.to.flank == 0 {
+                        clamps += 1;
+                    }
+                }
+            }
+            assert!(clamps > 0, "c_c {c_c}, tol {tol}: no clamped pull to check");
+        }
+    }
+}

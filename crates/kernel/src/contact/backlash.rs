@@ -11,7 +11,8 @@ use crate::{sgn, EventKind, Mode};
 /// and Flank or Unclamp in contact.
 pub(crate) const MAX_EVENTS: usize = 2;
 
-/// N and its elastic part in `mode`: 0 between the flanks and while a pull is clamped.
+/// N and its elastic part in `mode`: both 0 between the flanks; N = 0 while a pull is clamped,
+/// its elastic part still that of the overlap (for the energy booked, see the clamp below).
 #[inline(always)]
 pub(crate) fn force(
     kc: f64,
@@ -22,7 +23,7 @@ pub(crate) fn force(
     ddelta: f64,
     mode: &Mode,
 ) -> (f64, f64) {
-    if mode.side == 0 || mode.flank == 0 {
+    if mode.side == 0 {
         return (0.0, 0.0);
     }
     let s = sgn(mode.side);
@@ -34,6 +35,12 @@ pub(crate) fn force(
         g.max(0.0).powf(exponent)
     };
     let el = kc * (delta - s * half_gap) * gn;
+    if mode.flank == 0 {
+        // A clamped pull (docs/physics.md §8.5): no force on the bodies, but the flanks still
+        // overlap and the stored k_c g^(n+2)/(n+2) changes at el δ̇. With no work exchanged, all
+        // of it is the damper's: the callers book δ̇ (N − el) = −el δ̇ as dissipated.
+        return (0.0, el);
+    }
     (el + cc * ddelta * gn, el)
 }
 
