@@ -254,14 +254,19 @@ pub(crate) unsafe fn deliver(p: *mut Component) -> bool {
     false
 }
 
-/// An FMU state handed out by `fmi2GetFMUstate`/`fmi2DeSerializeFMUstate`.
+/// An FMU state handed out by `fmi2GetFMUstate`/`fmi2DeSerializeFMUstate`. `repr(C)`, so that
+/// the magic is its first word: a check of a foreign pointer reads no further than that.
+#[repr(C)]
 pub(crate) struct Snapshot {
     magic: u64,
     owner: usize,
     pub(crate) instance: Instance,
 }
 
-/// The instance behind an `fmi2Component`.
+/// The instance behind an `fmi2Component`. `repr(C)`, so that the magic is its first word: the
+/// check of a pointer that is not a component reads 8 bytes, not a word deep inside a block that
+/// may be shorter (Rust's own layout had put it 4 KiB in).
+#[repr(C)]
 pub(crate) struct Component {
     magic: u64,
     /// FMI state (the state machine)
