@@ -472,7 +472,7 @@ impl Instance {
         // the last step (a third of all doSteps did). It ends at the master's t + h, so the
         // two clocks do not drift apart.
         let t_start = self.time;
-        let t_end = if t + h > t_start { t + h } else { t_start + h };
+        let t_end = if end > t_start { end } else { t_start + h };
         if let Some(stop) = self.stop_time {
             if t_end > stop + 1e-9 * stop.abs().max(1.0) {
                 return Err(FmuError::Error(format!(

@@ -367,8 +367,9 @@ impl Integrator {
                 *g = g.max(0.0);
             }
         }
+        // (the slopes serve the dip test of `scan`, which DOP853 alone makes)
         let mut dg_old = [f64::NAN; NEV];
-        if nev > 0 {
+        if nev > 0 && rtol <= DOP853_BELOW {
             ode.event_slopes(t, y, &k1, &mut dg_old);
         }
         let slot = match start {
@@ -585,7 +586,8 @@ impl Integrator {
         let mut y1 = [0.0; NY];
         let mut e = [0.0; NY];
         let mut g_new = [0.0; NEV];
-        let mut dg_new = [f64::NAN; NEV];
+        // DOPRI5 makes no dip test (see `scan`): no slopes
+        let dg_new = [f64::NAN; NEV];
         let mut reject = false;
         loop {
             let (h, last) = match self.next_step(t, t_end, step_limit) {
@@ -647,7 +649,6 @@ impl Integrator {
             if nev > 0 {
                 ode.events(t1, &y1, &mut g_new);
                 self.stats.event_evals += 1;
-                ode.event_slopes(t1, &y1, &k7, &mut dg_new);
                 let mut make = |_: &mut O| {
                     let mut dense = Dense {
                         t0,
