@@ -222,12 +222,11 @@ impl Instance {
                 d.name
             )));
         }
+        // An input's value and its derivative both describe the input at the start of the next
+        // step, whichever of fmi2SetReal and fmi2SetRealInputDerivatives comes first: setting
+        // the value keeps a derivative set since the last step. Derivatives last one step
+        // (`do_step` resets them), so an input without one is held constant.
         self.values.real[vref as usize] = value;
-        if let Some(k) = INPUTS.iter().position(|&v| v == vref) {
-            // a new input value without a derivative is held constant over the step
-            self.input_der[k] = 0.0;
-            self.input_der_set[k] = false;
-        }
         if phase == Phase::Initialization {
             self.provisional_outputs();
         }
@@ -574,6 +573,36 @@ impl Instance {
         self.input_der[k] = value;
         self.input_der_set[k] = true;
         Ok(())
+    }
+
+    /// The inputs that have a derivative for the next step, as a person reads them (for the
+    /// `logCalls` line of `fmi2DoStep`): `F_load(t) = -50 + -1000·(t - t0)`; `None` when no
+    /// derivative is set, so every input is held constant over the step.
+    pub fn input_plan(&self) -> Option<String> {
+        let parts: Vec<String> = INPUTS
+            .iter()
+            .zip(self.input_der_set)
+            .zip(self.input_der)
+            .filter(|((_, set), _)| *set)
+            .map(|((&v, _), d)| {
+                let name = self
+                    .kind
+                    .variables()
+                    .find(|x| x.vr == v)
+                    .map_or("?", |x| x.name);
+                format!(
+                    "{name}(t) = {} + {d}·(t - t0)",
+                    self.values.real[v as usize]
+                )
+            })
+            .collect();
+        (!parts.is_empty()).then(|| {
+            format!(
+                "inputs over the step from t0 = {}: {}; the other inputs are held constant",
+                self.time,
+                parts.join(", ")
+            )
+        })
     }
 
     /// `fmi2GetRealOutputDerivatives` for one output; only order 1 is supported. States give

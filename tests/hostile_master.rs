@@ -202,3 +202,56 @@ fn clamped_backlash_books_the_energy_it_releases() {
         }
     }
 }
+
+/// An input's value and its derivative both describe the input at the start of the next step
+/// (FMI 2.0 §4.2.1: "inputs and their derivatives are set with respect to the beginning of a
+/// communication time step"), so the order of fmi2SetReal and fmi2SetRealInputDerivatives
+/// before a step does not matter: setting the value after the derivative dropped the derivative
+/// (N = -37 N instead of -1066 N after 10 ms). A derivative lasts one step.
+#[test]
+fn an_input_derivative_survives_a_later_value_of_the_same_input() {
+    let run = |order: &str| -> (f64, Option<String>, f64) {
+        let mut inst = basic_at(0.0, &[]).expect("init");
+        match order {
+            "derivative first" => {
+                inst.set_input_derivative(vr::F_LOAD, 1, -1e5).expect("der");
+                inst.set_real(vr::F_LOAD, -50.0, Phase::Stepping)
+                    .expect("set");
+            }
+            "value first" => {
+                inst.set_real(vr::F_LOAD, -50.0, Phase::Stepping)
+                    .expect("set");
+                inst.set_input_derivative(vr::F_LOAD, 1, -1e5).expect("der");
+            }
+            _ => inst
+                .set_real(vr::F_LOAD, -50.0, Phase::Stepping)
+                .expect("set"),
+        }
+        let plan = inst.input_plan();
+        inst.do_step(0.0, 1e-2).expect("step");
+        let n = inst.get_real(vr::N).expect("N");
+        // the next step has no derivative: the load is held at the value set for it
+        assert_eq!(inst.input_plan(), None);
+        inst.set_real(vr::F_LOAD, -50.0, Phase::Stepping)
+            .expect("set");
+        inst.do_step(1e-2, 1e-3).expect("step");
+        (n, plan, inst.get_real(vr::N).expect("N"))
+    };
+    let (n_df, plan_df, next_df) = run("derivative first");
+    let (n_vf, plan_vf, next_vf) = run("value first");
+    let (n_const, plan_const, _) = run("none");
+    assert_eq!(n_df.to_bits(), n_vf.to_bits(), "{n_df} against {n_vf}");
+    assert_eq!(next_df.to_bits(), next_vf.to_bits());
+    // the ramp to -1050 N is in force: the normal force follows it, not the constant -50 N
+    assert!(
+        n_df.abs() > 900.0 && n_const.abs() < 100.0,
+        "N {n_df}, constant load {n_const}"
+    );
+    let plan = plan_df.expect("the derivative is logged");
+    assert_eq!(Some(plan.clone()), plan_vf);
+    assert!(
+        plan.contains("F_load(t) = -50 + -100000·(t - t0)"),
+        "{plan}"
+    );
+    assert_eq!(plan_const, None);
+}

@@ -748,6 +748,15 @@ pub unsafe extern "C" fn fmi2DoStep(
     noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
 ) -> fmi2Status {
     let body = |comp: &mut Component| {
+        if comp.logger.enabled(Category::Calls) {
+            if let Some(plan) = comp.instance.input_plan() {
+                comp.logger.log_fmt(
+                    fmi2Status::fmi2OK,
+                    Category::Calls,
+                    format_args!("fmi2DoStep: {plan}"),
+                );
+            }
+        }
         let result = comp
             .instance
             .do_step(currentCommunicationPoint, communicationStepSize);
