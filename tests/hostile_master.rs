@@ -255,3 +255,62 @@ fn an_input_derivative_survives_a_later_value_of_the_same_input() {
     );
     assert_eq!(plan_const, None);
 }
+
+/// A mass or an inertia beyond 1e6 (kg, kg m²) is refused naming the parameter and the bound
+/// (at m = 1e30 kg the stored energy was off by 1e8 J against 0.1 J of work, with fmi2OK). At
+/// the bound itself every model keeps W_input = ΔE_stored + E_dissipated.
+#[test]
+fn masses_beyond_the_bound_are_refused_and_at_it_the_energy_balances() {
+    use leadscrew_models::MAX_INERTIA;
+    let heavy = |kind: ModelKind| -> Vec<(u32, &'static str)> {
+        let mut v = vec![(vr::I, "I"), (vr::M, "m")];
+        match kind {
+            ModelKind::SupportCompliance | ModelKind::ThreadSupportCompliance => {
+                v.push((vr::M1, "m1"))
+            }
+            ModelKind::NutCompliance => v.push((vr::I2, "I2")),
+            _ => {}
+        }
+        v
+    };
+    for &kind in ModelKind::ALL {
+        for (v, name) in heavy(kind) {
+            let mut inst = Instance::new(kind);
+            inst.setup_experiment(None, 0.0, None).expect("setup");
+            inst.set_real(v, 1.5 * MAX_INERTIA, Phase::Instantiated)
+                .expect("set");
+            inst.enter_initialization().expect("enter");
+            match inst.exit_initialization() {
+                Err(FmuError::Error(m)) => assert!(
+                    m.contains(&format!("parameter {name} = 1.5e6")) && m.contains("at most 1e6"),
+                    "{kind:?}: {m}"
+                ),
+                other => panic!("{kind:?} {name} = 1.5e6: {other:?}"),
+            }
+        }
+        // every mass and inertia at the bound: the drive pushes against the load
+        let mut inst = Instance::new(kind);
+        inst.setup_experiment(None, 0.0, None).expect("setup");
+        for (v, _) in heavy(kind) {
+            inst.set_real(v, MAX_INERTIA, Phase::Instantiated)
+                .expect("set");
+        }
+        for (v, x) in [(vr::OMEGA_IN, 2.0), (vr::F_LOAD, -50.0)] {
+            inst.set_real(v, x, Phase::Instantiated).expect("set");
+        }
+        inst.enter_initialization().expect("enter");
+        inst.exit_initialization().expect("exit");
+        let e0 = inst.get_real(vr::E_STORED).expect("read");
+        for i in 0..50 {
+            inst.do_step(i as f64 * 1e-3, 1e-3).expect("step");
+        }
+        let w = inst.get_real(vr::W_INPUT).expect("read");
+        let de = inst.get_real(vr::E_STORED).expect("read") - e0;
+        let d = inst.get_real(vr::E_DISSIPATED).expect("read");
+        assert!(w > 0.01, "{kind:?}: W {w}");
+        assert!(
+            (w - de - d).abs() <= 1e-6 * w,
+            "{kind:?}: W {w} against dE {de} + D {d}"
+        );
+    }
+}

@@ -13,4 +13,5 @@ mod rules;
 pub mod table;
 pub mod values;
 
+pub use rules::MAX_INERTIA;
 pub use table::{vr, ModelKind};

@@ -1,4 +1,4 @@
-//! The parameter rules every model shares (docs/physics.md §4: r_m, I, m, v0 > 0;
+//! The parameter rules every model shares (docs/physics.md §4: r_m, v0 > 0; 0 < I, m ≤ 1e6;
 //! 0 < λ < π/2; k, c, T0, c_x, F0, μ̃1, μ̃2, μ̃3 ≥ 0; μ̃2 ≤ μ̃1 (§2.1)), and the check of one
 //! parameter that the models' own rules use too. Every message names the variable, its value and
 //! the rule.
@@ -12,7 +12,16 @@ use leadscrew_kernel::data::Tustin;
 pub(crate) enum Rule {
     Positive,
     NonNegative,
+    /// A mass (kg) or a moment of inertia (kg m²): > 0 and at most [`MAX_INERTIA`].
+    Inertia,
 }
+
+/// The largest mass (kg) or moment of inertia (kg m²) accepted: a thousand tonnes, beyond any
+/// lead screw drive. The error control keeps velocities to an absolute accuracy set by the
+/// coordinates' scales, not by the masses, so the kinetic energy ½ m v² of a far heavier body
+/// carries the velocity's error times m: at m = 1e30 kg the stored energy was off by 1e8 J
+/// against 0.1 J of work. Up to this bound the energy balance holds to the tolerance.
+pub const MAX_INERTIA: f64 = 1e6;
 
 /// The value of the Real parameter `name` (value reference `vref`) if it is finite and obeys
 /// `rule`.
@@ -24,6 +33,10 @@ pub(crate) fn check(v: &Values, name: &str, vref: u32, rule: Rule) -> Result<f64
     match rule {
         Rule::Positive if x <= 0.0 => Err(format!("parameter {name} = {x}: must be > 0")),
         Rule::NonNegative if x < 0.0 => Err(format!("parameter {name} = {x}: must be >= 0")),
+        Rule::Inertia if x <= 0.0 => Err(format!("parameter {name} = {x}: must be > 0")),
+        Rule::Inertia if x > MAX_INERTIA => Err(format!(
+            "parameter {name} = {x:e}: must be at most {MAX_INERTIA:e} (a mass in kg or an inertia in kg m²), beyond which the energy outputs lose their accuracy; a body this heavy is better modelled as fixed"
+        )),
         // A subnormal number has lost digits (and its products with the model's other numbers
         // underflow to zero): I = 1e-310 passed "> 0" and gave N = 0 under a 50 N load.
         _ if x != 0.0 && !x.is_normal() => Err(format!(
@@ -69,8 +82,8 @@ pub(crate) fn shared(v: &Values) -> Result<Shared, String> {
             "parameter lead_angle = {lambda}: must be in (0, pi/2)"
         ));
     }
-    let inertia = p("I", vr::I, Positive)?;
-    let mass = p("m", vr::M, Positive)?;
+    let inertia = p("I", vr::I, Inertia)?;
+    let mass = p("m", vr::M, Inertia)?;
     let k = p("k", vr::K, NonNegative)?;
     let c = p("c", vr::C, NonNegative)?;
     let t0 = p("T0", vr::T0, NonNegative)?;

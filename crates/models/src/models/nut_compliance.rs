@@ -29,7 +29,7 @@ fn data(s: &Shared, v: &Values) -> Result<ModelData, String> {
         ..
     } = *s;
     let mut data = basic::base(s);
-    let i2 = p("I2", vr::I2, Positive)?;
+    let i2 = p("I2", vr::I2, Inertia)?;
     let k2 = p("k2", vr::K2, Positive)?;
     let c2 = p("c2", vr::C2, NonNegative)?;
     data.n = 3;

@@ -31,7 +31,7 @@ pub(super) fn axial_supports(data: &mut ModelData, s: &Shared, v: &Values) -> Re
     use Rule::*;
     let p = |name: &str, vref: u32, rule: Rule| check(v, name, vref, rule);
     let Shared { sl, cl, .. } = *s;
-    let m1 = p("m1", vr::M1, Positive)?;
+    let m1 = p("m1", vr::M1, Inertia)?;
     let k1 = p("k1", vr::K1, Positive)?;
     let c1 = p("c1", vr::C1, NonNegative)?;
     data.n = 3;
