@@ -314,3 +314,54 @@ fn masses_beyond_the_bound_are_refused_and_at_it_the_energy_balances() {
         );
     }
 }
+
+/// A large compliant-thread design (r_m = 0.127 m, no Stribeck drop at speed μ̃2 = μ̃1, k_c =
+/// 1.43e8 N/m, c_c = 44 N s/m, ω_in = 20 rad/s, F_load = -200 N) stops the screw's support and
+/// reverses the threads within nanoseconds of each other, again and again. The velocity
+/// projection at those decisions (docs/physics.md §7.10) changed the kinetic energy without
+/// booking it: the balance failed by 6.7e-8 of the work at every tolerance. It now holds to the
+/// tolerance.
+#[test]
+fn near_simultaneous_stops_keep_the_energy_balance() {
+    for tol in [1e-8, 1e-10, 1e-12] {
+        let mut inst = Instance::new(ModelKind::ThreadCompliance);
+        inst.setup_experiment(Some(tol), 0.0, None).expect("setup");
+        for (v, x) in [
+            (vr::OMEGA_IN, 20.0),
+            (vr::F_LOAD, -200.0),
+            (vr::R_M, 0.127),
+            (vr::MU_STRIBECK, 0.2), // = mu_coulomb
+            (vr::K_C, 1.43e8),
+            (vr::C_C, 44.0),
+        ] {
+            inst.set_real(v, x, Phase::Instantiated).expect("set");
+        }
+        inst.set_event_logging(true);
+        inst.enter_initialization().expect("enter");
+        inst.exit_initialization().expect("exit");
+        let e0 = inst.get_real(vr::E_STORED).expect("read");
+        let (mut pairs, mut last_t) = (0, f64::NEG_INFINITY);
+        let mut worst: f64 = 0.0;
+        for i in 0..500 {
+            inst.do_step(i as f64 * 1e-4, 1e-4).expect("step");
+            let w = inst.get_real(vr::W_INPUT).expect("read");
+            let de = inst.get_real(vr::E_STORED).expect("read") - e0;
+            let d = inst.get_real(vr::E_DISSIPATED).expect("read");
+            worst = worst.max((w - de - d).abs() / w.abs().max(1e-3));
+            while let Some(ev) = inst.pop_event() {
+                if ev.t - last_t < 2e-8 {
+                    pairs += 1;
+                }
+                last_t = ev.t;
+            }
+        }
+        assert!(
+            pairs > 20,
+            "tol {tol}: only {pairs} pairs of events within 10 ns"
+        );
+        assert!(
+            worst <= tol,
+            "tol {tol}: the balance fails by {worst:e} of the work"
+        );
+    }
+}

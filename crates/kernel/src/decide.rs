@@ -83,7 +83,9 @@ impl Kernel {
     /// The projection of §7.10: the velocities of the groups that stick, or slip from rest
     /// against the sign of their residual velocity, are set to exactly zero (they are zero to
     /// the root finder's accuracy already), and all of them when the stuck groups hold every
-    /// degree of freedom.
+    /// degree of freedom. The kinetic energy the projection changes is booked in E_dissipated
+    /// (§8): at two stops a nanosecond apart, one group's residual times another group's fast
+    /// slip changed the kinetic energy by 1e-7 of the input work, unbooked, at every tolerance.
     fn project_velocities(&self, y: &mut [f64; NY], mode: &Mode, at_zero: &[bool; NG]) {
         let md = &self.md;
         let d = md.d;
@@ -98,6 +100,11 @@ impl Kernel {
                 nr += 1;
             }
         }
+        let all = self.stuck_rank(mode).0 == d;
+        if nr == 0 && !all {
+            return;
+        }
+        let before = self.kinetic_energy(&y[d..2 * d]);
         if nr > 0 {
             let mut sys = System::new(nr);
             for a in 0..nr {
@@ -114,11 +121,21 @@ impl Kernel {
             }
         }
         // Stuck groups that hold every degree of freedom: the drive is at rest, exactly.
-        if self.stuck_rank(mode).0 == d {
+        if all {
             for v in &mut y[d..2 * d] {
                 *v = 0.0;
             }
         }
+        y[2 * d] += before - self.kinetic_energy(&y[d..2 * d]);
+    }
+
+    /// ½ ṗᵀ M̂ ṗ, the kinetic energy of the reduced velocities ṗ.
+    fn kinetic_energy(&self, pd: &[f64]) -> f64 {
+        let md = &self.md;
+        let mut q = [0.0; NQ];
+        let mut qd = [0.0; NQ];
+        md.expand(&[0.0; ND][..md.d], pd, &mut q, &mut qd);
+        0.5 * (0..md.n).map(|i| md.mass[i] * qd[i] * qd[i]).sum::<f64>()
     }
 }
 
