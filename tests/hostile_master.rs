@@ -365,3 +365,53 @@ fn near_simultaneous_stops_keep_the_energy_balance() {
         );
     }
 }
+
+/// An angle drive whose master keeps `theta_in` while `omega_in` turns the motor side on during
+/// each step: θ_i starts every step at `theta_in` again, the coupling's motor end jumps back, and
+/// the work of that jump was booked nowhere (the balance failed by 4e-3 J against 5e-3 J of
+/// work in a random design of the hostile-master harness). Every model, and a new `theta_in` set
+/// between steps too.
+#[test]
+fn a_jumping_motor_angle_is_work_done_by_the_input() {
+    for &kind in ModelKind::ALL {
+        let mut inst = Instance::new(kind);
+        inst.setup_experiment(Some(1e-10), 0.0, None)
+            .expect("setup");
+        inst.set_integer(
+            vr::DRIVE,
+            leadscrew_models::table::drive::ANGLE,
+            Phase::Instantiated,
+        )
+        .expect("set");
+        for (v, x) in [
+            (vr::THETA_IN, -0.01),
+            (vr::OMEGA_IN, 2.0),
+            (vr::F_LOAD, -50.0),
+        ] {
+            inst.set_real(v, x, Phase::Instantiated).expect("set");
+        }
+        if kind == ModelKind::Antibacklash {
+            inst.set_real(vr::DELTA_N, 1e-2, Phase::Instantiated)
+                .expect("set");
+        }
+        inst.enter_initialization().expect("enter");
+        inst.exit_initialization().expect("exit");
+        let e0 = inst.get_real(vr::E_STORED).expect("read");
+        for i in 0..40 {
+            if i == 20 {
+                inst.set_real(vr::THETA_IN, 0.005, Phase::Stepping)
+                    .expect("set");
+            }
+            inst.do_step(i as f64 * 5e-4, 5e-4)
+                .unwrap_or_else(|e| panic!("{kind:?} step {i}: {e:?}"));
+            let w = inst.get_real(vr::W_INPUT).expect("read");
+            let de = inst.get_real(vr::E_STORED).expect("read") - e0;
+            let d = inst.get_real(vr::E_DISSIPATED).expect("read");
+            let scale = w.abs().max(de.abs()).max(d);
+            assert!(
+                (w - de - d).abs() <= 1e-7 * scale,
+                "{kind:?} step {i}: W {w} against dE {de} + D {d}"
+            );
+        }
+    }
+}

@@ -451,6 +451,26 @@ impl Simulation {
         }
     }
 
+    /// Books the work of a motor-side angle that does not go on from where the last step left
+    /// it (docs/physics.md §8): an angle drive whose master sets `theta_in` to a new value, or
+    /// keeps it while `omega_in` moved θ_i on during the step. The coupling's motor end then
+    /// moves at once, and the motor does the work of the spring's energy change,
+    /// ½ k ((θ_i' − θ)² − (θ_i − θ)²); the input work counted it nowhere else. `exc` is the
+    /// new step's excitation in the kernel's frame.
+    fn book_input_jump(&mut self, exc: &Excitation) {
+        let (_, before) = self.anchors[1];
+        if !before.is_finite() {
+            return;
+        }
+        let after = exc.theta_i(self.tl()).0;
+        if after.to_bits() != before.to_bits() {
+            let th = self.y[crate::data::THETA];
+            let k = self.kernel.md.k_coupling;
+            let d = self.kernel.md.d;
+            self.y[2 * d + 1] += 0.5 * k * ((after - th).powi(2) - (before - th).powi(2));
+        }
+    }
+
     /// Moves `a` (a whole number of radians) from θ in `y` into `offset`.
     fn shift_angle(&mut self, a: f64) {
         let th = self.y[0];
@@ -487,6 +507,7 @@ impl Simulation {
         self.rebase(exc);
         let abs_exc = *exc;
         let local = self.local(exc);
+        self.book_input_jump(&local);
         let exc = &local;
         let span = (t_end - self.t).max(0.0);
         // per second of the interval, over at most MAX_BUDGET_SPAN seconds of it: a call never
@@ -553,7 +574,11 @@ impl Simulation {
                     ];
                     return Ok(());
                 }
-                Stop::Budget => return Err(StepError::Budget(self.t)),
+                Stop::Budget => {
+                    // the next step starts here, from θ_i of this excitation
+                    self.anchors[1] = (abs_exc.theta_i(self.t).0, exc.theta_i(self.tl()).0);
+                    return Err(StepError::Budget(self.t));
+                }
                 Stop::StepTooSmall => {
                     // Approaching A = 0 the normal force grows like 1/A and the accelerations
                     // with it: the step size collapses before the Painlevé function reaches
