@@ -1146,8 +1146,8 @@ fn crafted_states_with_valid_checksums_are_validated() {
 
 /// The angle offset of the integrator's positions (`Simulation::rebase`) is a whole number of
 /// radians, its anchors are pairs of finite numbers or both NaN, and the time origin plus the
-/// time since it is the simulation time: a crafted state that breaks one is refused, naming the
-/// field.
+/// time since it is the simulation time, which is the instance's time: a crafted state that
+/// breaks one is refused, naming the field.
 #[test]
 fn crafted_angle_offsets_are_validated() {
     let kind = ModelKind::Basic;
@@ -1170,7 +1170,12 @@ fn crafted_angle_offsets_are_validated() {
         offset >= 1.0 && offset.fract() == 0.0,
         "offset {offset} after 2 rad of travel"
     );
+    let t_at = offset_at - 17;
+    let t = f64::from_le_bytes(good[t_at..t_at + 8].try_into().expect("8"));
+    assert_eq!(t, inst.time());
     for (at, value, field) in [
+        // a simulation time that is not the instance's (a forged state)
+        (t_at, t + 1e-3, "instance's time"),
         (offset_at, offset + 0.5, "angle offset"),
         (offset_at + 8, f64::NAN, "angle anchor"),
         (offset_at + 16, f64::INFINITY, "angle anchor"),

@@ -322,6 +322,14 @@ pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
             event_evals: r.u64()?,
         };
         let t = r.finite("simulation time")?;
+        // The instance's time is the simulation's (a step that fails ends both at the last
+        // time reached): a state whose two times differ does not say where the FMU is.
+        if t != inst.time {
+            return Err(format!(
+                "simulation time {t} s is not the instance's time {} s",
+                inst.time
+            ));
+        }
         let events = r.u64()?;
         // The counters only grow by small amounts per step: anything near the top of u64 is
         // not a state this FMU wrote (2^62 steps take millennia), and would overflow.
