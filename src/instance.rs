@@ -257,8 +257,18 @@ impl Instance {
 
     /// `fmi2GetReal` for one variable.
     pub fn get_real(&self, vref: u32) -> Result<f64, FmuError> {
-        self.lookup(vref, VarType::Real, "fmi2GetReal")?;
-        Ok(self.values.real[vref as usize])
+        let d = self.lookup(vref, VarType::Real, "fmi2GetReal")?;
+        let x = self.values.real[vref as usize];
+        if !x.is_finite() {
+            // Only outputs computed from values of absurd size get here (in initialization
+            // mode, before the parameter rules have run: k = 1e300 turns any twist into an
+            // infinite torque); a number that is not one is never returned with fmi2OK.
+            return Err(FmuError::Error(format!(
+                "fmi2GetReal: variable {} = {x} is not a finite number: the values set overflow the model's arithmetic; set parameters and inputs of physical size",
+                d.name
+            )));
+        }
+        Ok(x)
     }
 
     /// `fmi2GetInteger` for one variable.
@@ -676,6 +686,12 @@ impl Instance {
                 )))
             }
         };
+        if !v.is_finite() {
+            return Err(FmuError::Error(format!(
+                "{what}: the derivative of variable {} = {v} is not a finite number: the state's numbers overflow",
+                d.name
+            )));
+        }
         Ok(v)
     }
 

@@ -671,6 +671,8 @@ fn calls_case(kind: ModelKind, seed: u64, n: u64) -> String {
     let mut bytes: Vec<c_char> = Vec::new();
     let mut t = 0.0f64;
     let mut calls = 1;
+    // HOSTILE_TRACE=1 prints every call of the sequence (to read how a failure came about)
+    let trace = std::env::var_os("HOSTILE_TRACE").is_some();
     let real = |rng: &mut fastrand::Rng| -> f64 {
         match rng.u8(0..12) {
             0 => f64::NAN,
@@ -831,6 +833,9 @@ fn calls_case(kind: ModelKind, seed: u64, n: u64) -> String {
             }
         };
         calls += 1;
+        if trace {
+            eprintln!("call {which}: vrs {v:?} reals {reals:?} ints {ints:?} t {t:e} -> {st}");
+        }
         check_status(&env, &format!("call {which}"), st);
         if st == ERROR && !env.freed.get() && env.errors_logged.get() == before {
             env.violation(format!(
