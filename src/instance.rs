@@ -63,10 +63,11 @@ pub struct Instance {
     stop_time: Option<f64>,
     time: f64,
     initialized: bool,
-    /// First derivatives of theta_in, omega_in, F_load for the next step (`INPUTS` order)
-    input_der: [f64; 3],
+    /// First derivatives of theta_in, omega_in, F_load, tau_motor for the next step (`INPUTS`
+    /// order)
+    input_der: [f64; NIN],
     /// Whether each of them was set
-    input_der_set: [bool; 3],
+    input_der_set: [bool; NIN],
     /// θ_i at the current time (drive = speed integrates omega_in into it)
     theta_i: f64,
     /// The running simulation, after initialization
@@ -75,8 +76,11 @@ pub struct Instance {
     log: VecDeque<EventRecord>,
 }
 
+/// Number of inputs.
+const NIN: usize = 4;
+
 /// The inputs with derivatives, in the order of `Instance::input_der`.
-const INPUTS: [u32; 3] = [vr::THETA_IN, vr::OMEGA_IN, vr::F_LOAD];
+const INPUTS: [u32; NIN] = [vr::THETA_IN, vr::OMEGA_IN, vr::F_LOAD, vr::TAU_MOTOR];
 
 /// How many spacings of the doubles at the FMU's time a master's currentCommunicationPoint may
 /// be off it (the rounding of the master's own time sums).
@@ -100,8 +104,8 @@ impl Instance {
             stop_time: None,
             time: 0.0,
             initialized: false,
-            input_der: [0.0; 3],
-            input_der_set: [false; 3],
+            input_der: [0.0; NIN],
+            input_der_set: [false; NIN],
             theta_i: 0.0,
             sim: None,
             event_logging: false,
@@ -346,12 +350,16 @@ impl Instance {
             pd[k] = self.values.real[vel as usize];
             k += 1;
         }
+        let r = &self.values.real;
         let exc = Excitation {
             t0: self.time,
-            theta: [self.values.real[vr::THETA_IN as usize], 0.0, 0.0],
-            load: [self.values.real[vr::F_LOAD as usize], 0.0],
+            theta: [r[vr::THETA_IN as usize], 0.0, 0.0],
+            load: [r[vr::F_LOAD as usize], 0.0],
+            torque: [r[vr::TAU_MOTOR as usize], 0.0],
         };
-        Simulation::start(md, self.time, &p, &pd, &exc).map_err(|e| e.to_string())
+        // torque drive: the rotor starts at theta_in, turning at omega_in
+        let motor = [r[vr::THETA_IN as usize], r[vr::OMEGA_IN as usize]];
+        Simulation::start(md, self.time, &p, &pd, motor, &exc).map_err(|e| e.to_string())
     }
 
     /// `fmi2ExitInitializationMode`: validates the parameters and computes the initial outputs.
@@ -389,6 +397,7 @@ impl Instance {
             t0,
             theta,
             load: [v[vr::F_LOAD as usize], self.input_der[2]],
+            torque: [v[vr::TAU_MOTOR as usize], self.input_der[3]],
         }
     }
 
@@ -413,6 +422,8 @@ impl Instance {
         r[vr::F_FRICTION as usize] = o.f_thread;
         r[vr::V_SLIP as usize] = o.v_s;
         r[vr::TAU_COUPLING as usize] = o.tau;
+        r[vr::THETA_MOTOR as usize] = o.motor[0];
+        r[vr::OMEGA_MOTOR as usize] = o.motor[1];
         r[vr::E_DISSIPATED as usize] = sim.energy_dissipated();
         r[vr::W_INPUT as usize] = sim.work_input();
         r[vr::E_STORED as usize] = o.e_stored;
@@ -516,8 +527,8 @@ impl Instance {
             self.theta_i = th_end;
         }
         self.time = t_end;
-        self.input_der = [0.0; 3];
-        self.input_der_set = [false; 3];
+        self.input_der = [0.0; NIN];
+        self.input_der_set = [false; NIN];
         if let Some(sim) = self.sim.as_ref() {
             Self::write_values(&mut self.values, self.kind, sim, &exc);
         }
@@ -644,6 +655,11 @@ impl Instance {
                 i
             }
         };
+        // θ̇_i: the rotor's speed (torque drive), the prescribed one otherwise
+        let om_i = match sim.kernel().rotor_index() {
+            Some(ri) => y[ri + 1],
+            None => exc.theta_i(self.time).1,
+        };
         let v = match vref {
             vr::THETA => y[dd],
             vr::OMEGA => dy[dd],
@@ -666,7 +682,12 @@ impl Instance {
             vr::F_FRICTION => diff(p.f_thread, m.f_thread),
             vr::V_SLIP => diff(p.v_s, m.v_s),
             // exact: k (θ̇_i − θ̇), and dE/dt = input power − dissipated power
-            vr::TAU_COUPLING => md.k_coupling * (exc.theta_i(self.time).1 - y[dd]),
+            vr::TAU_COUPLING => md.k_coupling * (om_i - y[dd]),
+            vr::THETA_MOTOR => om_i,
+            vr::OMEGA_MOTOR => match sim.kernel().rotor_index() {
+                Some(ri) => dy[ri + 1],
+                None => 2.0 * exc.theta[2],
+            },
             vr::E_STORED => dy[2 * dd + 1] - dy[2 * dd],
             vr::DELTA => diff(p.delta, m.delta),
             _ => {

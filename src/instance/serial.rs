@@ -17,8 +17,9 @@ use leadscrew_numerics::integrator::{Integrator, Stats, HINTS};
 const MAGIC: &[u8; 8] = b"LSFMUST\0";
 /// Format version; bump it whenever the layout or the meaning of a field changes (2: the
 /// variable table gained `max_steps`; 3: the angle offset of the integrator's positions and its
-/// time origin; 4: the integrator's restart hints).
-pub const VERSION: u32 = 4;
+/// time origin; 4: the integrator's restart hints; 5: the torque drive, with its variables, the
+/// input derivative of tau_motor and the rotor's two integrator states).
+pub const VERSION: u32 = 5;
 
 /// Largest counter value a state may carry (see `from_bytes`).
 const COUNTER_MAX: u64 = 1 << 62;

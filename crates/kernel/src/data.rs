@@ -72,6 +72,16 @@ pub struct Element {
     pub role: ElementRole,
 }
 
+/// The motor's rotor of the torque drive (docs/physics.md §3.9): J_m θ̈_i = τ_m − k(θ_i − θ) −
+/// c_m θ̇_i, integrated beside the mode's coordinates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rotor {
+    /// J_m, kg m²
+    pub inertia: f64,
+    /// c_m, N m s/rad
+    pub damping: f64,
+}
+
 /// One model as the kernel sees it, with everything derived from it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ModelData {
@@ -83,8 +93,10 @@ pub struct ModelData {
     pub stiffness: [f64; NQ],
     /// Diagonal of C (c on θ, c_x on x, c1 on x1, c2 on θ2)
     pub damping: [f64; NQ],
-    /// Coupling stiffness k: b_θ = k θ_i(t)
+    /// Coupling stiffness k: b_θ = k θ_i
     pub k_coupling: f64,
+    /// The motor's rotor, in torque drive: θ_i is then a state (§3.9), not the excitation's
+    pub rotor: Option<Rotor>,
     /// v_n
     pub v_n: [f64; NQ],
     /// v_t

@@ -124,7 +124,8 @@ impl Kernel {
                 EventKind::Breakaway(g, dir) => {
                     -sgn(dir)
                         * if info.frozen {
-                            info.trials[trial_slot(g, dir)].eval(exc.theta_i(t).0, exc.load(t))
+                            info.trials[trial_slot(g, dir)]
+                                .eval(self.motor(t, y, exc).0, exc.load(t))
                         } else {
                             self.breakaway(t, y, mode, g, dir, exc)
                         }
@@ -185,7 +186,7 @@ impl Kernel {
             out[i] = match *e {
                 EventKind::SlipStop(g) => sgn(mode.slip[g]) * md.group_velocity(g, &dy[d..2 * d]),
                 EventKind::Breakaway(g, dir) if info.frozen => {
-                    let (th, om) = exc.theta_i(t);
+                    let (th, om) = self.motor(t, y, exc);
                     -sgn(dir)
                         * info.trials[trial_slot(g, dir)].eval_slope(
                             th,

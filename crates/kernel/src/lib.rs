@@ -15,13 +15,14 @@
 //!   elements and their groups, the contact law and [`data::PreloadedHalf`] (§4.2).
 //! - [`limits`]: the size limits of every fixed-capacity array, checked at compile time.
 //! - `mode`: [`Mode`] (§5.1), [`EventKind`] with its restart slots, [`ModeInfo`].
-//! - `excitation`: [`Excitation`], θ_i(t) and R(t) within a communication step (§3.7).
+//! - `excitation`: [`Excitation`], θ_i(t), R(t) and the motor torque τ_m(t) within a
+//!   communication step (§3.7).
 //! - `contact`: one module per contact law (§3.3), `rigid`, `linear` and `backlash`, and the
 //!   one dispatch on [`data::ContactLaw`].
 //! - `preload`: what the antibacklash half contributes (§4.2).
 //! - `solve`: the general solve of a mode (§5.2), [`Solution`].
 //! - `slipping`: the all-slipping closed form (§5.3), [`SlipContact`].
-//! - `rhs`: the integrator's right-hand side in a mode.
+//! - `rhs`: the integrator's right-hand side in a mode, with the rotor of the torque drive (§3.9).
 //! - `trial`: the breakaway trials and functions (§5.5), [`FrozenTrial`] (§5.6).
 //! - `painleve`: D₀, the effective inertia and the Painlevé error (§5.4).
 //! - `stick`: the rank of the stuck groups, the stick normal force (§5.7) and the
@@ -59,7 +60,7 @@ mod trial;
 
 pub use error::KernelError;
 pub use excitation::Excitation;
-pub use limits::{MAXN, MODE_EVENTS, NEV, NY};
+pub use limits::{MAXN, MODE_EVENTS, NEV, NR, NY};
 pub use mode::{trial_slot, EventKind, Mode, ModeInfo};
 pub use outputs::Outputs;
 pub use slipping::SlipContact;
@@ -90,9 +91,27 @@ impl Kernel {
         Kernel { md }
     }
 
-    /// Number of integrator states.
+    /// Number of integrator states: p, ṗ, the two energies, and the rotor's angle and speed in
+    /// torque drive (docs/physics.md §3.9).
     pub fn ny(&self) -> usize {
-        2 * self.md.d + 2
+        2 * self.md.d + 2 + if self.md.rotor.is_some() { 2 * NR } else { 0 }
+    }
+
+    /// Index of θ_i in the integrator state when the rotor is a coordinate (torque drive);
+    /// θ̇_i follows it.
+    #[inline(always)]
+    pub fn rotor_index(&self) -> Option<usize> {
+        self.md.rotor.map(|_| 2 * self.md.d + 2)
+    }
+
+    /// θ_i and θ̇_i at (t, y): the rotor's state in torque drive (§3.9), the excitation's
+    /// prescribed angle and speed otherwise (§3.7).
+    #[inline(always)]
+    pub(crate) fn motor(&self, t: f64, y: &[f64; NY], exc: &Excitation) -> (f64, f64) {
+        match self.rotor_index() {
+            Some(r) => (y[r], y[r + 1]),
+            None => exc.theta_i(t),
+        }
     }
 
     pub(crate) fn is_rigid(&self) -> bool {

@@ -39,8 +39,16 @@ pub const NG: usize = 3;
 /// solved with the same capacity.
 pub const MAXN: usize = ND + NG;
 
-/// Length of the integrator state (§3.5, §8): p, ṗ, the dissipated energy and the input work.
-pub const NY: usize = 2 * ND + 2;
+/// Largest number of rotor coordinates (docs/physics.md §3.9): the motor-side coupling angle θ_i
+/// of the torque drive. It is a coordinate of the drive like those of q, but no contact and no
+/// friction element acts on it and the coupling is a spring, so its row of the system of §5.2
+/// has θ̈_i as its only unknown: it is integrated beside p, outside the mode's system, whose
+/// capacities ([`ND`], [`MAXN`]) it leaves alone.
+pub const NR: usize = 1;
+
+/// Length of the integrator state (§3.5, §3.9, §8): p, ṗ, the dissipated energy, the input
+/// work, and the rotor's angle and speed in torque drive.
+pub const NY: usize = 2 * ND + 2 + 2 * NR;
 
 /// Most event functions that one mode has (§6.2). Per friction group either its SlipStop (it
 /// slips) or its two Breakaways (it is stuck); an indeterminate stick (§7.8) has one
@@ -65,7 +73,8 @@ const _: () = assert!(NG <= NE);
 const _: () = assert!(NG <= u8::BITS as usize);
 // the system of §5.2 has n + n_s rows
 const _: () = assert!(MAXN == ND + NG && MAXN >= NQ + NG);
-const _: () = assert!(NY == 2 * ND + 2);
+// p, ṗ, the two energies, then the rotor's angle and speed (`Kernel::rotor_index`)
+const _: () = assert!(NY == 2 * ND + 2 + 2 * NR);
 // every event function of the largest mode has its place
 const _: () = assert!(MODE_EVENTS <= NEV);
 // every kind of event has a restart hint in the integrator

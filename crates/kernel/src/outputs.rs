@@ -18,6 +18,8 @@ pub struct Outputs {
     pub v_s: f64,
     /// Coupling torque k (θ_i − θ)
     pub tau: f64,
+    /// θ_i and θ̇_i: the rotor's state in torque drive, the prescribed motor side otherwise
+    pub motor: [f64; 2],
     /// Stored energy
     pub e_stored: f64,
     /// Thread deflection (compliant)
@@ -84,7 +86,8 @@ impl Kernel {
                 o.f_thread = react_thread;
             }
         }
-        let (th_i, _) = exc.theta_i(t);
+        let (th_i, om_i) = self.motor(t, y, exc);
+        o.motor = [th_i, om_i];
         o.tau = md.k_coupling * (th_i - o.q[THETA]);
         let (delta, _) = md.deflection(&o.q, &o.qd);
         o.delta = delta;
@@ -99,6 +102,9 @@ impl Kernel {
         // the coupling is in stiffness[THETA] too: count it once, as ½ k (θ_i − θ)²
         e -= 0.5 * md.stiffness[THETA] * o.q[THETA] * o.q[THETA];
         e += md.law.energy(delta);
+        if let Some(rotor) = &md.rotor {
+            e += 0.5 * rotor.inertia * om_i * om_i;
+        }
         if let Some(half) = &md.preload {
             e += half.stored_energy();
         }

@@ -1,8 +1,8 @@
 //! The right-hand side of the integrator in a mode: ẏ = (ṗ, p̈, P_diss, P_in) (docs/physics.md
 //! §3.5, §8), from the frozen mode's rest, the all-slipping closed form (§5.3) or the general
-//! solve (§5.2).
+//! solve (§5.2), and in torque drive the rotor's (θ̇_i, θ̈_i) with its share of the powers (§3.9).
 
-use crate::data::{NQ, THETA};
+use crate::data::{Rotor, NQ, THETA};
 use crate::{Excitation, Kernel, ModeInfo, SlipContact, NY};
 
 impl Kernel {
@@ -30,11 +30,54 @@ impl Kernel {
         exc: &Excitation,
         dy: &mut [f64; NY],
     ) -> Option<SlipContact> {
+        let contact = self.rhs_screw(t, y, info, exc, dy);
+        if let Some(rotor) = &self.md.rotor {
+            self.rhs_rotor(t, y, rotor, exc, dy);
+        }
+        contact
+    }
+
+    /// The rotor of the torque drive (docs/physics.md §3.9): θ̇_i, θ̈_i = (τ_m − τ − c_m θ̇_i)/J_m
+    /// with τ = k(θ_i − θ), and its share of the powers. The screw side has booked the
+    /// coupling's power τ θ̇_i as input; the rotor adds (τ_m − τ) θ̇_i, so that the input power is
+    /// τ_m θ̇_i + R ẋ, and its damping c_m θ̇_i² as dissipated.
+    #[inline(always)]
+    fn rhs_rotor(
+        &self,
+        t: f64,
+        y: &[f64; NY],
+        rotor: &Rotor,
+        exc: &Excitation,
+        dy: &mut [f64; NY],
+    ) {
+        let md = &self.md;
+        let d = md.d;
+        let r = 2 * d + 2;
+        let (th_i, om_i) = (y[r], y[r + 1]);
+        let theta: f64 = (0..d).map(|k| md.basis[k][THETA] * y[k]).sum();
+        let tau = md.k_coupling * (th_i - theta);
+        let tau_m = exc.torque(t);
+        dy[r] = om_i;
+        dy[r + 1] = (tau_m - tau - rotor.damping * om_i) / rotor.inertia;
+        dy[2 * d] += rotor.damping * om_i * om_i;
+        dy[2 * d + 1] += (tau_m - tau) * om_i;
+    }
+
+    /// The screw side of [`Kernel::rhs_contact`]: p, ṗ and the two energies.
+    #[inline(always)]
+    fn rhs_screw(
+        &self,
+        t: f64,
+        y: &[f64; NY],
+        info: &ModeInfo,
+        exc: &Excitation,
+        dy: &mut [f64; NY],
+    ) -> Option<SlipContact> {
         let d = self.md.d;
         if info.frozen {
             // at rest (velocities exactly zero): nothing moves, nothing dissipates, and the
             // input power is the coupling torque times θ̇_i (the nut does not move: R ẋ = 0)
-            let (th_i, om_i) = exc.theta_i(t);
+            let (th_i, om_i) = self.motor(t, y, exc);
             let mut q = [0.0; NQ];
             let mut qd = [0.0; NQ];
             self.md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);

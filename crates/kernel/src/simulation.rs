@@ -73,7 +73,7 @@ fn shifted(exc: &Excitation, offset: f64, t_origin: f64) -> Excitation {
 pub struct Simulation {
     /// The kernel (model data)
     kernel: Kernel,
-    /// Integrator state: p, ṗ, E_dissipated, W_input
+    /// Integrator state: p, ṗ, E_dissipated, W_input, and θ_i, θ̇_i in torque drive
     y: [f64; NY],
     /// Current mode and its event functions
     info: ModeInfo,
@@ -114,7 +114,8 @@ pub struct Simulation {
 pub struct SimulationState {
     /// Time, s
     pub t: f64,
-    /// Integrator state: p, ṗ, E_dissipated, W_input, with the positions counted from `offset`
+    /// Integrator state: p, ṗ, E_dissipated, W_input (and θ_i, θ̇_i in torque drive), with the
+    /// positions counted from `offset`
     pub y: [f64; NY],
     /// The mode
     pub mode: Mode,
@@ -137,13 +138,13 @@ pub struct SimulationState {
 
 /// Everything besides (t, y) that the right-hand side and the event functions of a mode read:
 /// the mode's data and the excitation's values at that instant (the kernel reads the excitation
-/// only through `theta_i(t)` and `load(t)`).
+/// only through `theta_i(t)`, `load(t)` and `torque(t)`).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 struct CarryKey {
     mode: Option<Mode>,
     det0: u64,
     nev: usize,
-    exc: [u64; 3],
+    exc: [u64; 4],
 }
 
 impl CarryKey {
@@ -153,7 +154,12 @@ impl CarryKey {
             mode: Some(info.mode),
             det0: info.det0.to_bits(),
             nev: info.nev,
-            exc: [th.to_bits(), om.to_bits(), exc.load(t).to_bits()],
+            exc: [
+                th.to_bits(),
+                om.to_bits(),
+                exc.load(t).to_bits(),
+                exc.torque(t).to_bits(),
+            ],
         }
     }
 }
@@ -208,13 +214,15 @@ impl std::fmt::Display for StepError {
 }
 
 impl Simulation {
-    /// Starts at time t with the independent coordinates and velocities `p`, `pd`, deciding the
+    /// Starts at time t with the independent coordinates and velocities `p`, `pd` and, in
+    /// torque drive, the rotor's angle and speed `motor` (ignored without a rotor), deciding the
     /// initial mode with the excitation of the first step.
     pub fn start(
         md: ModelData,
         t: f64,
         p: &[f64],
         pd: &[f64],
+        motor: [f64; 2],
         exc: &Excitation,
     ) -> Result<Simulation, StepError> {
         let kernel = Kernel::new(md);
@@ -222,6 +230,9 @@ impl Simulation {
         let mut y = [0.0; NY];
         y[..d].copy_from_slice(&p[..d]);
         y[d..2 * d].copy_from_slice(&pd[..d]);
+        if let Some(r) = kernel.rotor_index() {
+            y[r..r + 2].copy_from_slice(&motor);
+        }
         let mode = kernel
             .decide(t, &mut y, None, None, exc)
             .map_err(StepError::Kernel)?;
@@ -277,6 +288,12 @@ impl Simulation {
             scale[k] = kernel.md.scale[i];
             scale[d + k] = kernel.md.scale[i] * VELOCITY_SCALE_PER_S;
             k += 1;
+        }
+        // the rotor's angle as the screw's
+        if let Some(r) = kernel.rotor_index() {
+            let th = kernel.md.scale[crate::data::THETA];
+            scale[r] = th;
+            scale[r + 1] = th * VELOCITY_SCALE_PER_S;
         }
         let info = kernel.mode_info(t - t_origin, &y, mode, &shifted(exc, offset, t_origin));
         Simulation {
@@ -459,6 +476,10 @@ impl Simulation {
         if md.d == md.n {
             // x is a state (compliant threads): it moves with the screw
             self.y[1] -= self.lead() * a;
+        }
+        if let Some(r) = self.kernel.rotor_index() {
+            // the rotor turns with the screw in the rigid motion (§3.8)
+            self.y[r] -= a;
         }
         self.offset += a;
         for (_, local) in &mut self.anchors {
@@ -660,6 +681,11 @@ impl Simulation {
             &self.local(exc),
         );
         self.add_offset(&mut o);
+        if self.kernel.md.rotor.is_none() {
+            // the prescribed motor side as the instance gave it, not through the local frame
+            let (th, om) = exc.theta_i(self.t);
+            o.motor = [th, om];
+        }
         o
     }
 
@@ -667,6 +693,7 @@ impl Simulation {
     fn add_offset(&self, o: &mut Outputs) {
         o.q[crate::data::THETA] += self.offset;
         o.q[crate::data::X] += self.lead() * self.offset;
+        o.motor[0] += self.offset;
     }
 
     /// The state derivative at the current state (for output derivatives).

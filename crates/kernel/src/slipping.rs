@@ -87,7 +87,7 @@ impl Kernel {
                 }
             }
         }
-        let (th_i, om_i) = exc.theta_i(t);
+        let (th_i, om_i) = self.motor(t, y, exc);
         let load = exc.load(t);
         let mut f = [0.0; N];
         let mut p_diss = 0.0;

@@ -65,7 +65,7 @@ impl Kernel {
         let mut q = [0.0; NQ];
         let mut qd = [0.0; NQ];
         md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
-        let (th_i, om_i) = exc.theta_i(t);
+        let (th_i, om_i) = self.motor(t, y, exc);
         let load = exc.load(t);
 
         // Smooth applied forces f = b(t) − K q − C q̇.

@@ -120,7 +120,7 @@ impl Kernel {
         let mut q = [0.0; NQ];
         let mut qd = [0.0; NQ];
         md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
-        let (th_i, _) = exc.theta_i(t);
+        let (th_i, _) = self.motor(t, y, exc);
         let mut f = [0.0; NQ];
         for i in 0..md.n {
             f[i] = -md.stiffness[i] * q[i] - md.damping[i] * qd[i];

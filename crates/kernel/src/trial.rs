@@ -6,7 +6,8 @@ use crate::data::PreloadedHalf;
 use crate::{sgn, Excitation, Kernel, Mode, Solution, NY};
 
 /// The breakaway function of a stuck group while the whole drive is at rest (a frozen mode),
-/// as an affine function of θ_i and R. At rest the state is constant, and the trial systems
+/// as an affine function of θ_i and R (θ_i prescribed, or the rotor's angle in torque drive,
+/// which may turn while the screw is at rest). At rest the state is constant, and the trial systems
 /// (κ = ±1) and their determinants depend on time only through the right-hand side f, which is
 /// affine in θ_i and R; so are u̇± and the N of each trial. The coefficients are taken at mode
 /// entry from three solves (unit steps in θ_i and R; the functions are affine, so the steps
@@ -146,12 +147,21 @@ impl Kernel {
         exc: &Excitation,
     ) -> FrozenTrial {
         let md = &self.md;
-        let (th0, _) = exc.theta_i(t);
+        let (th0, _) = self.motor(t, y, exc);
         let r0 = exc.load(t);
-        let at = |th: f64, r: f64| Excitation {
-            t0: t,
-            theta: [th, 0.0, 0.0],
-            load: [r, 0.0],
+        // θ_i is the excitation's, or the rotor's state in torque drive (§3.9)
+        let at = |th: f64, r: f64| {
+            let mut ya = *y;
+            if let Some(ri) = self.rotor_index() {
+                ya[ri] = th;
+            }
+            let e = Excitation {
+                t0: t,
+                theta: [th, 0.0, 0.0],
+                load: [r, 0.0],
+                torque: [0.0; 2],
+            };
+            (ya, e)
         };
         let points = [at(th0, r0), at(th0 + 1.0, r0), at(th0, r0 + 1.0)];
         let mut base = *mode;
@@ -168,8 +178,8 @@ impl Kernel {
             m.flank = flanks[k];
             let mut u = [0.0; 3];
             let mut nf = [0.0; 3];
-            for (p, e) in points.iter().enumerate() {
-                let s = self.solve_with(t, y, &m, e, Some((g, f64::from(dir))));
+            for (p, (yp, e)) in points.iter().enumerate() {
+                let s = self.solve_with(t, yp, &m, e, Some((g, f64::from(dir))));
                 u[p] = md.group_velocity(g, &s.pdd);
                 nf[p] = s.normal;
                 if p == 0 {
@@ -179,7 +189,9 @@ impl Kernel {
             ft.ud[k] = [u[0], u[1] - u[0], u[2] - u[0]];
             ft.normal[k] = [nf[0], nf[1] - nf[0], nf[2] - nf[0]];
         }
-        ft.d0 = self.solve_with(t, y, &base, &points[0], Some((g, 0.0))).det;
+        ft.d0 = self
+            .solve_with(t, y, &base, &points[0].1, Some((g, 0.0)))
+            .det;
         ft
     }
 

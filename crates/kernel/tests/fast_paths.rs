@@ -44,6 +44,7 @@ fn rhs_slipping_equals_general_solve() {
                         t0: 0.0,
                         theta: [rnd(), rnd() * 10.0, rnd()],
                         load: [rnd() * 100.0, rnd()],
+                        torque: [0.0; 2],
                     };
                     let info = k.mode_info(0.3, &y, mode, &exc);
                     assert!(info.slipping);
@@ -134,6 +135,7 @@ fn frozen_trials_equal_breakaway() {
                     t0: 0.0,
                     theta: [rnd() * 0.1, rnd() * 10.0, rnd()],
                     load: [rnd() * 200.0, rnd() * 100.0],
+                    torque: [0.0; 2],
                 };
                 let info = k.mode_info(0.1, &y, mode, &exc);
                 if !info.frozen {

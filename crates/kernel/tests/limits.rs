@@ -18,6 +18,7 @@ fn every_mode_fits_the_limits() {
             t0: 0.0,
             theta: [0.01, 1.0, 0.0],
             load: [-20.0, 0.0],
+            torque: [0.0; 2],
         };
         let y = [0.0; NY];
         for code in 0..3usize.pow(ng as u32) {

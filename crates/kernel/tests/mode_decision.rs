@@ -169,6 +169,7 @@ fn exc(theta_i: f64, load: f64) -> Excitation {
         t0: 0.0,
         theta: [theta_i, 0.0, 0.0],
         load: [load, 0.0],
+        torque: [0.0; 2],
     }
 }
 

@@ -88,6 +88,7 @@ fn basic_model_matches_5_18() {
             t0: 0.0,
             theta: [th_i, 0.0, 0.0],
             load: [load, 0.0],
+            torque: [0.0; 2],
         };
         let (pdd, n, _) = kernel_slip(&s.k, &y, [sg, 0, 0], &exc);
         let v_s = s.r_m * w / s.cl;
@@ -132,6 +133,7 @@ fn antibacklash_matches_reduced_form() {
             t0: 0.0,
             theta: [th_i, 0.0, 0.0],
             load: [load, 0.0],
+            torque: [0.0; 2],
         };
         let m1 = Mode {
             slip: [sg, 0, 0],
@@ -216,6 +218,7 @@ fn support_compliance_matches_two_equation_form() {
             t0: 0.0,
             theta: [th_i, 0.0, 0.0],
             load: [load, 0.0],
+            torque: [0.0; 2],
         };
         let (pdd, n, _) = kernel_slip(&s.k, &y, slip, &exc);
         let v_s = s.r_m * w / s.cl;
@@ -284,6 +287,7 @@ fn nut_compliance_matches_corrected_5_44_5_45() {
             t0: 0.0,
             theta: [th_i, 0.0, 0.0],
             load: [load, 0.0],
+            torque: [0.0; 2],
         };
         let (pdd, n, _) = kernel_slip(&s.k, &y, slip, &exc);
         let v_s = s.r_m * rel / s.cl;

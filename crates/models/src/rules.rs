@@ -1,11 +1,12 @@
 //! The parameter rules every model shares (docs/physics.md §4: r_m, I, m, v0 > 0;
-//! 0 < λ < π/2; k, c, T0, c_x, F0, μ̃1, μ̃2, μ̃3 ≥ 0; μ̃2 ≤ μ̃1 (§2.1)), and the check of one
+//! 0 < λ < π/2; k, c, T0, c_x, F0, μ̃1, μ̃2, μ̃3 ≥ 0; μ̃2 ≤ μ̃1 (§2.1); J_m > 0, c_m ≥ 0 (§3.9)),
+//! and the check of one
 //! parameter that the models' own rules use too. Every message names the variable, its value and
 //! the rule.
 
 use crate::table::{drive, vr};
 use crate::values::Values;
-use leadscrew_kernel::data::Tustin;
+use leadscrew_kernel::data::{Rotor, Tustin};
 
 /// The rule a Real parameter must obey (besides being finite).
 #[derive(Clone, Copy)]
@@ -55,6 +56,8 @@ pub(crate) struct Shared {
     pub tl: f64,
     /// ℓ = r_m tan λ, the lead per radian
     pub lead_per_rad: f64,
+    /// The motor's rotor, in torque drive (§3.9)
+    pub rotor: Option<Rotor>,
 }
 
 /// Checks the shared rules (the parameters, `drive`, `max_steps` and that the inputs are finite)
@@ -86,19 +89,25 @@ pub(crate) fn shared(v: &Values) -> Result<Shared, String> {
         ));
     }
     let dr = v.int[vr::DRIVE as usize];
-    if dr != drive::ANGLE && dr != drive::SPEED {
+    if !(drive::ANGLE..=drive::TORQUE).contains(&dr) {
         return Err(format!(
-            "parameter drive = {dr}: must be 1 (angle) or 2 (speed)"
+            "parameter drive = {dr}: must be 1 (angle), 2 (speed) or 3 (torque)"
         ));
     }
     let ms = v.int[vr::MAX_STEPS as usize];
     if ms < 1 {
         return Err(format!("parameter max_steps = {ms}: must be >= 1"));
     }
+    // checked in every drive, so that a parameter set does not become invalid by its drive
+    let rotor = Rotor {
+        inertia: p("J_motor", vr::J_MOTOR, Positive)?,
+        damping: p("c_motor", vr::C_MOTOR, NonNegative)?,
+    };
     for (name, vref) in [
         ("theta_in", vr::THETA_IN),
         ("omega_in", vr::OMEGA_IN),
         ("F_load", vr::F_LOAD),
+        ("tau_motor", vr::TAU_MOTOR),
     ] {
         let x = v.real[vref as usize];
         if !x.is_finite() {
@@ -129,5 +138,6 @@ pub(crate) fn shared(v: &Values) -> Result<Shared, String> {
         cl,
         tl,
         lead_per_rad,
+        rotor: (dr == drive::TORQUE).then_some(rotor),
     })
 }

@@ -43,6 +43,7 @@ pub(super) fn base(s: &Shared) -> ModelData {
         cl,
         tl,
         lead_per_rad,
+        rotor,
         ..
     } = *s;
     let unused = Element {
@@ -57,6 +58,7 @@ pub(super) fn base(s: &Shared) -> ModelData {
         stiffness: [k, 0.0, 0.0],
         damping: [c, c_x, 0.0],
         k_coupling: k,
+        rotor,
         v_n: [r_m * sl, -cl, 0.0],
         v_t: [r_m * cl, sl, 0.0],
         law: ContactLaw::Rigid {

@@ -251,11 +251,13 @@ pub(super) fn step<const NY: usize, const NEV: usize, O: Ode<NY, NEV>>(
     y1: &mut [f64; NY],
 ) -> f64 {
     // The stage sums with the dimension as a constant, so that the compiler unrolls them, for
-    // the three dimensions the models have (2 d + 2 states, d = 1, 2, 3).
+    // the dimensions the models have (2 d + 2 states, d = 1, 2, 3, and two more for the rotor of
+    // the torque drive).
     match ode.dim() {
         4 => step_n::<NY, NEV, O, 4>(ode, rtol, t0, t1, h, y, k, y1),
         6 => step_n::<NY, NEV, O, 6>(ode, rtol, t0, t1, h, y, k, y1),
         8 => step_n::<NY, NEV, O, 8>(ode, rtol, t0, t1, h, y, k, y1),
+        10 => step_n::<NY, NEV, O, 10>(ode, rtol, t0, t1, h, y, k, y1),
         _ => step_n::<NY, NEV, O, 0>(ode, rtol, t0, t1, h, y, k, y1),
     }
 }
