@@ -15,7 +15,7 @@ use std::ptr;
 
 use leadscrew_models::vr::{IN_CONTACT, R_M, THETA, THETA_IN};
 use leadscrew_testkit::calls::{
-    self, assert_recovers, assert_state_named, call, expected_probe, MODEL, REACHABLE,
+    self, assert_recovers, assert_state_named, call, expected_probe, MODEL, MOTOR_SIDES, REACHABLE,
 };
 use leadscrew_testkit::ffi::*;
 use leadscrew_testkit::fmi2::{
@@ -62,7 +62,8 @@ fn probe_tells_states_apart() {
     );
 }
 
-/// The heart of it: every function in every state a master can reach. Allowed by the
+/// The heart of it: every function in every state a master can reach, in the default drive and
+/// in the torque drive (whose rotor the FMU state carries). Allowed by the
 /// standard's table: no "Illegal call sequence", a status, a reason logged with a failing one,
 /// and the state afterwards that the standard gives for that status (`fmi2::expected_after`,
 /// with the FMU's declared deviations). Forbidden: fmi2Error, the log
@@ -74,13 +75,16 @@ fn probe_tells_states_apart() {
 fn every_function_in_every_reachable_state_follows_the_table() {
     let mut unreachable = Vec::new();
     let mut cells = 0;
-    for state in REACHABLE {
+    for (side, state) in MOTOR_SIDES
+        .iter()
+        .flat_map(|&side| REACHABLE.map(|state| (side, state)))
+    {
         for row in TABLE {
             let func = row.func;
             if func.without_instance() {
                 continue;
             }
-            let Some(mut i) = calls::drive(state) else {
+            let Some(mut i) = calls::drive_in(state, side) else {
                 unreachable.push(state);
                 break;
             };
@@ -95,7 +99,7 @@ fn every_function_in_every_reachable_state_follows_the_table() {
                 state.name()
             );
             let ctx = format!(
-                "{} in {}: status {status:?}, log {log:#?}",
+                "{} in {} ({side:?} drive): status {status:?}, log {log:#?}",
                 row.name,
                 state.name()
             );
@@ -135,7 +139,7 @@ fn every_function_in_every_reachable_state_follows_the_table() {
         }
     }
     assert!(unreachable.is_empty(), "{unreachable:?}");
-    assert_eq!(cells, REACHABLE.len() * 31);
+    assert_eq!(cells, MOTOR_SIDES.len() * REACHABLE.len() * 31);
 }
 
 #[test]

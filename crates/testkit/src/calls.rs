@@ -37,6 +37,19 @@ pub const PROBES: [Func; 4] = [
     Func::GetRealOutputDerivatives,
 ];
 
+/// How the motor side of the instances of [`drive_in`] is driven: the default (speed), or the
+/// torque drive, whose rotor is a state (the FMU state and its serialization carry it).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MotorSide {
+    /// `drive` at its start value (speed)
+    Default,
+    /// `drive` = torque
+    Torque,
+}
+
+/// Both ways, for a matrix that covers each.
+pub const MOTOR_SIDES: [MotorSide; 2] = [MotorSide::Default, MotorSide::Torque];
+
 /// What [`Inst::probe`] gives in `state` by the standard's table. It tells the reachable states
 /// apart but for stepFailed and terminated, which differ only in `fmi2Terminate` (not harmless):
 /// [`assert_state_named`] tells those apart.
@@ -48,10 +61,22 @@ pub fn expected_probe(state: State) -> [bool; 4] {
 /// instantiated, by a NaN parameter; stepFailed: a step cut short by `max_steps` = 1), its
 /// probe checked and its log cleared; `None` for a state no call sequence reaches.
 pub fn drive(state: State) -> Option<Inst> {
+    drive_in(state, MotorSide::Default)
+}
+
+/// [`drive`], with the motor side driven as `side` says (set before anything else, so that every
+/// state, error included, is reached in that drive).
+pub fn drive_in(state: State, side: MotorSide) -> Option<Inst> {
     let a = api();
     let i = Inst::new(MODEL);
     // SAFETY: live instance, valid arguments.
     unsafe {
+        if side == MotorSide::Torque {
+            assert_eq!(
+                i.set_integer(vr::DRIVE, leadscrew_models::table::drive::TORQUE),
+                OK
+            );
+        }
         match state {
             State::Instantiated => {}
             State::Error => {
@@ -109,11 +134,21 @@ pub fn call(i: &mut Inst, func: Func, snapshot: FmuState) -> Option<c_int> {
             Func::ExitInitializationMode => (a.exit_initialization_mode)(c),
             Func::Terminate => (a.terminate)(c),
             Func::Reset => (a.reset)(c),
-            Func::GetReal => (a.get_real)(c, [theta, r_m].as_ptr(), 2, r.as_mut_ptr()),
+            Func::GetReal => (a.get_real)(
+                c,
+                [theta, r_m, vr::THETA_MOTOR, vr::OMEGA_MOTOR].as_ptr(),
+                4,
+                r.as_mut_ptr(),
+            ),
             Func::GetInteger => (a.get_integer)(c, [vr::MODE].as_ptr(), 1, n.as_mut_ptr()),
             Func::GetBoolean => (a.get_boolean)(c, [vr::IN_CONTACT].as_ptr(), 1, n.as_mut_ptr()),
             Func::GetString => (a.get_string)(c, ptr::null(), 0, s.as_mut_ptr()),
-            Func::SetReal => (a.set_real)(c, [theta_in].as_ptr(), 1, [0.25].as_ptr()),
+            Func::SetReal => (a.set_real)(
+                c,
+                [theta_in, vr::TAU_MOTOR].as_ptr(),
+                2,
+                [0.25, 0.01].as_ptr(),
+            ),
             Func::SetInteger => (a.set_integer)(c, ptr::null(), 0, ptr::null()),
             Func::SetBoolean => (a.set_boolean)(c, ptr::null(), 0, ptr::null()),
             Func::SetString => (a.set_string)(c, ptr::null(), 0, ptr::null()),
@@ -141,16 +176,16 @@ pub fn call(i: &mut Inst, func: Func, snapshot: FmuState) -> Option<c_int> {
             ),
             Func::SetRealInputDerivatives => (a.set_real_input_derivatives)(
                 c,
-                [theta_in].as_ptr(),
-                1,
-                [1].as_ptr(),
-                [0.0].as_ptr(),
+                [theta_in, vr::TAU_MOTOR].as_ptr(),
+                2,
+                [1, 1].as_ptr(),
+                [0.0, 0.5].as_ptr(),
             ),
             Func::GetRealOutputDerivatives => (a.get_real_output_derivatives)(
                 c,
-                [theta].as_ptr(),
-                1,
-                [1].as_ptr(),
+                [theta, vr::THETA_MOTOR, vr::OMEGA_MOTOR].as_ptr(),
+                3,
+                [1, 1, 1].as_ptr(),
                 r.as_mut_ptr(),
             ),
             Func::DoStep => (a.do_step)(c, 0.0, 1e-3, 0),

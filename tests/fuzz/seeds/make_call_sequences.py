@@ -54,6 +54,12 @@ seeds = {
     + init() + call('step', 0, 0, (0, 0)) + call('reset') + init() + call('step', 0, 0, (3, 4))
     + call('reset') + init() + call('cancel') + call('status', 0, 0, (0,))
     + call('rstatus', 0, 0, (2,)) + call('term') + call('step', 0, 0, (3, 0)),
+    # the torque drive (drive = 3, vr index 14 of the basic model's variables; tau_motor 34,
+    # theta_motor 35, omega_motor 36): the rotor through steps and a snapshot round trip
+    'torque': inst(0) + call('seti', 1, 0, (1, 14, 3)) + call('setr', 1, 0, (1, 17, 3))
+    + init() + call('setr', 1, 0, (1, 34, 6)) + steps(5) + call('getr', 2, 0, (1, 35, 1, 36))
+    + call('getst') + call('ser', 0, 0, (0,)) + call('deser', 0, 0, (0, 0, 0, 0)) + steps(2)
+    + call('setst', 0, 0, (0,)) + steps(2) + call('getr', 2, 0, (1, 35, 1, 36)) + call('term'),
     # logging on and off, '%' in names and categories
     'logging': inst(2, name=1, flags=2) + call('debug', 2, 4, (0, 4)) + call('debug', 1, 4, (1,))
     + init() + steps(3) + call('debug', 0, 0) + steps(3) + call('free'),
