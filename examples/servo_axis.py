@@ -2,24 +2,32 @@
 
     venv/bin/python examples/servo_axis.py [--no-plot]
 
-Couples the three FMUs through fmpy's FMU2Slave in a fixed-step Jacobi loop (all FMUs step from
-the same outputs over the same communication step h):
+Couples the FMUs through fmpy's FMU2Slave in a fixed-step Jacobi loop (all FMUs step from the
+same outputs over the same communication step h), in two arrangements, both on the book's
+coupling k = 100 N m/rad:
 
-    controller:  theta_m, omega_m            -> voltage   (direct feedthrough, read before the step)
-    motor:       voltage, tau_load = tau_c   -> theta_m, omega_m, current, W_shaft
+torque (the arrangement of the example): the lead screw FMU in torque drive owns the motor's rotor
+(J_motor = the motor's J, c_motor = its b); the motor FMU is only the armature circuit.
+
+    controller:        theta_m, omega_m = theta_motor, omega_motor of the screw -> voltage
+    motor (electric):  voltage, omega = omega_motor                   -> current, torque, W_shaft
+    lead screw:        tau_motor = torque (drive = torque), F_load    -> theta_motor, omega_motor, ...
+
+angle (for contrast): the motor FMU holds the rotor, the lead screw FMU follows its angle.
+
+    controller:  theta_m, omega_m                  -> voltage
+    motor:       voltage, tau_load = tau_coupling  -> theta_m, omega_m, current, W_shaft
     lead screw:  theta_in = theta_m, omega_in = omega_m (drive = angle), F_load -> tau_coupling, ...
 
-With drive = angle and no input derivative the lead screw FMU takes theta_i linear in the step,
-theta_in + omega_in (t - t_k): the first-order extrapolation of the motor angle. The motor holds
-tau_coupling over the step. Both FMUs integrate exactly within the step (the motor by the matrix
-exponential, the lead screw with located events), so what is left is the coupling error.
-
-Scenario: a move of the nut against a resisting load R = F_LOAD at a low speed set-point, where the
-basic model sticks and slips (limit cycle in the position error, the coupling torque and the
-mode), and at a higher set-point, where steady sliding is stable. Then the energy check: the work
-the motor delivers through its shaft (tau_coupling held over the step, times omega_m) against the
-work the lead screw receives through the coupling (tau_coupling(t) * d theta_i/dt, exact inside
-the step), step by step, for h = 1 ms, 0.5 ms, 0.25 ms.
+In the angle arrangement the rotor (one side of the exchange) and the stiff coupling (the other)
+make a mode at sqrt(k/J) = 1414 rad/s that an explicit exchange every h cannot resolve; in the
+torque arrangement that mode is inside the lead screw FMU, and what is exchanged (the motor
+torque and the rotor speed) changes at the electrical and mechanical time scales of the motor.
+Every FMU integrates exactly within its step (the motors by the matrix exponential or the
+exponential of the current, the lead screw with located events), so what is left is the
+coupling error: the power check compares the work the motor side delivers (its W_shaft, with
+its inputs held over the step) with the work the lead screw receives through the same port
+(tau_coupling d theta_i/dt, resp. tau_motor d theta_i/dt, exact inside the step), step by step.
 """
 
 import argparse
@@ -35,57 +43,82 @@ from fmus import Unpacked, ensure_fmus  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 
-# The lead screw of the servo axis: the FMU's defaults but for a softer coupling (see README:
-# an explicit exchange every h must resolve the motor/coupling mode sqrt(k/J_m) * h << 1).
-SCREW = {"k": 1.0, "drive": 1}
 F_LOAD = -100.0  # N, resisting
-MOTOR = {}  # the FMU's defaults: R = 2 ohm, L = 1 mH, k_t = 0.05 N m/A, J = 5e-5 kg m2
-SLOW = 1.0  # rad/s: stick-slip (below the boundary of the stability map at the default c)
-FAST = 70.0  # rad/s: steady sliding (above both boundaries of the stability map at the default c)
-T_END = 1.5  # s
-T_MOVE = 1.2  # s, duration of the move
+# The motor: the FMUs' defaults, R = 2 ohm, L = 1 mH, k_t = 0.05 N m/A, J = 5e-5 kg m2,
+# b = 1e-5 N m s/rad; in the torque arrangement J and b are the lead screw FMU's rotor.
+MOTOR = {"R": 2.0, "L": 1.0e-3, "k_t": 0.05, "J": 5.0e-5, "b": 1.0e-5}
+# The lead screw: the FMU's defaults (k = 100 N m/rad), the drive by arrangement.
+SCREW = {}
+SLOW = 1.0  # rad/s: stick-slip (below the stability boundary at the default c)
+FAST = 70.0  # rad/s: steady sliding
+T_END = 0.6  # s
+T_MOVE = 1.2  # s, duration of the move (past T_END: the ramp goes on to the end)
+ARRANGEMENTS = ("angle", "torque")
+FMU_NAMES = ("LeadScrewBasic", "DCMotor", "DCMotorElectrical", "ServoController")
 
 
-def simulate(omega_set, h=1e-3, t_end=T_END, t_move=T_MOVE, fmus=None, screw=SCREW, load=F_LOAD,
-             motor=MOTOR, input_derivatives=False):
-    """Runs the coupled system; returns a dict of arrays sampled at the communication points."""
-    paths = fmus or ensure_fmus()
+def simulate(omega_set, h=1e-3, t_end=T_END, t_move=T_MOVE, fmus=None, arrangement="torque",
+             screw=SCREW, load=F_LOAD, motor=MOTOR, input_derivatives=False):
+    """Runs the coupled system; returns a dict of arrays sampled at the communication points:
+    `t`, `motor_omega`, `motor_theta`, `current`, `tau_coupling`, `x`, `x_ref`, `theta_ref`,
+    `voltage`, `mode`, `events`, `W_motor` (the motor side's W_shaft) and `W_screw` (the work the
+    lead screw receives through the motor port: W_input less the load's work)."""
+    if arrangement not in ARRANGEMENTS:
+        raise ValueError(f"arrangement {arrangement!r}: one of {ARRANGEMENTS}")
+    torque = arrangement == "torque"
+    paths = fmus or ensure_fmus(FMU_NAMES)
     u_screw = Unpacked(paths["LeadScrewBasic"])
-    u_motor = Unpacked(paths["DCMotor"])
+    u_motor = Unpacked(paths["DCMotorElectrical" if torque else "DCMotor"])
     u_ctrl = Unpacked(paths["ServoController"])
+    electric = {k: motor[k] for k in ("R", "L", "k_t")}
+    if torque:
+        s_start = {"drive": 3, "J_motor": motor["J"], "c_motor": motor["b"], **screw, "F_load": load}
+        m_start = electric
+    else:
+        s_start = {"drive": 1, **screw, "F_load": load}
+        m_start = dict(motor)
     try:
-        scr = u_screw.instance("screw", start_values={**screw, "F_load": load})
-        mot = u_motor.instance("motor", start_values=motor)
+        scr = u_screw.instance("screw", start_values=s_start)
+        mot = u_motor.instance("motor", start_values=m_start)
         ctl = u_ctrl.instance(
             "controller",
             start_values={"omega_set": omega_set, "theta_move": omega_set * t_move},
         )
         n = int(round(t_end / h))
-        names_s = ["tau_coupling", "x", "v", "theta", "omega", "W_input", "E_stored", "E_dissipated"]
-        names_m = ["theta", "omega", "current", "W_shaft"]
+        names_s = ["tau_coupling", "x", "theta_motor", "omega_motor", "W_input"]
+        names_m = ["current", "W_shaft"] + (["torque"] if torque else ["theta", "omega"])
         vr_s, vr_m = scr.refs(names_s), mot.refs(names_m)
         vr_mode = scr.refs(["mode", "events"])
         vr_c_in, vr_c_out = ctl.refs(["theta_m", "omega_m"]), ctl.refs(["voltage", "theta_ref"])
-        vr_m_in = mot.refs(["voltage", "tau_load"])
-        vr_s_in = scr.refs(["theta_in", "omega_in"])
+        if torque:
+            vr_m_in = mot.refs(["voltage", "omega"])
+            vr_s_in = scr.refs(["tau_motor"])
+        else:
+            vr_m_in = mot.refs(["voltage", "tau_load"])
+            vr_s_in = scr.refs(["theta_in", "omega_in"])
         rec_s = np.empty((n + 1, len(names_s)))
         rec_m = np.empty((n + 1, len(names_m)))
         rec_c = np.empty((n + 1, 2))
         rec_i = np.empty((n + 1, 2), dtype=int)
-        t = 0.0
         for k in range(n + 1):
             s_out = scr.slave.getReal(vr_s)
             m_out = mot.slave.getReal(vr_m)
-            ctl.slave.setReal(vr_c_in, m_out[:2])
+            # the rotor's angle and speed: the screw's (torque) or the motor's (angle)
+            rotor = s_out[2:4] if torque else m_out[2:4]
+            ctl.slave.setReal(vr_c_in, rotor)
             c_out = ctl.slave.getReal(vr_c_out)
             rec_s[k], rec_m[k], rec_c[k] = s_out, m_out, c_out
             rec_i[k] = scr.slave.getInteger(vr_mode)
             if k == n:
                 break
-            mot.slave.setReal(vr_m_in, [c_out[0], s_out[0]])
-            scr.slave.setReal(vr_s_in, m_out[:2])
-            if input_derivatives:
-                scr.slave.setRealInputDerivatives(vr_s_in[:1], [1], m_out[1:2])
+            if torque:
+                mot.slave.setReal(vr_m_in, [c_out[0], s_out[3]])
+                scr.slave.setReal(vr_s_in, [m_out[2]])
+            else:
+                mot.slave.setReal(vr_m_in, [c_out[0], s_out[0]])
+                scr.slave.setReal(vr_s_in, rotor)
+                if input_derivatives:
+                    scr.slave.setRealInputDerivatives(vr_s_in[:1], [1], rotor[1:2])
             t = k * h
             for fmu in (ctl, mot, scr):
                 fmu.slave.doStep(t, h)
@@ -94,28 +127,39 @@ def simulate(omega_set, h=1e-3, t_end=T_END, t_move=T_MOVE, fmus=None, screw=SCR
     finally:
         for u in (u_screw, u_motor, u_ctrl):
             u.cleanup()
-    out = {f"screw_{nm}": rec_s[:, i] for i, nm in enumerate(names_s)}
-    out.update({f"motor_{nm}": rec_m[:, i] for i, nm in enumerate(names_m)})
-    out["voltage"], out["theta_ref"] = rec_c[:, 0], rec_c[:, 1]
-    out["mode"], out["events"] = rec_i[:, 0], rec_i[:, 1]
-    out["t"] = np.arange(n + 1) * h
-    out["h"] = h
-    out["load"] = load
+    x = rec_s[:, 1]
+    out = {
+        "t": np.arange(n + 1) * h,
+        "h": h,
+        "load": load,
+        "arrangement": arrangement,
+        "tau_coupling": rec_s[:, 0],
+        "x": x,
+        "motor_theta": rec_s[:, 2] if torque else rec_m[:, 2],
+        "motor_omega": rec_s[:, 3] if torque else rec_m[:, 3],
+        "current": rec_m[:, 0],
+        "W_motor": rec_m[:, 1],
+        "W_screw": rec_s[:, 4] - load * (x - x[0]),
+        "voltage": rec_c[:, 0],
+        "theta_ref": rec_c[:, 1],
+        "mode": rec_i[:, 0],
+        "events": rec_i[:, 1],
+    }
     p = u_screw.parameters(screw)
     out["x_ref"] = p["r_m"] * np.tan(p["lead_angle"]) * out["theta_ref"]
     return out
 
 
 def power_check(r):
-    """Step-averaged power: motor shaft vs lead screw coupling. Returns (rms error, rms power, the
-    accumulated energy difference at the end, the coupling work)."""
+    """Step-averaged power through the motor port: the motor side (its W_shaft) against the lead
+    screw side (W_screw). Returns (rms of the difference, rms power, the accumulated energy
+    difference at the end, the lead screw side's work)."""
     h = r["h"]
-    p_motor = np.diff(r["motor_W_shaft"]) / h
-    w_coupling = r["screw_W_input"] - r["load"] * (r["screw_x"] - r["screw_x"][0])
-    p_screw = np.diff(w_coupling) / h
+    p_motor = np.diff(r["W_motor"]) / h
+    p_screw = np.diff(r["W_screw"]) / h
     err = p_motor - p_screw
     rms = lambda a: float(np.sqrt(np.mean(a**2)))  # noqa: E731
-    return rms(err), rms(p_screw), float(r["motor_W_shaft"][-1] - w_coupling[-1]), float(w_coupling[-1])
+    return rms(err), rms(p_screw), float(r["W_motor"][-1] - r["W_screw"][-1]), float(r["W_screw"][-1])
 
 
 def sticks_during_move(r, t_from=0.1, t_to=T_MOVE):
@@ -125,32 +169,33 @@ def sticks_during_move(r, t_from=0.1, t_to=T_MOVE):
     return int(np.sum(into & (t > t_from) & (t < t_to)))
 
 
-def plot(slow, fast, path):
+def plot(runs, path):
+    """One column per arrangement: motor speed, coupling torque, nut position error."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(3, 2, figsize=(10, 6.6), sharex="col", dpi=80)
-    for j, (r, title) in enumerate(
-        [(slow, f"set-point {SLOW:g} rad/s: stick-slip"), (fast, f"set-point {FAST:g} rad/s: steady sliding")]
-    ):
+    fig, ax = plt.subplots(3, len(runs), figsize=(10, 6.6), sharex=True, sharey="row", dpi=80)
+    for j, r in enumerate(runs):
         t = r["t"]
-        ax[0, j].plot(t, 1e6 * (r["x_ref"] - r["screw_x"]), lw=0.8)
-        ax[0, j].set_ylabel("nut position error [µm]")
-        ax[0, j].set_title(title, fontsize=10)
-        ax[1, j].plot(t, r["screw_tau_coupling"], lw=0.8, color="C1")
+        e_rms, p_rms, _, _ = power_check(r)
+        ax[0, j].plot(t, r["motor_omega"], lw=0.8)
+        ax[0, j].set_ylabel("motor speed [rad/s]")
+        ax[0, j].set_title(
+            f"{r['arrangement']} drive: power mismatch {100 * e_rms / p_rms:.0f} % of rms power",
+            fontsize=10,
+        )
+        ax[1, j].plot(t, r["tau_coupling"], lw=0.8, color="C1")
         ax[1, j].set_ylabel("τ_coupling [N m]")
-        ax[2, j].step(t, r["mode"], where="post", lw=0.8, color="C2")
-        ax[2, j].set_ylabel("mode")
-        ax[2, j].set_yticks([-1, 0, 1])
-        ax[2, j].set_ylim(-1.3, 1.3)
+        ax[2, j].plot(t, 1e6 * (r["x_ref"] - r["x"]), lw=0.8, color="C2")
+        ax[2, j].set_ylabel("nut position error [µm]")
         ax[2, j].set_xlabel("t [s]")
         for a in ax[:, j]:
             a.grid(alpha=0.3)
     fig.suptitle(
-        f"Servo axis (DC motor + PID + basic lead screw, k = {SCREW['k']:g} N m/rad, "
-        f"R = {F_LOAD:g} N), FMU2Slave loop, h = {1e3 * slow['h']:g} ms",
+        f"Servo axis (DC motor + PID + basic lead screw, k = 100 N m/rad, R = {F_LOAD:g} N, "
+        f"set-point {SLOW:g} rad/s), FMU2Slave loop, h = {1e3 * runs[0]['h']:g} ms",
         fontsize=10,
     )
     fig.tight_layout()
@@ -158,39 +203,45 @@ def plot(slow, fast, path):
     plt.close(fig)
 
 
+def mismatch_table(fmus, steps=(1e-3, 5e-4, 2.5e-4), omega_set=SLOW):
+    """The power mismatch of both arrangements at each step: {(arrangement, h): run}."""
+    return {(a, h): simulate(omega_set, h=h, fmus=fmus, arrangement=a)
+            for a in ARRANGEMENTS for h in steps}
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--no-plot", action="store_true")
     args = ap.parse_args(argv)
-    fmus = ensure_fmus()
+    fmus = ensure_fmus(FMU_NAMES)
     t0 = time.perf_counter()
-    slow = simulate(SLOW, fmus=fmus)
-    fast = simulate(FAST, fmus=fmus)
-    print(f"two runs of {T_END} s at h = 1 ms: {time.perf_counter() - t0:.1f} s")
-    for name, r in (("slow", slow), ("fast", fast)):
-        sel = (r["t"] > 0.3) & (r["t"] < T_MOVE)
-        e = 1e6 * (r["x_ref"] - r["screw_x"])[sel]
-        print(
-            f"{name}: set-point {r['theta_ref'][-1] / T_MOVE:g} rad/s, {sticks_during_move(r)} sticks "
-            f"during the move, stuck at "
-            f"{100 * np.mean(r['mode'][sel] == 0):.0f} % of the points in 0.3-{T_MOVE} s, "
-            f"events {r['events'][-1]}, position error {e.min():.2f} .. {e.max():.2f} µm, "
-            f"tau_coupling {r['screw_tau_coupling'][sel].min():.4f} .. {r['screw_tau_coupling'][sel].max():.4f} N m"
-        )
-    print("energy check (slow run): step-averaged shaft power of the motor vs coupling power of the screw")
-    prev = None
-    for h in (1e-3, 5e-4, 2.5e-4):
-        r = slow if h == 1e-3 else simulate(SLOW, h=h, fmus=fmus)
-        e_rms, p_rms, de, w = power_check(r)
-        ratio = "" if prev is None else f", ratio to h = {2e3 * h:g} ms: {prev / e_rms:.2f}"
-        print(
-            f"  h = {1e3 * h:5.3g} ms: rms power error {1e3 * e_rms:.4f} mW (rms power {1e3 * p_rms:.3f} mW), "
-            f"energy difference at the end {1e6 * de:+.3f} µJ of {1e3 * w:.3f} mJ{ratio}"
-        )
-        prev = e_rms
+    runs = mismatch_table(fmus)
+    print(f"{len(runs)} runs of {T_END} s: {time.perf_counter() - t0:.1f} s")
+    print(f"set-point {SLOW:g} rad/s, k = 100 N m/rad, R = {F_LOAD:g} N, {T_END} s")
+    print("| arrangement | h | rms power mismatch | rms power | mismatch / power "
+          "| ratio to the step twice as long | motor speed range | sticks |")
+    print("|---|---|---|---|---|---|---|---|")
+    for a in ARRANGEMENTS:
+        prev = None
+        for (arr, h), r in runs.items():
+            if arr != a:
+                continue
+            e_rms, p_rms, _, _ = power_check(r)
+            ratio = "" if prev is None else f"{prev / e_rms:.2f}"
+            w = r["motor_omega"]
+            print(f"| {a} | {1e3 * h:g} ms | {1e3 * e_rms:.2f} mW | {1e3 * p_rms:.1f} mW "
+                  f"| {100 * e_rms / p_rms:.1f} % | {ratio} | {w.min():.2f} to {w.max():.2f} rad/s "
+                  f"| {sticks_during_move(r, t_to=T_END)} |")
+            prev = e_rms
+    r = runs[("torque", 1e-3)]
+    sel = r["t"] > 0.3
+    e = 1e6 * (r["x_ref"] - r["x"])[sel]
+    print(f"torque, 1 ms, after 0.3 s: stuck at {100 * np.mean(r['mode'][sel] == 0):.0f} % of the "
+          f"points, position error {e.min():.1f} .. {e.max():.1f} µm, tau_coupling "
+          f"{r['tau_coupling'][sel].min():.4f} .. {r['tau_coupling'][sel].max():.4f} N m")
     if not args.no_plot:
         (HERE / "img").mkdir(exist_ok=True)
-        plot(slow, fast, HERE / "img" / "servo_axis.png")
+        plot([runs[("angle", 1e-3)], runs[("torque", 1e-3)]], HERE / "img" / "servo_axis.png")
         print(f"wrote {HERE / 'img' / 'servo_axis.png'}")
 
 
