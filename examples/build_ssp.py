@@ -30,5 +30,47 @@ def build(dest=None, fmus=None):
     return dest
 
 
+
+def run_libcosim(ssp, t_end=0.6):
+    """Runs the archive with libcosim (libcosimpy), its step size from the archive's
+    FixedStepAlgorithm annotation; returns the controller's, motor's and screw's outputs at every
+    step, as arrays by name (`t` the time of each sample)."""
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimObserver import CosimObserver
+
+    ex = CosimExecution.from_ssp_file(str(ssp))
+    if ex is None:
+        raise RuntimeError(f"libcosim could not load {ssp}")
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(obs)
+    index = {s.name.decode(): s.index for s in ex.slave_infos()}
+    refs = {
+        name: {v.name.decode(): v.reference for v in ex.slave_variables(index[name])}
+        for name in index
+    }
+    read = {
+        "screw": ["theta_motor", "omega_motor", "tau_coupling", "x", "W_input"],
+        "motor": ["current", "torque", "W_shaft"],
+        "controller": ["voltage", "theta_ref"],
+    }
+    out = {f"{s}_{n}": [] for s, names in read.items() for n in names}
+    out["t"] = []
+    ex.start()
+    step = 1e-3
+    n = int(round(t_end / step))
+    for k in range(n + 1):
+        for s, names in read.items():
+            values = obs.last_real_values(index[s], [refs[s][nm] for nm in names])
+            for nm, v in zip(names, values):
+                out[f"{s}_{nm}"].append(v)
+        out["t"].append(k * step)
+        if k < n:
+            ex.step()
+    ex.stop()
+    import numpy as np
+
+    return {k: np.array(v) for k, v in out.items()}
+
+
 if __name__ == "__main__":
     print(f"wrote {build(sys.argv[1] if len(sys.argv) > 1 else None)}")
