@@ -939,7 +939,7 @@ fn serialized_states_carry_magic_version_model_and_checksum() {
     for m in MODELS {
         for (what, bytes) in states_of(m.kind) {
             assert_eq!(&bytes[..8], b"LSFMUST\0", "{} {what}", m.identifier);
-            assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().expect("4")), 4);
+            assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().expect("4")), 5);
             let n = u16::from_le_bytes(bytes[12..14].try_into().expect("2")) as usize;
             assert_eq!(&bytes[14..14 + n], m.identifier.as_bytes());
             let body = bytes.len() - 8;
@@ -1042,7 +1042,7 @@ fn foreign_versioned_and_padded_states_are_rejected() {
     }
     let (kind, bytes) = &all[0];
     let i = Inst::new(*kind);
-    for version in [0u32, 1, 2, 3, 5, 7, u32::MAX] {
+    for version in [0u32, 1, 2, 3, 4, 6, 7, u32::MAX] {
         let mut b = bytes.clone();
         b[8..12].copy_from_slice(&version.to_le_bytes());
         let b = fix_checksum(b);
@@ -1068,13 +1068,13 @@ fn foreign_versioned_and_padded_states_are_rejected() {
 /// of `src/instance/serial.rs`): (tolerance, stopTime flag, error norm of the integrator).
 fn offsets(kind: ModelKind, fresh_len: usize) -> (usize, usize, usize) {
     let head = 8 + 4 + 2 + kind.def().identifier.len();
-    // fresh: head + 13 NV + (tol, start, has_stop, stop, time, init, 3 der, 3 set, theta_i,
+    // fresh: head + 13 NV + (tol, start, has_stop, stop, time, init, 4 der, 4 set, theta_i,
     // has_sim) + checksum
-    let tail = 8 + 8 + 1 + 8 + 8 + 1 + 24 + 3 + 8 + 1;
+    let tail = 8 + 8 + 1 + 8 + 8 + 1 + 32 + 4 + 8 + 1;
     let nv = (fresh_len - head - tail - 8) / 13;
     let tol = head + 13 * nv;
     let has_stop = tol + 16;
-    let has_sim = has_stop + 1 + 8 + 8 + 1 + 24 + 3 + 8;
+    let has_sim = has_stop + 1 + 8 + 8 + 1 + 32 + 4 + 8;
     let ny = leadscrew_kernel::NY;
     let ng = leadscrew_kernel::data::NG;
     let err_old = has_sim + 1 + 8 * ny + ng + 3 + 8;
