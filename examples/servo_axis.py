@@ -114,6 +114,9 @@ def simulate(omega_set, h=1e-3, t_end=T_END, t_move=T_MOVE, fmus=None, arrangeme
             if torque:
                 mot.slave.setReal(vr_m_in, [c_out[0], s_out[3]])
                 scr.slave.setReal(vr_s_in, [m_out[2]])
+                if input_derivatives and k > 0:
+                    # the torque extrapolated linearly from the last two communication points
+                    scr.slave.setRealInputDerivatives(vr_s_in, [1], [(m_out[2] - rec_m[k - 1, 2]) / h])
             else:
                 mot.slave.setReal(vr_m_in, [c_out[0], s_out[0]])
                 scr.slave.setReal(vr_s_in, rotor)
