@@ -314,3 +314,23 @@ fn motor_outputs_in_angle_and_speed_drive() {
     assert!((r(&a, vr::THETA_MOTOR) - (0.3 + 2.0 * 1e-3)).abs() < 1e-15);
     assert_eq!(r(&a, vr::OMEGA_MOTOR), 2.0);
 }
+
+/// J_motor must be > 0 and c_motor ≥ 0 (docs/physics.md §3.9): anything else is refused at
+/// fmi2ExitInitializationMode with a message that names the variable, its value and the rule.
+#[test]
+fn rotor_parameters_are_checked() {
+    for (v, x, rule) in [
+        (vr::J_MOTOR, 0.0, "J_motor = 0: must be > 0"),
+        (vr::J_MOTOR, -1e-5, "J_motor = -0.00001: must be > 0"),
+        (vr::C_MOTOR, -1e-3, "c_motor = -0.001: must be >= 0"),
+    ] {
+        let err = instance(
+            ModelKind::Basic,
+            &[P::I(vr::DRIVE, drive::TORQUE), P::R(v, x)],
+            1e-8,
+        )
+        .err()
+        .unwrap_or_else(|| panic!("{rule}: accepted"));
+        assert!(err.message().contains(rule), "{}", err.message());
+    }
+}

@@ -24,7 +24,7 @@ def names(name: str, text: str) -> bool:
 def test_parameter_list_is_complete():
     assert set(REAL_PARAMETERS) == {
         "r_m", "lead_angle", "I", "m", "k", "c", "T0", "c_x", "F0",
-        "mu_coulomb", "mu_stribeck", "mu_viscous", "v_stribeck",
+        "mu_coulomb", "mu_stribeck", "mu_viscous", "v_stribeck", "J_motor", "c_motor",
     }
 
 
@@ -52,6 +52,7 @@ INVALID = [
     ("mu_coulomb", -0.2), ("mu_stribeck", -0.08), ("mu_viscous", -0.002),
     ("v_stribeck", 0.0), ("v_stribeck", -0.005),
     ("mu_stribeck", 0.3),  # > mu_coulomb = 0.2: negative friction coefficient at speed
+    ("J_motor", 0.0), ("J_motor", -5e-5), ("c_motor", -1e-3),  # the rotor (docs/physics.md §3.9)
 ]
 
 
@@ -73,5 +74,5 @@ def test_valid_edge_values_are_accepted(unzipped):
     """Zero is allowed where the physics allows it (docs/physics.md §1.1) (no damping, no Coulomb friction)."""
     with Slave(unzipped[BASIC]) as s:
         s.initialize(k=0.0, c=0.0, T0=0.0, c_x=0.0, F0=0.0, mu_stribeck=0.0, mu_viscous=0.0,
-                     mu_coulomb=0.0)
+                     mu_coulomb=0.0, c_motor=0.0)
         s.step(1e-3)
