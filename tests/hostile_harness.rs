@@ -66,6 +66,12 @@ const SOAK: Plan = Plan {
 /// The most calls a logger makes back into its instance in one case.
 const REENTRANT_BUDGET: u64 = 2000;
 
+/// Cases the soak found defects with, run every time: each read a non-finite output with
+/// fmi2OK (an output = inf after absurd but finite settings). The seeds name call sequences
+/// over the variable list of the models: a new variable changes them, and these are to be found
+/// again (run the soak with the check in `Instance::get_real` disabled).
+const REGRESSIONS: [&str; 3] = ["calls 2 269 5000", "calls 3 97 5000", "calls 4 16 5000"];
+
 /// The scripted re-entrant loggers (`scripted <n>`, n < this).
 const SCRIPTED: u64 = 8;
 
@@ -133,6 +139,7 @@ fn run_plan(plan: &Plan) {
     for n in 0..SCRIPTED {
         cases.push(format!("scripted {n}"));
     }
+    cases.extend(REGRESSIONS.iter().map(|c| c.to_string()));
     let exe = std::env::current_exe().expect("the test binary");
     let next = AtomicUsize::new(0);
     let totals = Mutex::new(Totals::default());

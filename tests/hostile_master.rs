@@ -415,23 +415,3 @@ fn a_jumping_motor_angle_is_work_done_by_the_input() {
         }
     }
 }
-
-/// In initialization mode the outputs follow the values set, before the parameter rules run at
-/// fmi2ExitInitializationMode: a start speed of 1e200 rad/s is an infinite stored energy, which fmi2GetReal returned with fmi2OK (found by the hostile-master harness's
-/// soak). It is an error naming the variable; a finite value is still read.
-#[test]
-fn a_non_finite_value_is_never_read_with_ok() {
-    let mut inst = Instance::new(ModelKind::Basic);
-    inst.setup_experiment(None, 0.0, None).expect("setup");
-    inst.enter_initialization().expect("enter");
-    inst.set_real(vr::OMEGA, 1e200, Phase::Initialization)
-        .expect("set");
-    match inst.get_real(vr::E_STORED) {
-        Err(FmuError::Error(m)) => assert!(
-            m.contains("variable E_stored = inf") && m.contains("not a finite number"),
-            "{m}"
-        ),
-        other => panic!("E_stored: {other:?}"),
-    }
-    assert_eq!(inst.get_real(vr::OMEGA), Ok(1e200));
-}
