@@ -133,9 +133,14 @@ impl Instance {
         }
     }
 
-    /// The oldest message of the event log not yet taken, if any.
+    /// The oldest message of the event log not yet taken, if any, as a user reads it
+    /// ([`EventRecord::describe`]).
     pub fn pop_log(&mut self) -> Option<String> {
-        self.log.pop_front().map(|e| e.to_string())
+        let e = self.log.pop_front()?;
+        Some(match &self.sim {
+            Some(sim) => e.describe(sim.model()),
+            None => format!("t = {:.15} s (event {})", e.t, e.number),
+        })
     }
 
     /// The oldest event of the log not yet taken, if any (the event log as data).
@@ -167,14 +172,14 @@ impl Instance {
                 self.kind.def().identifier
             ))
         })?;
-        let ok = match ty {
-            VarType::Integer => matches!(d.ty, VarType::Integer | VarType::Enumeration),
-            t => d.ty == t,
-        };
-        if !ok {
+        if d.ty != ty {
             return Err(FmuError::Error(format!(
-                "{what}: value reference {vref} is variable {} of type {:?}, not {:?}",
-                d.name, d.ty, ty
+                "{what}: value reference {vref} is variable {}, an {}, not an {}: use fmi2Get{}/fmi2Set{}",
+                d.name,
+                type_word(d.ty),
+                type_word(ty),
+                type_name(d.ty),
+                type_name(d.ty)
             )));
         }
         Ok(d)
@@ -206,8 +211,10 @@ impl Instance {
                 }
             };
             Err(FmuError::Error(format!(
-                "{what}: variable {} (causality {:?}, variability {:?}) cannot be set now: {rule}",
-                d.name, d.causality, d.variability
+                "{what}: variable {} (causality {}, variability {}) cannot be set now: {rule}",
+                d.name,
+                causality_word(d.causality),
+                variability_word(d.variability)
             )))
         }
     }
@@ -234,7 +241,7 @@ impl Instance {
         Ok(())
     }
 
-    /// `fmi2SetInteger` for one variable (Integers and Enumerations).
+    /// `fmi2SetInteger` for one variable.
     pub fn set_integer(&mut self, vref: u32, value: i32, phase: Phase) -> Result<(), FmuError> {
         let d = self.lookup(vref, VarType::Integer, "fmi2SetInteger")?;
         Self::check_settable(d, phase, "fmi2SetInteger")?;
@@ -659,6 +666,47 @@ impl Instance {
     pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, FmuError> {
         serial::from_bytes(kind, bytes)
             .map_err(|e| FmuError::Error(format!("fmi2DeSerializeFMUstate: {e}")))
+    }
+}
+
+/// The standard's name of a base type (`fmi2Real` is "Real").
+fn type_name(t: VarType) -> &'static str {
+    match t {
+        VarType::Real => "Real",
+        VarType::Integer => "Integer",
+        VarType::Boolean => "Boolean",
+    }
+}
+
+/// A base type as the messages say it ("an fmi2Real").
+fn type_word(t: VarType) -> &'static str {
+    match t {
+        VarType::Real => "fmi2Real",
+        VarType::Integer => "fmi2Integer",
+        VarType::Boolean => "fmi2Boolean",
+    }
+}
+
+/// The causality as `modelDescription.xml` writes it.
+fn causality_word(c: Causality) -> &'static str {
+    match c {
+        Causality::Parameter => "parameter",
+        Causality::CalculatedParameter => "calculatedParameter",
+        Causality::Input => "input",
+        Causality::Output => "output",
+        Causality::Local => "local",
+        Causality::Independent => "independent",
+    }
+}
+
+/// The variability as `modelDescription.xml` writes it.
+fn variability_word(v: Variability) -> &'static str {
+    match v {
+        Variability::Constant => "constant",
+        Variability::Fixed => "fixed",
+        Variability::Tunable => "tunable",
+        Variability::Discrete => "discrete",
+        Variability::Continuous => "continuous",
     }
 }
 

@@ -474,7 +474,7 @@ fn unknown_and_wrong_type_value_references_are_errors() {
             };
             let want = match v.ty {
                 VarType::Real => [OK, ERROR, ERROR],
-                VarType::Integer | VarType::Enumeration => [ERROR, OK, ERROR],
+                VarType::Integer => [ERROR, OK, ERROR],
                 VarType::Boolean => [ERROR, ERROR, OK],
             };
             assert_eq!([real, int, boolean], want, "{} {}", m.identifier, v.name);

@@ -17,7 +17,7 @@ use std::path::PathBuf;
 struct Table {
     model: Vec<Model>,
     variable: Vec<Variable>,
-    enumeration: Vec<Enumeration>,
+    selector: Vec<Selector>,
 }
 
 #[derive(Deserialize)]
@@ -53,21 +53,23 @@ struct Variable {
     variability: String,
     initial: Option<String>,
     start: Option<StartValue>,
+    min: Option<StartValue>,
+    max: Option<StartValue>,
     unit: Option<String>,
     description: String,
-    declared_type: Option<String>,
+    selector: Option<String>,
     models: Models,
 }
 
 #[derive(Deserialize)]
-struct Enumeration {
+struct Selector {
     name: String,
     description: String,
-    items: Vec<EnumItem>,
+    items: Vec<SelectorItem>,
 }
 
 #[derive(Deserialize)]
-struct EnumItem {
+struct SelectorItem {
     name: String,
     value: i32,
     description: String,
@@ -115,7 +117,11 @@ fn main() {
     let kinds: Vec<&str> = table.model.iter().map(|m| m.kind.as_str()).collect();
     let kind_index: BTreeMap<&str, usize> =
         kinds.iter().enumerate().map(|(i, k)| (*k, i)).collect();
-    let enum_names: BTreeSet<&str> = table.enumeration.iter().map(|e| e.name.as_str()).collect();
+    let selectors: BTreeMap<&str, &Selector> = table
+        .selector
+        .iter()
+        .map(|e| (e.name.as_str(), e))
+        .collect();
 
     // Checks that the XML schema and the FMI rules cannot express but the Rust side relies on.
     let mut by_name: BTreeMap<&str, (u32, &str)> = BTreeMap::new();
@@ -151,14 +157,48 @@ fn main() {
                 ));
             }
         }
-        if v.ty == "Enumeration" {
-            match &v.declared_type {
-                Some(d) if enum_names.contains(d.as_str()) => {}
-                _ => fail(format!(
-                    "variable {}: Enumeration needs a known declared_type",
+        if let Some(sel) = &v.selector {
+            let Some(def) = selectors.get(sel.as_str()) else {
+                fail(format!("variable {}: unknown selector {sel}", v.name));
+            };
+            if v.ty != "Integer" || v.min.is_some() || v.max.is_some() {
+                fail(format!(
+                    "variable {}: a selector is an Integer whose min and max come from its items",
                     v.name
-                )),
+                ));
             }
+            let values: Vec<i32> = def.items.iter().map(|it| it.value).collect();
+            let (lo, hi) = (values.iter().min(), values.iter().max());
+            let contiguous = lo
+                .zip(hi)
+                .is_some_and(|(l, h)| (*l..=*h).all(|x| values.contains(&x)));
+            if !contiguous || values.len() != def.items.len() {
+                fail(format!(
+                    "selector {sel}: the item values must be distinct and without gaps"
+                ));
+            }
+        }
+        let number = |x: &StartValue| match x {
+            StartValue::Bool(_) => None,
+            StartValue::Int(i) => Some(*i as f64),
+            StartValue::Real(r) => Some(*r),
+        };
+        let (lo, hi, st) = (
+            v.min.as_ref().and_then(number),
+            v.max.as_ref().and_then(number),
+            v.start.as_ref().and_then(number),
+        );
+        if (v.min.is_some() && lo.is_none()) || (v.max.is_some() && hi.is_none()) {
+            fail(format!("variable {}: min and max must be numbers", v.name));
+        }
+        if lo.zip(hi).is_some_and(|(l, h)| l > h)
+            || lo.zip(st).is_some_and(|(l, s)| s < l)
+            || hi.zip(st).is_some_and(|(h, s)| s > h)
+        {
+            fail(format!(
+                "variable {}: min <= start <= max does not hold",
+                v.name
+            ));
         }
         masks.push(mask);
     }
@@ -210,28 +250,28 @@ fn main() {
         "/// The largest value reference in the table.\npub const MAX_VR: u32 = {max_vr};\n"
     );
 
-    // Enumerations.
-    out.push_str("/// The enumeration types of `<TypeDefinitions>`.\npub static ENUMERATIONS: &[EnumDef] = &[\n");
-    for e in &table.enumeration {
+    // Selectors.
+    out.push_str("/// The value lists of the Integer selectors.\npub static SELECTORS: &[SelectorDef] = &[\n");
+    for e in &table.selector {
         let _ = write!(
             out,
-            "    EnumDef {{ name: {:?}, description: {:?}, items: &[",
+            "    SelectorDef {{ name: {:?}, description: {:?}, items: &[",
             e.name, e.description
         );
         for it in &e.items {
             let _ = write!(
                 out,
-                "EnumItem {{ name: {:?}, value: {}, description: {:?} }}, ",
+                "SelectorItem {{ name: {:?}, value: {}, description: {:?} }}, ",
                 it.name, it.value, it.description
             );
         }
         out.push_str("] },\n");
     }
     out.push_str("];\n\n");
-    for e in &table.enumeration {
+    for e in &table.selector {
         let _ = writeln!(
             out,
-            "/// Values of the enumeration `{}`.\n#[allow(non_upper_case_globals)]\npub mod {} {{",
+            "/// Values of the selector `{}`.\n#[allow(non_upper_case_globals)]\npub mod {} {{",
             e.name,
             e.name.to_lowercase()
         );
@@ -251,21 +291,42 @@ fn main() {
     out.push_str("/// Every row of the variable table (a name may have one row per group of models).\npub static VARIABLES: &[VarDef] = &[\n");
     for (v, mask) in table.variable.iter().zip(&masks) {
         let ty = match v.ty.as_str() {
-            "Real" | "Integer" | "Boolean" | "Enumeration" => v.ty.clone(),
+            "Real" | "Integer" | "Boolean" => v.ty.clone(),
             t => fail(format!("variable {}: unknown type {t}", v.name)),
         };
-        let start = match (&v.start, v.ty.as_str()) {
+        let value = |x: &Option<StartValue>, what: &str| match (x, v.ty.as_str()) {
             (None, _) => "None".to_string(),
             (Some(StartValue::Real(x)), "Real") => format!("Some(Start::Real({x:?}))"),
             (Some(StartValue::Int(x)), "Real") => format!("Some(Start::Real({:?}))", *x as f64),
-            (Some(StartValue::Int(x)), "Integer" | "Enumeration") => {
-                format!("Some(Start::Integer({x}))")
-            }
+            (Some(StartValue::Int(x)), "Integer") => format!("Some(Start::Integer({x}))"),
             (Some(StartValue::Bool(b)), "Boolean") => format!("Some(Start::Boolean({b}))"),
             _ => fail(format!(
-                "variable {}: start value does not match type {}",
+                "variable {}: {what} does not match type {}",
                 v.name, v.ty
             )),
+        };
+        let start = value(&v.start, "start value");
+        let selector = v.selector.as_deref().and_then(|s| selectors.get(s));
+        let (min, max, description) = match selector {
+            Some(sel) => {
+                let lo = sel.items.iter().map(|it| it.value).min().unwrap_or(0);
+                let hi = sel.items.iter().map(|it| it.value).max().unwrap_or(0);
+                let list: Vec<String> = sel
+                    .items
+                    .iter()
+                    .map(|it| format!("{} = {}: {}", it.value, it.name, it.description))
+                    .collect();
+                (
+                    format!("Some(Start::Integer({lo}))"),
+                    format!("Some(Start::Integer({hi}))"),
+                    format!("{} Values: {}.", v.description, list.join("; ")),
+                )
+            }
+            None => (
+                value(&v.min, "min"),
+                value(&v.max, "max"),
+                v.description.clone(),
+            ),
         };
         let initial = match v.initial.as_deref() {
             None => "None".to_string(),
@@ -291,8 +352,8 @@ fn main() {
         };
         let _ = writeln!(
             out,
-            "    VarDef {{ name: {:?}, vr: {}, ty: VarType::{ty}, causality: Causality::{causality}, variability: Variability::{variability}, initial: {initial}, start: {start}, unit: {:?}, description: {:?}, declared_type: {:?}, models: {mask:#x} }},",
-            v.name, v.vr, v.unit, v.description, v.declared_type
+            "    VarDef {{ name: {:?}, vr: {}, ty: VarType::{ty}, causality: Causality::{causality}, variability: Variability::{variability}, initial: {initial}, start: {start}, min: {min}, max: {max}, unit: {:?}, description: {description:?}, selector: {:?}, models: {mask:#x} }},",
+            v.name, v.vr, v.unit, v.selector
         );
     }
     out.push_str("];\n\n");
@@ -311,10 +372,25 @@ fn main() {
                     Some(StartValue::Int(x)) => x.to_string(),
                     Some(StartValue::Real(x)) => format!("{x:?}"),
                 };
+                let bound = |x: &Option<StartValue>| match x {
+                    None => String::new(),
+                    Some(StartValue::Bool(b)) => b.to_string(),
+                    Some(StartValue::Int(x)) => x.to_string(),
+                    Some(StartValue::Real(x)) => format!("{x:?}"),
+                };
                 let _ = write!(
                     fingerprint,
-                    "{}:{}:{}:{}:{}:{:?}:{start}:{:?};",
-                    v.name, v.vr, v.ty, v.causality, v.variability, v.initial, v.unit
+                    "{}:{}:{}:{}:{}:{:?}:{start}:{}:{}:{:?}:{:?};",
+                    v.name,
+                    v.vr,
+                    v.ty,
+                    v.causality,
+                    v.variability,
+                    v.initial,
+                    bound(&v.min),
+                    bound(&v.max),
+                    v.unit,
+                    v.selector
                 );
             }
         }

@@ -1,10 +1,12 @@
 //! Renders, from the variable table (the one source of truth, `crates/models/models.toml` via
 //! its build script), the two generated files of each FMU:
 //!
-//! - [`render`]: `modelDescription.xml` (FMI 2.0 Co-Simulation), with the unit definitions
-//!   ([`base_unit`] knows the SI exponents of every unit the table uses), the enumeration types,
-//!   the log categories, the default experiment, the variables in table order and the model
-//!   structure (outputs and initial unknowns by the FMI 2.0 rules);
+//! - [`render`]: `modelDescription.xml` (FMI 2.0 Co-Simulation), with the metadata (author,
+//!   version, copyright, licence), the unit definitions ([`base_unit`] knows the SI exponents of
+//!   every unit the table uses, [`presentation`] the quantity and display unit of each), the log
+//!   categories, the default experiment, the variables in table order (with their bounds) and the
+//!   model structure (outputs and initial unknowns by the FMI 2.0 rules, with their
+//!   dependencies: [`initial_unknown_dependencies`]);
 //! - [`render_documentation`]: `documentation/index.html`, a self-contained page with the
 //!   physics of the model (the book's equations with their numbers, the corrections of known
 //!   misprints) and a table of every variable, generated from [`VARIABLES`].
@@ -21,7 +23,7 @@
 //! [`VARIABLES`]: leadscrew_models::table::VARIABLES
 
 use leadscrew_models::table::{
-    Causality, EnumDef, Initial, Start, VarDef, VarType, Variability, ENUMERATIONS, LOG_CATEGORIES,
+    Causality, Initial, SelectorDef, Start, VarDef, VarType, Variability, LOG_CATEGORIES, SELECTORS,
 };
 use leadscrew_models::ModelKind;
 use std::collections::BTreeSet;
@@ -49,13 +51,65 @@ pub const CO_SIMULATION_FLAGS: &[(&str, &str)] = &[
     ("providesDirectionalDerivative", "false"),
 ];
 
-/// The attributes of `<DefaultExperiment>`, in the order written.
+/// The attributes of `<DefaultExperiment>`, in the order written: the stick-slip scenario of
+/// the inputs' start values (omega_in = 2 rad/s against F_load = -50 N), 50 ms with a
+/// communication step of 10 µs, which resolves each stick-slip cycle (about 1.5 ms in the basic
+/// model) by some 150 points.
 pub const DEFAULT_EXPERIMENT: &[(&str, &str)] = &[
     ("startTime", "0"),
-    ("stopTime", "1"),
+    ("stopTime", "0.05"),
     ("tolerance", "1e-8"),
-    ("stepSize", "1e-3"),
+    ("stepSize", "1e-5"),
 ];
+
+/// The author of the models (the `author` attribute).
+pub const AUTHOR: &str = "The leadscrew-fmu authors";
+
+/// The `copyright` attribute.
+pub const COPYRIGHT: &str = "Copyright (c) 2026 The leadscrew-fmu authors";
+
+/// The `license` attribute: the workspace's licence (Cargo.toml), whose text is `LICENSE`.
+pub const LICENSE: &str = env!("CARGO_PKG_LICENSE");
+
+/// How a unit is presented to users: its physical quantity (`quantity`, the Modelica names) and
+/// the unit a tool should display its values in. A display value is `factor` × the SI value.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Presentation {
+    /// The `quantity` attribute of the variables in this unit, if it names one
+    pub quantity: Option<&'static str>,
+    /// The display unit (`<DisplayUnit name factor>`, the variables' `displayUnit`), if any
+    pub display: Option<(&'static str, f64)>,
+}
+
+/// The quantity and display unit of every unit the table uses: angles in degrees, angular
+/// speeds in rpm, the nut's (and every other) length in mm and its speed in mm/s.
+const PRESENTATIONS: &[(&str, Option<&str>, Option<(&str, f64)>)] = &[
+    ("1", None, None),
+    ("J", Some("Energy"), None),
+    ("N", Some("Force"), None),
+    ("N.m", Some("Torque"), None),
+    ("N.m.s/rad", Some("RotationalDampingConstant"), None),
+    ("N.m/rad", Some("RotationalSpringConstant"), None),
+    ("N.s/m", Some("TranslationalDampingConstant"), None),
+    ("N/m", Some("TranslationalSpringConstant"), None),
+    ("kg", Some("Mass"), None),
+    ("kg.m2", Some("MomentOfInertia"), None),
+    ("m", Some("Length"), Some(("mm", 1e3))),
+    ("m/s", Some("Velocity"), Some(("mm/s", 1e3))),
+    ("rad", Some("Angle"), Some(("deg", 180.0 / std::f64::consts::PI))),
+    ("rad/s", Some("AngularVelocity"), Some(("rpm", 30.0 / std::f64::consts::PI))),
+    // the viscous slope of the friction coefficient (μ per m/s): no quantity of its own
+    ("s/m", None, None),
+];
+
+/// The presentation of `unit`, `None` for a unit not in the list (a unit test checks that every
+/// unit of the table is).
+pub fn presentation(unit: &str) -> Option<Presentation> {
+    PRESENTATIONS
+        .iter()
+        .find(|(u, _, _)| *u == unit)
+        .map(|&(_, quantity, display)| Presentation { quantity, display })
+}
 
 /// Exponents of the SI base units (and of `rad`) of a unit, as in FMI's `<BaseUnit>`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -232,6 +286,26 @@ pub fn output_indices(kind: ModelKind) -> Vec<usize> {
         .collect()
 }
 
+/// The knowns of Initialization Mode (FMI 2.0, 2.2.8: the inputs and the variables with initial
+/// `exact`) that the initial unknowns depend on, as 1-based indices, ascending: every known but
+/// the work limit `max_steps`, which the initial outputs do not read, and `omega_in`, which the
+/// initial mode decision does not read (it sees the motor angle θ_i(0) only; omega_in acts from
+/// the first `fmi2DoStep` on). `tests/model_structure.rs` perturbs every known and checks that
+/// no other one moves an initial unknown.
+pub fn initial_unknown_dependencies(kind: ModelKind) -> Vec<usize> {
+    model_variables(kind)
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| {
+            let known = v.causality == Causality::Input
+                || (v.causality != Causality::Independent
+                    && effective_initial(v) == Some(Initial::Exact));
+            known && !matches!(v.name, "max_steps" | "omega_in")
+        })
+        .map(|(i, _)| i + 1)
+        .collect()
+}
+
 /// 1-based indices of the initial unknowns (`<ModelStructure><InitialUnknowns>`), ascending. For
 /// Co-Simulation (FMI 2.0, 2.2.8): the outputs with initial `approx` or `calculated` and the
 /// calculated parameters (there are no state derivatives in the model structure of a
@@ -263,11 +337,11 @@ pub fn units(kind: ModelKind) -> Vec<&'static str> {
         .collect()
 }
 
-/// The enumeration types the model's variables use, in table order.
-pub fn enumerations(kind: ModelKind) -> Vec<&'static EnumDef> {
-    ENUMERATIONS
+/// The selectors the model's variables use, in table order.
+pub fn selectors(kind: ModelKind) -> Vec<&'static SelectorDef> {
+    SELECTORS
         .iter()
-        .filter(|e| kind.variables().any(|v| v.declared_type == Some(e.name)))
+        .filter(|e| kind.variables().any(|v| v.selector == Some(e.name)))
         .collect()
 }
 
@@ -305,7 +379,6 @@ fn type_name(t: VarType) -> &'static str {
         VarType::Real => "Real",
         VarType::Integer => "Integer",
         VarType::Boolean => "Boolean",
-        VarType::Enumeration => "Enumeration",
     }
 }
 
@@ -328,7 +401,10 @@ pub fn render(kind: ModelKind) -> String {
     let _ = writeln!(x, "  modelName=\"{}\"", escape(def.identifier));
     let _ = writeln!(x, "  guid=\"{}\"", escape(def.guid));
     let _ = writeln!(x, "  description=\"{}\"", escape(def.title));
+    let _ = writeln!(x, "  author=\"{}\"", escape(AUTHOR));
     let _ = writeln!(x, "  version=\"{}\"", escape(env!("CARGO_PKG_VERSION")));
+    let _ = writeln!(x, "  copyright=\"{}\"", escape(COPYRIGHT));
+    let _ = writeln!(x, "  license=\"{}\"", escape(LICENSE));
     let _ = writeln!(x, "  generationTool=\"{}\"", escape(GENERATION_TOOL));
     let _ = writeln!(x, "  variableNamingConvention=\"flat\"");
     let _ = writeln!(x, "  numberOfEventIndicators=\"0\">");
@@ -353,7 +429,16 @@ pub fn render(kind: ModelKind) -> String {
                     for (name, e) in b.attributes() {
                         let _ = write!(x, " {name}=\"{e}\"");
                     }
-                    x.push_str("/>\n    </Unit>\n");
+                    x.push_str("/>\n");
+                    if let Some((name, factor)) = presentation(u).and_then(|p| p.display) {
+                        let _ = writeln!(
+                            x,
+                            "      <DisplayUnit name=\"{}\" factor=\"{}\"/>",
+                            escape(name),
+                            xml_double(factor)
+                        );
+                    }
+                    x.push_str("    </Unit>\n");
                 }
                 // Not reached with the units of the table (a unit test checks them all); an
                 // undeclared unit would be worse than one without SI exponents.
@@ -363,30 +448,6 @@ pub fn render(kind: ModelKind) -> String {
             }
         }
         x.push_str("  </UnitDefinitions>\n");
-    }
-
-    let enums = enumerations(kind);
-    if !enums.is_empty() {
-        x.push_str("\n  <TypeDefinitions>\n");
-        for e in enums {
-            let _ = writeln!(
-                x,
-                "    <SimpleType name=\"{}\" description=\"{}\">\n      <Enumeration>",
-                escape(e.name),
-                escape(e.description)
-            );
-            for it in e.items {
-                let _ = writeln!(
-                    x,
-                    "        <Item name=\"{}\" value=\"{}\" description=\"{}\"/>",
-                    escape(it.name),
-                    it.value,
-                    escape(it.description)
-                );
-            }
-            x.push_str("      </Enumeration>\n    </SimpleType>\n");
-        }
-        x.push_str("  </TypeDefinitions>\n");
     }
 
     x.push_str("\n  <LogCategories>\n");
@@ -429,14 +490,24 @@ pub fn render(kind: ModelKind) -> String {
         }
         x.push_str(">\n      <");
         x.push_str(type_name(v.ty));
-        if let Some(d) = v.declared_type {
-            let _ = write!(x, " declaredType=\"{}\"", escape(d));
+        let shown = v.unit.and_then(presentation);
+        if let Some(q) = shown.and_then(|p| p.quantity) {
+            let _ = write!(x, " quantity=\"{}\"", escape(q));
         }
         if let Some(u) = v.unit {
             let _ = write!(x, " unit=\"{}\"", escape(u));
         }
+        if let Some((d, _)) = shown.and_then(|p| p.display) {
+            let _ = write!(x, " displayUnit=\"{}\"", escape(d));
+        }
         if let Some(s) = v.start {
             let _ = write!(x, " start=\"{}\"", escape(&start_text(s)));
+        }
+        if let Some(s) = v.min {
+            let _ = write!(x, " min=\"{}\"", escape(&start_text(s)));
+        }
+        if let Some(s) = v.max {
+            let _ = write!(x, " max=\"{}\"", escape(&start_text(s)));
         }
         x.push_str("/>\n    </ScalarVariable>\n");
     }
@@ -446,16 +517,23 @@ pub fn render(kind: ModelKind) -> String {
     let outputs = output_indices(kind);
     if !outputs.is_empty() {
         x.push_str("    <Outputs>\n");
+        // No output has direct feedthrough: the outputs change only in fmi2DoStep (setting an
+        // input between steps leaves them as they are), so each depends on no input.
         for i in outputs {
-            let _ = writeln!(x, "      <Unknown index=\"{i}\"/>");
+            let _ = writeln!(x, "      <Unknown index=\"{i}\" dependencies=\"\"/>");
         }
         x.push_str("    </Outputs>\n");
     }
     let initial = initial_unknown_indices(kind);
     if !initial.is_empty() {
         x.push_str("    <InitialUnknowns>\n");
+        let deps: Vec<String> = initial_unknown_dependencies(kind)
+            .iter()
+            .map(usize::to_string)
+            .collect();
+        let deps = deps.join(" ");
         for i in initial {
-            let _ = writeln!(x, "      <Unknown index=\"{i}\"/>");
+            let _ = writeln!(x, "      <Unknown index=\"{i}\" dependencies=\"{deps}\"/>");
         }
         x.push_str("    </InitialUnknowns>\n");
     }
@@ -479,6 +557,25 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn every_unit_of_the_table_has_a_presentation() {
+        for v in VARIABLES {
+            if let Some(u) = v.unit {
+                assert!(presentation(u).is_some(), "unit {u} of {} has none", v.name);
+            }
+        }
+    }
+
+    #[test]
+    fn display_factors() {
+        // 1 rad = 57.29... deg; 1 rad/s = 60/(2 pi) rpm; 1 m = 1000 mm
+        let f = |u: &str| presentation(u).and_then(|p| p.display).map(|d| d.1);
+        assert_eq!(f("rad").map(|k| (k * std::f64::consts::PI - 180.0).abs() < 1e-12), Some(true));
+        assert_eq!(f("rad/s").map(|k| (k * 2.0 * std::f64::consts::PI - 60.0).abs() < 1e-12), Some(true));
+        assert_eq!(f("m"), Some(1000.0));
+        assert_eq!(f("N"), None);
     }
 
     #[test]

@@ -2,14 +2,16 @@
 //! `cargo run --release -p packaging`) against the variable table, independently of the code that
 //! renders them: the XML is parsed back with quick-xml and every attribute is compared with the
 //! table's row, the FMI 2.0 rules (model structure, value references, units) are re-derived here,
-//! and the shared library inside each zip must be the one cargo built.
+//! the presentation (quantities, display units and their factors) is written out here once more,
+//! and the shared library inside each zip must be the one the packaging built.
 
 use leadscrew_models::table::{
-    Causality, Initial, ModelDef, Start, VarDef, VarType, Variability, ENUMERATIONS,
-    LOG_CATEGORIES, MODELS,
+    Causality, Initial, ModelDef, Start, VarDef, VarType, Variability, LOG_CATEGORIES, MODELS,
+    SELECTORS,
 };
 use leadscrew_models::ModelKind;
 use packaging::model_description::{render, render_documentation};
+use packaging::platform;
 use quick_xml::events::{BytesStart, Event};
 use quick_xml::Reader;
 use std::collections::{BTreeMap, BTreeSet};
@@ -206,7 +208,30 @@ fn type_element(t: VarType) -> &'static str {
         VarType::Real => "Real",
         VarType::Integer => "Integer",
         VarType::Boolean => "Boolean",
-        VarType::Enumeration => "Enumeration",
+    }
+}
+
+/// The quantity and the display unit (name, factor: display value = factor × SI value) of
+/// every unit the table may use: angles in deg, angular speeds in rpm, lengths in mm, speeds in
+/// mm/s.
+fn expected_presentation(unit: &str) -> (Option<&'static str>, Option<(&'static str, f64)>) {
+    let pi = std::f64::consts::PI;
+    match unit {
+        "1" | "s/m" => (None, None),
+        "m" => (Some("Length"), Some(("mm", 1000.0))),
+        "m/s" => (Some("Velocity"), Some(("mm/s", 1000.0))),
+        "rad" => (Some("Angle"), Some(("deg", 180.0 / pi))),
+        "rad/s" => (Some("AngularVelocity"), Some(("rpm", 60.0 / (2.0 * pi)))),
+        "kg" => (Some("Mass"), None),
+        "kg.m2" => (Some("MomentOfInertia"), None),
+        "N" => (Some("Force"), None),
+        "N.m" => (Some("Torque"), None),
+        "J" => (Some("Energy"), None),
+        "N.m/rad" => (Some("RotationalSpringConstant"), None),
+        "N.m.s/rad" => (Some("RotationalDampingConstant"), None),
+        "N.s/m" => (Some("TranslationalDampingConstant"), None),
+        "N/m" => (Some("TranslationalSpringConstant"), None),
+        other => panic!("unit {other} is new: add its presentation to this test"),
     }
 }
 
@@ -309,12 +334,70 @@ fn check_variable(id: &str, index: usize, sv: &Elem, v: &VarDef) {
         t.children.is_empty(),
         "{what}: the type element has children"
     );
-    assert_eq!(
-        t.attr("declaredType"),
-        v.declared_type,
-        "{what}: declaredType"
-    );
+    assert_eq!(t.attr("declaredType"), None, "{what}: declaredType");
     assert_eq!(t.attr("unit"), v.unit, "{what}: unit");
+    if v.causality == Causality::Parameter && v.ty == VarType::Real {
+        assert!(v.unit.is_some(), "{what}: a Real parameter without a unit");
+    }
+    let (quantity, display) = v.unit.map(expected_presentation).unwrap_or((None, None));
+    assert_eq!(t.attr("quantity"), quantity, "{what}: quantity");
+    assert_eq!(
+        t.attr("displayUnit"),
+        display.map(|d| d.0),
+        "{what}: displayUnit"
+    );
+    for (key, bound) in [("min", v.min), ("max", v.max)] {
+        match (bound, t.attr(key)) {
+            (None, None) => {}
+            (Some(Start::Real(x)), Some(s)) => {
+                assert_eq!(parse_f64(s, &what).to_bits(), x.to_bits(), "{what}: {key}")
+            }
+            (Some(Start::Integer(i)), Some(s)) => {
+                assert_eq!(s.parse::<i64>().ok(), Some(i), "{what}: {key}")
+            }
+            (expected, got) => panic!("{what}: {key} {got:?}, table has {expected:?}"),
+        }
+    }
+    // FMI 2.0: min <= start <= max
+    let num = |x: Option<&str>| x.map(|s| parse_f64(s, &what));
+    if let (Some(lo), Some(st)) = (num(t.attr("min")), num(t.attr("start"))) {
+        assert!(lo <= st, "{what}: start below min");
+    }
+    if let (Some(hi), Some(st)) = (num(t.attr("max")), num(t.attr("start"))) {
+        assert!(st <= hi, "{what}: start above max");
+    }
+    // A selector: an Integer whose bounds are its first and last value, every value named in
+    // the description.
+    if let Some(sel) = v.selector {
+        let def = SELECTORS
+            .iter()
+            .find(|e| e.name == sel)
+            .unwrap_or_else(|| panic!("{what}: selector {sel} is not in the table"));
+        assert_eq!(t.name, "Integer", "{what}: a selector is an Integer");
+        let values: Vec<i64> = def.items.iter().map(|it| i64::from(it.value)).collect();
+        assert_eq!(
+            t.attr("min").and_then(|s| s.parse::<i64>().ok()),
+            values.iter().min().copied(),
+            "{what}: min of a selector"
+        );
+        assert_eq!(
+            t.attr("max").and_then(|s| s.parse::<i64>().ok()),
+            values.iter().max().copied(),
+            "{what}: max of a selector"
+        );
+        let description = sv.attr("description").unwrap_or("");
+        for it in def.items {
+            assert!(
+                description.contains(&format!("{} = {}", it.value, it.name)),
+                "{what}: the description does not name the value {} = {}",
+                it.value,
+                it.name
+            );
+        }
+        if let Some(Start::Integer(s)) = v.start {
+            assert!(values.contains(&s), "{what}: start {s} is none of the values");
+        }
+    }
     match (v.start, t.attr("start")) {
         (None, None) => {}
         (Some(Start::Real(x)), Some(s)) => {
@@ -331,9 +414,12 @@ fn check_variable(id: &str, index: usize, sv: &Elem, v: &VarDef) {
     }
     let mut allowed: BTreeSet<&str> = BTreeSet::new();
     for (k, present) in [
-        ("declaredType", v.declared_type.is_some()),
+        ("quantity", quantity.is_some()),
         ("unit", v.unit.is_some()),
+        ("displayUnit", display.is_some()),
         ("start", v.start.is_some()),
+        ("min", v.min.is_some()),
+        ("max", v.max.is_some()),
     ] {
         if present {
             allowed.insert(k);
@@ -374,16 +460,23 @@ fn unknown_indices(parent: Option<&Elem>, what: &str) -> Vec<usize> {
 fn check_model(m: &ModelDef) {
     let id = m.identifier;
     let fmu = Fmu::open(m);
-    let so_name = format!("binaries/linux64/{id}.so");
+    let host = platform::host().expect("the tests run on a platform the packaging knows");
+    let so_name = format!("binaries/{}/{id}.{}", host.folder, host.suffix);
     let names: BTreeSet<&str> = fmu.files.keys().map(String::as_str).collect();
     assert_eq!(
         names,
         BTreeSet::from([
             "modelDescription.xml",
             so_name.as_str(),
-            "documentation/index.html"
+            "documentation/index.html",
+            "documentation/licenses/LICENSE.txt",
         ]),
         "{id}: entries of the zip"
+    );
+    let license = std::fs::read(root_dir().join("LICENSE")).expect("LICENSE in the repository");
+    assert!(
+        fmu.files["documentation/licenses/LICENSE.txt"] == license,
+        "{id}: the licence shipped is not the repository's LICENSE"
     );
 
     let xml = fmu.text("modelDescription.xml");
@@ -397,7 +490,7 @@ fn check_model(m: &ModelDef) {
         "{id}: the packaged documentation differs from render_documentation(): re-run packaging"
     );
 
-    let lib_path = target_dir().join("release").join("libleadscrew_fmu.so");
+    let lib_path = platform::library_path(&target_dir(), &host);
     let lib = std::fs::read(&lib_path).unwrap_or_else(|e| {
         panic!(
             "cannot read {}: {e}\nrun `cargo run --release -p packaging` first",
@@ -417,7 +510,11 @@ fn check_model(m: &ModelDef) {
         ("modelName", id),
         ("guid", m.guid),
         ("description", m.title),
+        ("author", "The leadscrew-fmu authors"),
         ("version", env!("CARGO_PKG_VERSION")),
+        ("copyright", "Copyright (c) 2026 The leadscrew-fmu authors"),
+        // the workspace's licence (Cargo.toml), whose text is LICENSE
+        ("license", env!("CARGO_PKG_LICENSE")),
         (
             "generationTool",
             concat!("leadscrew-fmu ", env!("CARGO_PKG_VERSION")),
@@ -467,6 +564,11 @@ fn check_model(m: &ModelDef) {
         root.child("ModelExchange").is_none(),
         "{id}: no Model Exchange"
     );
+    // selectors are Integers: masters that ignore Enumerations (libcosim, ecos) can set them
+    assert!(
+        root.child("TypeDefinitions").is_none(),
+        "{id}: no type definitions (no Enumerations)"
+    );
 
     // <CoSimulation>
     let cs = root
@@ -498,9 +600,9 @@ fn check_model(m: &ModelDef) {
         .unwrap_or_else(|| panic!("{id}: no <DefaultExperiment>"));
     for (k, x) in [
         ("startTime", 0.0),
-        ("stopTime", 1.0),
+        ("stopTime", 0.05),
         ("tolerance", 1e-8),
-        ("stepSize", 1e-3),
+        ("stepSize", 1e-5),
     ] {
         let s = de
             .attr(k)
@@ -541,10 +643,10 @@ fn check_model(m: &ModelDef) {
     let mut vrs: BTreeMap<&str, BTreeSet<u32>> = BTreeMap::new();
     for v in &table {
         assert!(names.insert(v.name), "{id}: variable name {} twice", v.name);
-        // Value references are per base type; Enumerations are read and written as Integers.
+        // Value references are per base type.
         let base = match v.ty {
             VarType::Real => "Real",
-            VarType::Integer | VarType::Enumeration => "Integer",
+            VarType::Integer => "Integer",
             VarType::Boolean => "Boolean",
         };
         assert!(
@@ -584,79 +686,28 @@ fn check_model(m: &ModelDef) {
             .filter(|(_, e)| *e != 0)
             .collect();
         assert_eq!(got, expected_base_unit(name), "{id}: BaseUnit of {name}");
+        let displays: Vec<(Option<&str>, f64)> = u
+            .children_named("DisplayUnit")
+            .map(|d| {
+                let factor = d.attr("factor").map_or(1.0, |f| parse_f64(f, "factor"));
+                assert_eq!(d.attr("offset"), None, "{id}: {name}: no offsets");
+                (d.attr("name"), factor)
+            })
+            .collect();
+        match expected_presentation(name).1 {
+            None => assert!(displays.is_empty(), "{id}: {name} has display units"),
+            Some((dn, f)) => {
+                assert_eq!(displays.len(), 1, "{id}: display units of {name}");
+                assert_eq!(displays[0].0, Some(dn), "{id}: display unit of {name}");
+                let rel = (displays[0].1 - f).abs() / f;
+                assert!(rel < 1e-15, "{id}: factor of {dn}: {} != {f}", displays[0].1);
+            }
+        }
     }
     assert_eq!(
         declared, used,
         "{id}: declared units against the units used"
     );
-
-    // <TypeDefinitions>: the enumerations used, as in the table.
-    let used_types: BTreeSet<&str> = table.iter().filter_map(|v| v.declared_type).collect();
-    let td = root.child("TypeDefinitions");
-    let mut declared_types = BTreeSet::new();
-    for st in td
-        .into_iter()
-        .flat_map(|td| td.children_named("SimpleType"))
-    {
-        let name = st
-            .attr("name")
-            .unwrap_or_else(|| panic!("{id}: SimpleType without name"));
-        assert!(
-            declared_types.insert(name),
-            "{id}: type {name} declared twice"
-        );
-        let def = ENUMERATIONS
-            .iter()
-            .find(|e| e.name == name)
-            .unwrap_or_else(|| panic!("{id}: type {name} is not in the table"));
-        assert_eq!(
-            st.attr("description"),
-            Some(def.description),
-            "{id}: description of {name}"
-        );
-        let en = st
-            .child("Enumeration")
-            .unwrap_or_else(|| panic!("{id}: {name} is no Enumeration"));
-        let items: Vec<(Option<&str>, Option<String>, Option<&str>)> = en
-            .children_named("Item")
-            .map(|it| {
-                (
-                    it.attr("name"),
-                    it.attr("value").map(str::to_string),
-                    it.attr("description"),
-                )
-            })
-            .collect();
-        let expected: Vec<(Option<&str>, Option<String>, Option<&str>)> = def
-            .items
-            .iter()
-            .map(|it| {
-                (
-                    Some(it.name),
-                    Some(it.value.to_string()),
-                    Some(it.description),
-                )
-            })
-            .collect();
-        assert_eq!(items, expected, "{id}: items of {name}");
-    }
-    assert_eq!(
-        declared_types, used_types,
-        "{id}: declared types against the types used"
-    );
-    for v in &table {
-        if let (Some(d), Some(Start::Integer(s))) = (v.declared_type, v.start) {
-            let def = ENUMERATIONS
-                .iter()
-                .find(|e| e.name == d)
-                .expect("declared type");
-            assert!(
-                def.items.iter().any(|it| i64::from(it.value) == s),
-                "{id}: start {s} of {} is no item of {d}",
-                v.name
-            );
-        }
-    }
 
     // <ModelStructure>
     let ms = root
@@ -695,9 +746,50 @@ fn check_model(m: &ModelDef) {
     for u in ms.children.iter().flat_map(|c| c.children.iter()) {
         assert_eq!(
             u.attr_names(),
-            BTreeSet::from(["index"]),
+            BTreeSet::from(["index", "dependencies"]),
             "{id}: attributes of <Unknown>"
         );
+    }
+    // Outputs: no direct feedthrough (they change only in fmi2DoStep; tests/model_structure.rs
+    // checks that behaviour), so every output depends on no input.
+    for u in ms.child("Outputs").into_iter().flat_map(|o| o.children.iter()) {
+        assert_eq!(
+            u.attr("dependencies"),
+            Some(""),
+            "{id}: Outputs/Unknown {:?}",
+            u.attr("index")
+        );
+    }
+    // InitialUnknowns: the dependencies are knowns of Initialization Mode (FMI 2.0, 2.2.8:
+    // inputs and variables with initial = exact), ascending, each once. Which knowns an
+    // initial unknown really depends on is checked by perturbation (tests/model_structure.rs).
+    for u in ms
+        .child("InitialUnknowns")
+        .into_iter()
+        .flat_map(|o| o.children.iter())
+    {
+        let deps: Vec<usize> = u
+            .attr("dependencies")
+            .unwrap_or("")
+            .split_whitespace()
+            .map(|d| d.parse().unwrap_or_else(|e| panic!("{id}: dependency {d}: {e}")))
+            .collect();
+        assert!(
+            deps.windows(2).all(|w| w[0] < w[1]),
+            "{id}: dependencies not ascending"
+        );
+        for d in deps {
+            let v = table
+                .get(d.wrapping_sub(1))
+                .unwrap_or_else(|| panic!("{id}: dependency {d} is no variable"));
+            assert!(
+                v.causality == Causality::Input
+                    || (initial_in_force(v) == Some(Initial::Exact)
+                        && v.causality != Causality::Independent),
+                "{id}: dependency {d} ({}) is no known of Initialization Mode",
+                v.name
+            );
+        }
     }
 
     // The documentation lists every variable.

@@ -11,8 +11,6 @@ pub enum VarType {
     Integer,
     /// fmi2Boolean
     Boolean,
-    /// An enumeration (read and written as fmi2Integer)
-    Enumeration,
 }
 
 /// FMI 2.0 causality.
@@ -63,7 +61,7 @@ pub enum Initial {
 pub enum Start {
     /// of a Real
     Real(f64),
-    /// of an Integer or Enumeration
+    /// of an Integer
     Integer(i64),
     /// of a Boolean
     Boolean(bool),
@@ -86,19 +84,23 @@ pub struct VarDef {
     pub initial: Option<Initial>,
     /// Start value, where given
     pub start: Option<Start>,
+    /// Smallest allowed value (inclusive, as FMI's `min`), where the rules bound it
+    pub min: Option<Start>,
+    /// Largest allowed value (inclusive, as FMI's `max`), where the rules bound it
+    pub max: Option<Start>,
     /// Unit, for Reals
     pub unit: Option<&'static str>,
-    /// Description
+    /// Description (a selector's lists its values)
     pub description: &'static str,
-    /// Enumeration type name, for Enumerations
-    pub declared_type: Option<&'static str>,
+    /// The selector whose items are the values of this Integer, for selectors
+    pub selector: Option<&'static str>,
     /// Bit i set: the variable belongs to `ModelKind::ALL[i]`
     pub models: u32,
 }
 
-/// One item of an enumeration type.
+/// One value of a selector.
 #[derive(Debug)]
-pub struct EnumItem {
+pub struct SelectorItem {
     /// Item name
     pub name: &'static str,
     /// Its integer value
@@ -107,15 +109,16 @@ pub struct EnumItem {
     pub description: &'static str,
 }
 
-/// An enumeration type of `<TypeDefinitions>`.
+/// The named values of an Integer selector (`drive`, `configuration`): an Integer with `min`
+/// and `max` rather than an FMI Enumeration, which several masters ignore.
 #[derive(Debug)]
-pub struct EnumDef {
-    /// Type name
+pub struct SelectorDef {
+    /// Selector name
     pub name: &'static str,
     /// Description
     pub description: &'static str,
     /// Items
-    pub items: &'static [EnumItem],
+    pub items: &'static [SelectorItem],
 }
 
 /// One model (one FMU).
@@ -135,20 +138,20 @@ pub struct ModelDef {
 
 include!(concat!(env!("OUT_DIR"), "/model_table.rs"));
 
-/// The log categories of every FMU (`<LogCategories>`), name and description. Errors are logged
-/// whatever `fmi2SetDebugLogging` says; the others only when enabled.
+/// The log categories of every FMU (`<LogCategories>`), name and description. Errors and
+/// warnings are logged whatever `fmi2SetDebugLogging` says; the others only when enabled.
 pub const LOG_CATEGORIES: &[(&str, &str)] = &[
     (
         "logStatusError",
-        "Calls that return fmi2Error or fmi2Discard, with the reason",
+        "Calls that return fmi2Error or fmi2Discard, with the reason and what to do (always logged)",
     ),
     (
         "logStatusWarning",
-        "Calls that return fmi2Warning, e.g. a clamped tolerance",
+        "Calls that return fmi2Warning, e.g. a clamped tolerance (always logged)",
     ),
     (
         "logEvents",
-        "Every event located inside fmi2DoStep: time, kind and the new mode",
+        "Every event located inside fmi2DoStep: time, what happened to which friction group, the new mode, N and the coupling torque",
     ),
     (
         "logCalls",

@@ -13,7 +13,7 @@ use crate::ffi::{
 };
 use crate::fmi2::{Func, State};
 
-/// The model the call sequences use: it has Real, Integer, Enumeration and Boolean variables.
+/// The model the call sequences use: it has Real, Integer (a selector among them) and Boolean variables.
 pub const MODEL: ModelKind = ModelKind::Backlash;
 
 /// The states a master can reach (stepFailed through the work limit `max_steps`; stepInProgress,

@@ -22,10 +22,11 @@
 //! SVG drawn in `schematic.rs`) are trusted markup and written as they are.
 
 use super::{
-    causality_name, enumerations, escape, initial_name, model_variables, schematic, start_text,
+    causality_name, escape, initial_name, model_variables, presentation, schematic, selectors,
+    start_text,
     type_name, variability_name, CO_SIMULATION_FLAGS, DEFAULT_EXPERIMENT, GENERATION_TOOL,
 };
-use leadscrew_models::table::{Start, VarDef, VarType, ENUMERATIONS, LOG_CATEGORIES};
+use leadscrew_models::table::{Start, VarDef, LOG_CATEGORIES, SELECTORS};
 use leadscrew_models::ModelKind;
 use minijinja::syntax::SyntaxConfig;
 use minijinja::value::Value;
@@ -108,15 +109,15 @@ fn shared_environment() -> Result<&'static Environment<'static>, String> {
         .map_err(Clone::clone)
 }
 
-/// The start value in the variable table of the page: the value, an enumeration's with its item
+/// The start value in the variable table of the page: the value, a selector's with its item
 /// name, or a dash.
 fn start_cell(v: &VarDef) -> String {
     match v.start {
         None => "—".to_string(),
-        Some(Start::Integer(i)) if v.ty == VarType::Enumeration => {
+        Some(Start::Integer(i)) if v.selector.is_some() => {
             let item = v
-                .declared_type
-                .and_then(|d| ENUMERATIONS.iter().find(|e| e.name == d))
+                .selector
+                .and_then(|d| SELECTORS.iter().find(|e| e.name == d))
                 .and_then(|e| e.items.iter().find(|it| i64::from(it.value) == i));
             match item {
                 Some(it) => format!("{i} ({})", it.name),
@@ -134,10 +135,17 @@ fn page_context(kind: ModelKind) -> Value {
     let variables: Vec<Value> = model_variables(kind)
         .into_iter()
         .map(|v| {
-            let ty = match v.declared_type {
-                Some(d) => format!("{} {d}", type_name(v.ty)),
+            let ty = match v.selector {
+                Some(d) => format!("{} ({d})", type_name(v.ty)),
                 None => type_name(v.ty).to_string(),
             };
+            let bound = |b: Option<Start>| b.map(start_text).unwrap_or_default();
+            let display = v
+                .unit
+                .and_then(presentation)
+                .and_then(|p| p.display)
+                .map(|d| d.0)
+                .unwrap_or("");
             context! {
                 name => v.name,
                 vr => v.vr,
@@ -147,11 +155,14 @@ fn page_context(kind: ModelKind) -> Value {
                 initial => v.initial.map(initial_name).unwrap_or(""),
                 start => start_cell(v),
                 unit => v.unit.unwrap_or(""),
+                display_unit => display,
+                min => bound(v.min),
+                max => bound(v.max),
                 description => v.description,
             }
         })
         .collect();
-    let enumerations: Vec<Value> = enumerations(kind)
+    let selectors: Vec<Value> = selectors(kind)
         .into_iter()
         .map(|e| {
             let items: Vec<Value> = e
@@ -179,7 +190,7 @@ fn page_context(kind: ModelKind) -> Value {
         generation_tool => GENERATION_TOOL,
         schematic => Value::from_safe_string(schematic(kind)),
         variables,
-        enumerations,
+        selectors,
         co_simulation => pairs(CO_SIMULATION_FLAGS),
         default_experiment => pairs(DEFAULT_EXPERIMENT),
         log_categories,

@@ -29,9 +29,9 @@ pub enum ContactLaw {
     },
     /// The backlash law (5.27).
     Backlash {
-        /// k_c, N/m^(1+n)
+        /// k_c, N/m (the gap g of (5.27) counted in metres)
         kc: f64,
-        /// c_c, N s/m^(1+n)
+        /// c_c, N s/m (likewise)
         cc: f64,
         /// δ_b / 2
         half_gap: f64,
