@@ -468,7 +468,7 @@ fn values_are_checked_by_the_instance() {
 }
 
 #[test]
-fn logging_follows_the_categories_and_errors_always_pass() {
+fn logging_follows_the_categories_and_errors_and_warnings_always_pass() {
     let a = api();
     let warnings = |i: &Inst| {
         i.log()
@@ -480,10 +480,18 @@ fn logging_follows_the_categories_and_errors_always_pass() {
         // SAFETY: live instance. Tolerance 1.0 is clamped: fmi2Warning.
         unsafe { (api().setup_experiment)(i.c, 1, 1.0, 0.0, 0, 0.0) }
     };
-    // off: the warning is returned but not logged
+    // off: the warning is returned and logged all the same (a status other than fmi2OK always
+    // comes with its reason), and nothing else is
     let i = Inst::new(MODEL);
+    i.clear_log();
     assert_eq!(clamped(&i), WARNING);
-    assert_eq!(warnings(&i), 0);
+    assert_eq!(warnings(&i), 1);
+    assert_eq!(i.log().len(), 1, "{:?}", i.log());
+    assert!(
+        i.log()[0].message.contains("tolerance = 1"),
+        "{:?}",
+        i.log()
+    );
     // errors are logged anyway
     // SAFETY: live instance.
     assert_eq!(unsafe { (a.exit_initialization_mode)(i.c) }, ERROR);
@@ -522,7 +530,8 @@ fn logging_follows_the_categories_and_errors_always_pass() {
     assert_eq!(unsafe { (a.set_debug_logging)(i.c, 0, 0, ptr::null()) }, OK);
     i.clear_log();
     assert_eq!(clamped(&i), WARNING);
-    assert!(i.log().is_empty(), "{:?}", i.log());
+    assert_eq!(warnings(&i), 1);
+    assert!(!i.log().iter().any(|e| e.category == "logCalls"));
 
     // unknown category: error, named
     let i = Inst::new(MODEL);

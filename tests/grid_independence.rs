@@ -87,7 +87,7 @@ fn compare(what: &str, a: &Run, b: &Run, dt: f64, dtheta: f64, domega: f64) -> R
     }
     for (x, y) in a.events.iter().zip(&b.events) {
         if x.to != y.to || (x.t - y.t).abs() > dt {
-            return Err(format!("{what}: event {x} against {y}"));
+            return Err(format!("{what}: event {x:?} against {y:?}"));
         }
     }
     if (a.theta - b.theta).abs() > dtheta || (a.omega - b.omega).abs() > domega {

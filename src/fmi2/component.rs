@@ -35,7 +35,7 @@ const SNAPSHOT_MAGIC: u64 = 0x4c53_4655_2d53_4e50; // "LSFU-SNP"
 pub(crate) enum Category {
     /// `logStatusError`: always logged
     StatusError,
-    /// `logStatusWarning`
+    /// `logStatusWarning`: always logged
     StatusWarning,
     /// `logEvents`: the instance's event log
     Events,
@@ -105,7 +105,7 @@ pub(crate) struct Logger {
 
 impl Logger {
     /// A logger for instance `name`; all categories enabled if `logging_on`, else none (errors
-    /// are logged whatever the mask says).
+    /// and warnings are logged whatever the mask says).
     pub(crate) fn new(callbacks: fmi2CallbackFunctions, name: CString, logging_on: bool) -> Logger {
         Logger {
             callbacks,
@@ -117,7 +117,10 @@ impl Logger {
 
     /// Whether messages of `category` reach the logger.
     pub(crate) fn enabled(&self, category: Category) -> bool {
-        category == Category::StatusError || self.enabled & category.bit() != 0
+        // A status other than fmi2OK always comes with its reason: errors and warnings (a clamped
+        // tolerance) reach the logger without debug logging; the mask selects the debug output.
+        matches!(category, Category::StatusError | Category::StatusWarning)
+            || self.enabled & category.bit() != 0
     }
 
     /// `fmi2SetDebugLogging`: `names` empty → every category on or off; otherwise, on:

@@ -43,18 +43,18 @@ impl std::fmt::Display for KernelError {
         match self {
             KernelError::Painleve { t, flank, inertia, what } => write!(
                 f,
-                "kinematic constraint instability at t = {t:.15} s: {what} for the thread normal force (flank sign {flank:+}); effective inertia I - r_m^2 tan(lambda) xi m = {inertia:.6e} kg.m2 for that sign (rigid thread contact needs it > 0)"
+                "kinematic constraint instability at t = {t:.15} s: {what} for the thread normal force (flank sign {flank:+}); effective inertia I - r_m^2 tan(lambda) xi m = {inertia:.6e} kg.m2 for that sign (rigid thread contact needs it > 0). The rigid threads lock up: raise the screw inertia I, lower the mass m or the friction coefficient mu_coulomb, or raise lead_angle (with tan(lead_angle) above the thread friction coefficient, xi < 0 and the instability cannot occur); or use a model with compliant threads (LeadScrewThreadCompliance, LeadScrewThreadSupportCompliance), where the contact force stays bounded"
             ),
             KernelError::LiftOff { t, load, preload } => write!(
                 f,
-                "antibacklash contact lost at t = {t:.15} s: the main nut half lifts off its flank (N1 -> 0) under the load F_load = {load} N against the preload P = {preload} N; the model (5.4) holds only while N1 > 0"
+                "antibacklash contact lost at t = {t:.15} s: the main nut half lifts off its flank (N1 -> 0) under the load F_load = {load} N against the preload P = k_n delta_n = {preload} N; the model (5.4) holds only while N1 > 0. Raise the preload (the parameter delta_n or k_n) above the load the drive sees, or use LeadScrewBacklash to simulate the nut with play"
             ),
             KernelError::Ambiguous { t, group } => write!(
                 f,
-                "ambiguous friction mode at t = {t:.15} s: friction group {group} could break away in both directions"
+                "ambiguous friction mode at t = {t:.15} s: friction group {group} could break away in both directions (the rigid drive has no unique motion there): raise the screw inertia I or lower the friction coefficients, or use a model with compliant threads"
             ),
             KernelError::NoMode { t } => {
-                write!(f, "no consistent friction mode at t = {t:.15} s")
+                write!(f, "no consistent friction mode at t = {t:.15} s (the rigid drive has no solution there): raise the screw inertia I or lower the friction coefficients, or use a model with compliant threads")
             }
         }
     }

@@ -2,7 +2,7 @@
 //! event loop of a communication step (integrate to the first event, decide the new mode,
 //! restart, until the communication point).
 
-use crate::data::ModelData;
+use crate::data::{ElementRole, ModelData};
 use crate::{EventKind, Excitation, Kernel, KernelError, Mode, ModeInfo, Outputs, NEV, NY};
 use leadscrew_numerics::integrator::{Carry, Integrator, Ode, Start, Stats, Stop};
 
@@ -171,14 +171,94 @@ pub struct EventRecord {
     pub from: Mode,
     /// The mode decided after it
     pub to: Mode,
+    /// The thread normal force N right after it, N
+    pub normal: f64,
+    /// The coupling torque k (θ_i − θ) at it, N m
+    pub tau: f64,
 }
 
-impl std::fmt::Display for EventRecord {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "event {} at t = {:.15} s: {:?}; mode {:?} -> {:?}",
-            self.number, self.t, self.kind, self.from, self.to
+/// The name of friction group `g` of `md` as a user reads it: the parts whose friction elements
+/// form it ("threads", "screw supports", "nut bearing", joined by "+" when several stick as one).
+pub fn group_name(md: &ModelData, g: usize) -> String {
+    let names: Vec<&str> = (0..md.ne)
+        .filter(|&j| md.group_of[j] == g)
+        .map(|j| match md.elements[j].role {
+            ElementRole::Thread => "threads",
+            ElementRole::Support => "screw supports",
+            ElementRole::Nut => "nut bearing",
+        })
+        .collect();
+    if names.is_empty() {
+        format!("friction group {g}")
+    } else {
+        names.join(" + ")
+    }
+}
+
+/// The state of group `g` in `mode`: "stuck", "slipping forward" or "slipping backward", where
+/// forward is the direction of the group's output (`mode`, `mode_support`, `mode_nut`: +1).
+fn group_state(md: &ModelData, mode: &Mode, g: usize) -> &'static str {
+    let alpha = (0..md.ne)
+        .find(|&j| md.group_of[j] == g)
+        .map_or(1.0, |j| md.alpha[j]);
+    match (alpha.signum() as i8) * mode.slip[g] {
+        0 => "stuck",
+        d if d > 0 => "slipping forward",
+        _ => "slipping backward",
+    }
+}
+
+/// `mode` as a user reads it: the state of every friction group, the loaded flank, and the
+/// backlash contact where there is one ("threads stuck, screw supports slipping forward, load on
+/// the + flank (N > 0)").
+pub fn describe_mode(md: &ModelData, mode: &Mode) -> String {
+    let mut parts: Vec<String> = (0..md.ng)
+        .map(|g| format!("{} {}", group_name(md, g), group_state(md, mode, g)))
+        .collect();
+    parts.push(match mode.flank {
+        0 => "no thread contact force (N = 0)".to_string(),
+        f if f > 0 => "load on the + flank (N > 0)".to_string(),
+        _ => "load on the - flank (N < 0)".to_string(),
+    });
+    if matches!(md.law, crate::contact::ContactLaw::Backlash { .. }) {
+        parts.push(match mode.side {
+            0 => "in the backlash gap".to_string(),
+            s if s > 0 => "in contact on the upper flank".to_string(),
+            _ => "in contact on the lower flank".to_string(),
+        });
+    }
+    parts.join(", ")
+}
+
+impl EventRecord {
+    /// The event as a user reads it, for the `logEvents` category: time, what happened, to which
+    /// friction group, the new mode and the forces at that instant, e.g.
+    /// `t = 0.000612345678901 s (event 3): the threads break away; now threads slipping forward,
+    /// load on the - flank (N < 0); N = -262.1 N, coupling torque 0.1079 N.m`.
+    pub fn describe(&self, md: &ModelData) -> String {
+        let what = match self.kind {
+            EventKind::SlipStop(g) => format!("the {} stop (slip velocity reaches zero)", group_name(md, g)),
+            EventKind::Breakaway(g, _) => format!(
+                "the {} break away (the friction force reached its static limit)",
+                group_name(md, g)
+            ),
+            EventKind::Flank => "the thread load moves to the other flank (N changes sign)".to_string(),
+            EventKind::Painleve => "kinematic constraint instability".to_string(),
+            EventKind::LiftOff => "the main antibacklash nut half lifts off (N1 reaches 0)".to_string(),
+            EventKind::Contact(_) if self.to.side != 0 => "the thread flanks come into contact".to_string(),
+            EventKind::Contact(_) => "the thread flanks separate (into the backlash gap)".to_string(),
+            EventKind::Unclamp => "the clamped backlash contact force pushes again".to_string(),
+            EventKind::Indeterminate => {
+                "the statically indeterminate stick cannot hold any more".to_string()
+            }
+        };
+        format!(
+            "t = {:.15} s (event {}): {what}; now {}; N = {:.6} N, coupling torque {:.6} N.m",
+            self.t,
+            self.number,
+            describe_mode(md, &self.to),
+            self.normal,
+            self.tau
         )
     }
 }
@@ -201,7 +281,7 @@ impl std::fmt::Display for StepError {
             StepError::Numerics(s) => write!(f, "{s}"),
             StepError::Budget(t) => write!(
                 f,
-                "the work limit max_steps of this communication step was reached at t = {t:.15} s; the FMU state is valid at that time (fmi2LastSuccessfulTime)"
+                "the work limit max_steps of this communication step was reached at t = {t:.15} s; the FMU state is valid at that time (fmi2LastSuccessfulTime). Raise the parameter max_steps, or loosen the tolerance of fmi2SetupExperiment, or take shorter communication steps"
             ),
         }
     }
@@ -575,8 +655,10 @@ impl Simulation {
                         )));
                     }
                     return Err(StepError::Numerics(format!(
-                        "step size fell below round-off at t = {:.15} s (mode {:?})",
-                        self.t, self.info.mode
+                        "the integrator's step size fell below round-off at t = {:.15} s ({}): \
+                         loosen the tolerance of fmi2SetupExperiment, or use parameters of less extreme stiffness",
+                        self.t,
+                        describe_mode(&self.kernel.md, &self.info.mode)
                     )));
                 }
                 Stop::Event { index } => {
@@ -638,14 +720,21 @@ impl Simulation {
             return Ok(());
         }
         self.events += 1;
-        if let Some(log) = &mut self.log {
-            log.push(EventRecord {
-                number: self.events,
-                t: self.t,
-                kind,
-                from: prev,
-                to: mode,
-            });
+        if self.log.is_some() {
+            let o = self
+                .kernel
+                .outputs_in(tl, &self.y, &mode, Some(&self.info), exc);
+            if let Some(log) = &mut self.log {
+                log.push(EventRecord {
+                    number: self.events,
+                    t: self.t,
+                    kind,
+                    from: prev,
+                    to: mode,
+                    normal: o.normal,
+                    tau: o.tau,
+                });
+            }
         }
         Ok(())
     }
