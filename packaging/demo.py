@@ -1,11 +1,11 @@
 """The stick-slip demonstration on all seven packaged FMUs (run by `bash packaging/demo`).
 
-Every FMU in target/fmu is simulated with fmpy.simulate_fmu in the same scenario: speed drive
-(the default, drive = speed), the motor side of the coupling turning at omega_in = 2 rad/s
-against a resisting load F_load = -50 N, for 0.05 s, sampled every 1e-5 s. All parameters keep
-their defaults except one: the antibacklash nut gets delta_n = 1e-2 m (preload
-P = k_n delta_n = 1000 N), because with its default preload (100 N) the main nut half lifts off
-its flank at the first breakaway and the FMU stops with "antibacklash contact lost".
+Every FMU in target/fmu is simulated with fmpy.simulate_fmu in the same scenario, the one of the
+FMUs' start values and DefaultExperiment (stated here once more, so that the demonstration does
+not depend on them): speed drive (drive = speed), the motor side of the coupling turning at
+omega_in = 2 rad/s against a resisting load F_load = -50 N, for 0.05 s, sampled every 1e-5 s,
+every parameter at its default (the antibacklash nut's preload P = k_n delta_n = 1000 N holds
+the main nut half on its flank).
 
 Prints one summary line per model, writes out/demo_<Model>.csv (every output), out/demo.png (the
 models compared) and out/demo_basic.png (the basic model in detail). A model whose simulation
@@ -41,14 +41,10 @@ F_LOAD = -50.0  # N (resisting)
 STOP_TIME = 0.05  # s
 OUTPUT_INTERVAL = 1e-5  # s
 ANTIBACKLASH = "LeadScrewAntibacklash"
-ANTIBACKLASH_DELTA_N = 1e-2  # m: preload k_n delta_n = 1000 N with the default k_n
 
 
 def start_values(identifier: str) -> dict:
-    sv = {"omega_in": OMEGA_IN, "F_load": F_LOAD}
-    if identifier == ANTIBACKLASH:
-        sv["delta_n"] = ANTIBACKLASH_DELTA_N
-    return sv
+    return {"omega_in": OMEGA_IN, "F_load": F_LOAD}
 
 
 def default(identifier: str, name: str) -> float:
@@ -118,7 +114,7 @@ def plot_comparison(results: dict, path: Path):
     axes[-1][1].set_xlabel("time [ms]")
     fig.suptitle(
         f"Stick-slip of the lead screw models: speed drive, omega_in = {OMEGA_IN} rad/s, "
-        f"F_load = {F_LOAD} N (antibacklash: delta_n = {ANTIBACKLASH_DELTA_N} m)"
+        f"F_load = {F_LOAD} N"
     )
     fig.tight_layout(rect=(0, 0, 1, 0.975))
     fig.savefig(path, dpi=100)
@@ -174,11 +170,10 @@ def main() -> int:
         f"F_load = {F_LOAD} N, {STOP_TIME} s, output every {OUTPUT_INTERVAL:g} s"
     )
     print(
-        f"note: {ANTIBACKLASH} runs with delta_n = {ANTIBACKLASH_DELTA_N} m (preload "
-        f"P = k_n delta_n = {default(ANTIBACKLASH, 'k_n') * ANTIBACKLASH_DELTA_N:g} N); with its "
-        f"default delta_n = {default(ANTIBACKLASH, 'delta_n')} m (P = "
-        f"{default(ANTIBACKLASH, 'k_n') * default(ANTIBACKLASH, 'delta_n'):g} N) the main nut half "
-        "lifts off at the first breakaway and the FMU reports 'antibacklash contact lost'"
+        f"note: {ANTIBACKLASH}'s preload P = k_n delta_n = "
+        f"{default(ANTIBACKLASH, 'k_n') * default(ANTIBACKLASH, 'delta_n'):g} N; with 100 N (delta_n = 1e-3 m) "
+        "the main nut half lifts off at the first breakaway and the FMU reports "
+        "'antibacklash contact lost'"
     )
     header = (
         f"{'model':34s} {'sect':>5s} {'events':>6s} {'stuck [s]':>10s} {'stuck':>7s} "

@@ -29,8 +29,10 @@ use leadscrew_models::ModelKind;
 use std::collections::BTreeSet;
 use std::fmt::Write as _;
 
+mod cycle;
 pub mod documentation;
 mod schematic;
+pub use cycle::{breakaway_torque, cycle_svg};
 pub use documentation::{model_template, render_documentation};
 pub use schematic::schematic;
 

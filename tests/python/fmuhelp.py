@@ -60,13 +60,14 @@ def vr_of(identifier: str) -> dict:
 
 
 DEMO_INPUTS = {"omega_in": 2.0, "F_load": -50.0}
-"""The stick-slip demonstration: speed drive (the default), 2 rad/s against a 50 N resisting load."""
+"""The stick-slip demonstration: speed drive (the default), 2 rad/s against a 50 N resisting load
+(the inputs' start values, stated here so that the tests do not depend on them)."""
 
 
 def demo_start_values(identifier: str) -> dict:
     sv = dict(DEMO_INPUTS)
     if identifier == ANTIBACKLASH:
-        # the default preload (P = k_n delta_n = 100 N) loses contact at the first breakaway
+        # a preload P = k_n delta_n = 1000 N that holds the main half on its flank (the default)
         sv["delta_n"] = 1e-2
     return sv
 

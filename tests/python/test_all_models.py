@@ -59,14 +59,32 @@ def test_energy_balance(model, demo_results):
     assert np.all(D >= -1e-15) and np.all(np.diff(D) >= -1e-12 * D[-1]), f"{model}: E_dissipated decreases"
 
 
-def test_antibacklash_default_preload_loses_contact():
-    """With the default preload P = k_n delta_n = 100 N the main nut half lifts off at the first
-    breakaway of the demonstration; the FMU must report it, not simulate through it."""
+def test_antibacklash_small_preload_loses_contact():
+    """With a preload P = k_n delta_n = 100 N (delta_n = 1e-3 m) the main nut half lifts off at the
+    first breakaway of the demonstration; the FMU must report it, not simulate through it, and
+    say which parameters raise the preload."""
     log = LogCapture()
-    sv = demo_start_values(ANTIBACKLASH)
-    del sv["delta_n"]
+    sv = {**demo_start_values(ANTIBACKLASH), "delta_n": 1e-3}
     with pytest.raises(FMICallException) as info:
         fmpy.simulate_fmu(str(fmu_path(ANTIBACKLASH)), stop_time=STOP, output_interval=1e-5,
                           start_values=sv, logger=log)
     assert info.value.status == ERROR
-    assert any("antibacklash contact lost" in m for m in log.errors()), log.text()
+    lost = [m for m in log.errors() if "antibacklash contact lost" in m]
+    assert lost, log.text()
+    assert "delta_n" in lost[0] and "k_n" in lost[0], lost[0]
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_fmpy_simulate_with_the_defaults_shows_stick_slip(model):
+    """`fmpy simulate X.fmu` as a new user runs it: no start values, no stop time, the
+    DefaultExperiment's; the result is the model's stick-slip, not rows of zeros."""
+    md = fmpy.read_model_description(str(fmu_path(model)))
+    de = md.defaultExperiment
+    r = fmpy.simulate_fmu(str(fmu_path(model)))
+    assert r["time"][-1] == pytest.approx(float(de.stopTime), abs=1e-12)
+    assert len(r) == round(float(de.stopTime) / float(de.stepSize)) + 1
+    mode = r["mode"]
+    assert (mode == 0).sum() > 100 and (mode == 1).sum() > 100, f"{model}: no stick-slip"
+    assert r["events"][-1] >= 10
+    # the screw follows the motor at 2 rad/s on average, within the coupling's wind-up
+    assert r["theta"][-1] == pytest.approx(2.0 * float(de.stopTime), abs=3e-3)

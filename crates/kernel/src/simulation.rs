@@ -178,7 +178,8 @@ pub struct EventRecord {
 }
 
 /// The name of friction group `g` of `md` as a user reads it: the parts whose friction elements
-/// form it ("threads", "screw supports", "nut bearing", joined by "+" when several stick as one).
+/// form it ("threads", "screw supports", "nut bearing"; "threads (with the screw supports)" when
+/// several stick and slip as one).
 pub fn group_name(md: &ModelData, g: usize) -> String {
     let names: Vec<&str> = (0..md.ne)
         .filter(|&j| md.group_of[j] == g)
@@ -188,10 +189,10 @@ pub fn group_name(md: &ModelData, g: usize) -> String {
             ElementRole::Nut => "nut bearing",
         })
         .collect();
-    if names.is_empty() {
-        format!("friction group {g}")
-    } else {
-        names.join(" + ")
+    match names.split_first() {
+        None => format!("friction group {g}"),
+        Some((first, [])) => first.to_string(),
+        Some((first, rest)) => format!("{first} (with the {})", rest.join(" and the ")),
     }
 }
 

@@ -23,7 +23,7 @@
 
 use super::{
     causality_name, escape, initial_name, model_variables, presentation, schematic, selectors,
-    start_text,
+    start_text, cycle_svg,
     type_name, variability_name, CO_SIMULATION_FLAGS, DEFAULT_EXPERIMENT, GENERATION_TOOL,
 };
 use leadscrew_models::table::{Start, VarDef, LOG_CATEGORIES, SELECTORS};
@@ -189,6 +189,7 @@ fn page_context(kind: ModelKind) -> Value {
         guid => def.guid,
         generation_tool => GENERATION_TOOL,
         schematic => Value::from_safe_string(schematic(kind)),
+        cycle => Value::from_safe_string(cycle_svg(kind)),
         variables,
         selectors,
         co_simulation => pairs(CO_SIMULATION_FLAGS),
