@@ -69,6 +69,7 @@ fn check2_energy_conserved_without_friction() {
         vr::F0,
         vr::C,
         vr::C_X,
+        vr::OMEGA_IN, // θ_i held
     ];
     let mut set: Vec<P> = zero.iter().map(|&v| P::R(v, 0.0)).collect();
     set.push(P::R(vr::F_LOAD, load));

@@ -87,7 +87,8 @@ fn every_value_of_a_selector_runs() {
 fn the_default_experiment_shows_stick_slip_in_every_model() {
     for &kind in ModelKind::ALL {
         let mut inst = Instance::new(kind);
-        inst.setup_experiment(Some(1e-8), 0.0, Some(0.05)).expect("setup");
+        inst.setup_experiment(Some(1e-8), 0.0, Some(0.05))
+            .expect("setup");
         inst.enter_initialization().expect("enter");
         inst.exit_initialization()
             .unwrap_or_else(|e| panic!("{kind:?}: {e:?}"));
@@ -112,11 +113,20 @@ fn the_default_experiment_shows_stick_slip_in_every_model() {
             "{kind:?}: stuck at {stuck}, slipping at {slipping} of 5000 points: no stick-slip"
         );
         // every stick-slip cycle is a stop and a breakaway: several of each in 50 ms
-        assert!(i(&inst, vr::EVENTS) >= 10, "{kind:?}: {}", i(&inst, vr::EVENTS));
-        // the screw turns on average with the motor, 2 rad/s × 0.05 s, within the coupling's
-        // wind-up (|tau| / k <= 0.2 N.m / 100 N.m/rad)
+        assert!(
+            i(&inst, vr::EVENTS) >= 10,
+            "{kind:?}: {}",
+            i(&inst, vr::EVENTS)
+        );
+        // speed drive: the motor side turned by 2 rad/s × 0.05 s, θ_i = θ + τ/k, and the screw
+        // followed it
         let theta = r(&inst, vr::THETA);
-        assert!((theta - 0.1).abs() < 3e-3, "{kind:?}: theta = {theta}");
+        let theta_i = theta + r(&inst, vr::TAU_COUPLING) / r(&inst, vr::K);
+        assert!(
+            (theta_i - 0.1).abs() < 1e-10,
+            "{kind:?}: theta_i = {theta_i}"
+        );
+        assert!(theta > 0.05, "{kind:?}: theta = {theta}");
         if kind == ModelKind::Antibacklash {
             // the default preload P = k_n delta_n = 1000 N holds: the main half stays loaded
             assert!(min_n1 > 0.0, "N1 reached {min_n1}");

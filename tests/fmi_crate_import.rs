@@ -38,6 +38,8 @@ fn basic_fmu_through_the_fmi_crate_reproduces_check_1() {
         .expect("setup");
     inst.set_real(&[vr("omega_in"), vr("F_load"), vr("c")], &[omega, load, c])
         .expect("set");
+    // the selector is an Integer: set like one (speed drive, 2, stated although the default)
+    inst.set_integer(&[vr("drive")], &[2]).expect("set drive");
     inst.enter_initialization_mode().expect("enter init");
     inst.exit_initialization_mode().expect("exit init");
     let h = 1e-3;

@@ -421,7 +421,7 @@ fn values_are_checked_by_the_instance() {
             // SAFETY: live instance; arrays of one element.
             unsafe { (api().get_real)(i.c, [9999].as_ptr(), 1, x.as_mut_ptr()) }
         }),
-        ("not Integer", |i| {
+        ("not an fmi2Integer", |i| {
             let mut x = [0];
             // SAFETY: as above.
             unsafe { (api().get_integer)(i.c, [R_M].as_ptr(), 1, x.as_mut_ptr()) }

@@ -37,19 +37,31 @@ fn the_event_log_is_written_for_people() {
         assert!(lines.len() >= 4, "{kind:?}: {lines:?}");
         for l in &lines {
             // no Rust debug structures
-            assert!(!l.contains('{') && !l.contains("Mode") && !l.contains("slip:"), "{l}");
+            assert!(
+                !l.contains('{') && !l.contains("Mode") && !l.contains("slip:"),
+                "{l}"
+            );
             assert!(l.starts_with("t = "), "{l}");
             assert!(l.contains("; now threads "), "{l}");
-            assert!(l.contains(" N, coupling torque "), "{l}");
+            assert!(
+                l.contains(" flank), coupling torque ") || l.contains("force), coupling"),
+                "{l}"
+            );
         }
         // the stick-slip cycle: the threads stop and break away
         let about_threads = |l: &&String| l.contains("): the threads");
         assert!(
-            lines.iter().filter(about_threads).any(|l| l.contains(" stop (")),
+            lines
+                .iter()
+                .filter(about_threads)
+                .any(|l| l.contains(" stop (slip")),
             "{kind:?}: {lines:?}"
         );
         assert!(
-            lines.iter().filter(about_threads).any(|l| l.contains(" break away (")),
+            lines
+                .iter()
+                .filter(about_threads)
+                .any(|l| l.contains(" break away (")),
             "{kind:?}: {lines:?}"
         );
         // the time in the message is a number a person reads, ascending
@@ -102,7 +114,12 @@ fn errors_say_what_to_change() {
         ],
     );
     assert!(msg.contains("kinematic constraint instability"), "{msg}");
-    for what in ["inertia I", "mass m", "lead_angle", "LeadScrewThreadCompliance"] {
+    for what in [
+        "inertia I",
+        "mass m",
+        "lead_angle",
+        "LeadScrewThreadCompliance",
+    ] {
         assert!(msg.contains(what), "{what}: {msg}");
     }
     // the work limit: raise it or the tolerance

@@ -106,6 +106,7 @@ fn fastest_period(kind: ModelKind, p: &Par) -> f64 {
 }
 
 fn frictionless() -> Vec<P> {
+    // and θ_i held: omega_in = 0 (the speed drive integrates it)
     [
         vr::MU_COULOMB,
         vr::MU_STRIBECK,
@@ -114,6 +115,7 @@ fn frictionless() -> Vec<P> {
         vr::F0,
         vr::C,
         vr::C_X,
+        vr::OMEGA_IN,
     ]
     .iter()
     .map(|&v| P::R(v, 0.0))

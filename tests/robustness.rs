@@ -67,7 +67,12 @@ fn failed_steps_are_errors() {
         (
             "lift-off",
             ModelKind::Antibacklash,
-            &[(vr::OMEGA_IN, 2.0), (vr::F_LOAD, -50.0)],
+            // a preload of 100 N against the 50 N load
+            &[
+                (vr::OMEGA_IN, 2.0),
+                (vr::F_LOAD, -50.0),
+                (vr::DELTA_N, 1e-3),
+            ],
             0.0,
             1e-3,
             1.0,
@@ -1543,7 +1548,8 @@ fn work_limit_discards_into_step_failed() {
         (
             "stiff damper",
             vec![],
-            vec![(vr::C_X, 1e13), (vr::OMEGA_IN, 2.0)],
+            // no load: the drive breaks away at once and slips against the damper
+            vec![(vr::C_X, 1e13), (vr::OMEGA_IN, 2.0), (vr::F_LOAD, 0.0)],
             1e-4,
         ),
         (

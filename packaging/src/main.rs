@@ -153,10 +153,9 @@ fn build_library(
             let mut c = Command::new(&zigbuild);
             if let Some(bin) = bin {
                 let path = std::env::var_os("PATH").unwrap_or_default();
-                let joined = std::env::join_paths(
-                    std::iter::once(bin).chain(std::env::split_paths(&path)),
-                )
-                .map_err(|e| format!("cannot extend PATH: {e}"))?;
+                let joined =
+                    std::env::join_paths(std::iter::once(bin).chain(std::env::split_paths(&path)))
+                        .map_err(|e| format!("cannot extend PATH: {e}"))?;
                 c.env("PATH", joined);
             }
             args.push(zigbuild.display().to_string());

@@ -98,8 +98,16 @@ const PRESENTATIONS: &[(&str, Option<&str>, Option<(&str, f64)>)] = &[
     ("kg.m2", Some("MomentOfInertia"), None),
     ("m", Some("Length"), Some(("mm", 1e3))),
     ("m/s", Some("Velocity"), Some(("mm/s", 1e3))),
-    ("rad", Some("Angle"), Some(("deg", 180.0 / std::f64::consts::PI))),
-    ("rad/s", Some("AngularVelocity"), Some(("rpm", 30.0 / std::f64::consts::PI))),
+    (
+        "rad",
+        Some("Angle"),
+        Some(("deg", 180.0 / std::f64::consts::PI)),
+    ),
+    (
+        "rad/s",
+        Some("AngularVelocity"),
+        Some(("rpm", 30.0 / std::f64::consts::PI)),
+    ),
     // the viscous slope of the friction coefficient (μ per m/s): no quantity of its own
     ("s/m", None, None),
 ];
@@ -574,8 +582,14 @@ mod tests {
     fn display_factors() {
         // 1 rad = 57.29... deg; 1 rad/s = 60/(2 pi) rpm; 1 m = 1000 mm
         let f = |u: &str| presentation(u).and_then(|p| p.display).map(|d| d.1);
-        assert_eq!(f("rad").map(|k| (k * std::f64::consts::PI - 180.0).abs() < 1e-12), Some(true));
-        assert_eq!(f("rad/s").map(|k| (k * 2.0 * std::f64::consts::PI - 60.0).abs() < 1e-12), Some(true));
+        assert_eq!(
+            f("rad").map(|k| (k * std::f64::consts::PI - 180.0).abs() < 1e-12),
+            Some(true)
+        );
+        assert_eq!(
+            f("rad/s").map(|k| (k * 2.0 * std::f64::consts::PI - 60.0).abs() < 1e-12),
+            Some(true)
+        );
         assert_eq!(f("m"), Some(1000.0));
         assert_eq!(f("N"), None);
     }

@@ -359,7 +359,10 @@ fn check_variable(id: &str, index: usize, sv: &Elem, v: &VarDef) {
         }
     }
     // FMI 2.0: min <= start <= max
-    let num = |x: Option<&str>| x.map(|s| parse_f64(s, &what));
+    let num = |x: Option<&str>| {
+        x.filter(|_| v.ty != VarType::Boolean)
+            .map(|s| parse_f64(s, &what))
+    };
     if let (Some(lo), Some(st)) = (num(t.attr("min")), num(t.attr("start"))) {
         assert!(lo <= st, "{what}: start below min");
     }
@@ -395,7 +398,10 @@ fn check_variable(id: &str, index: usize, sv: &Elem, v: &VarDef) {
             );
         }
         if let Some(Start::Integer(s)) = v.start {
-            assert!(values.contains(&s), "{what}: start {s} is none of the values");
+            assert!(
+                values.contains(&s),
+                "{what}: start {s} is none of the values"
+            );
         }
     }
     match (v.start, t.attr("start")) {
@@ -700,7 +706,11 @@ fn check_model(m: &ModelDef) {
                 assert_eq!(displays.len(), 1, "{id}: display units of {name}");
                 assert_eq!(displays[0].0, Some(dn), "{id}: display unit of {name}");
                 let rel = (displays[0].1 - f).abs() / f;
-                assert!(rel < 1e-15, "{id}: factor of {dn}: {} != {f}", displays[0].1);
+                assert!(
+                    rel < 1e-15,
+                    "{id}: factor of {dn}: {} != {f}",
+                    displays[0].1
+                );
             }
         }
     }
@@ -752,7 +762,11 @@ fn check_model(m: &ModelDef) {
     }
     // Outputs: no direct feedthrough (they change only in fmi2DoStep; tests/model_structure.rs
     // checks that behaviour), so every output depends on no input.
-    for u in ms.child("Outputs").into_iter().flat_map(|o| o.children.iter()) {
+    for u in ms
+        .child("Outputs")
+        .into_iter()
+        .flat_map(|o| o.children.iter())
+    {
         assert_eq!(
             u.attr("dependencies"),
             Some(""),
@@ -772,7 +786,10 @@ fn check_model(m: &ModelDef) {
             .attr("dependencies")
             .unwrap_or("")
             .split_whitespace()
-            .map(|d| d.parse().unwrap_or_else(|e| panic!("{id}: dependency {d}: {e}")))
+            .map(|d| {
+                d.parse()
+                    .unwrap_or_else(|e| panic!("{id}: dependency {d}: {e}"))
+            })
             .collect();
         assert!(
             deps.windows(2).all(|w| w[0] < w[1]),

@@ -47,7 +47,8 @@ fn outputs_have_no_direct_feedthrough() {
         }
         let before = outputs(&inst, &vars, &out);
         for v in vars.iter().filter(|v| v.causality == Causality::Input) {
-            inst.set_real(v.vr, 7.5, Phase::Stepping).expect("set input");
+            inst.set_real(v.vr, 7.5, Phase::Stepping)
+                .expect("set input");
             assert_eq!(
                 outputs(&inst, &vars, &out),
                 before,

@@ -164,9 +164,15 @@ fn fmus_packaged_on_several_hosts_merge_into_one() {
     there.remove(&host.entry("LeadScrewBasic"));
     there.insert(other.entry("LeadScrewBasic"), fake.clone());
 
-    let merged = fmu::merge(&[("here".into(), here.clone()), ("there".into(), there.clone())])
-        .expect("merge");
-    assert_eq!(merged[&host.entry("LeadScrewBasic")], here[&host.entry("LeadScrewBasic")]);
+    let merged = fmu::merge(&[
+        ("here".into(), here.clone()),
+        ("there".into(), there.clone()),
+    ])
+    .expect("merge");
+    assert_eq!(
+        merged[&host.entry("LeadScrewBasic")],
+        here[&host.entry("LeadScrewBasic")]
+    );
     assert_eq!(merged[&other.entry("LeadScrewBasic")], fake);
     for (name, bytes) in &here {
         if !name.starts_with("binaries/") {

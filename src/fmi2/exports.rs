@@ -348,8 +348,8 @@ fn no_string(comp: &Component, func: Func, r: u32) -> FmuError {
         Some(d) => error(
             func,
             format!(
-                "value reference {r} is variable {} of type {:?}, not String",
-                d.name, d.ty
+                "value reference {r} is variable {}, not an fmi2String (the models have no String variables)",
+                d.name
             ),
         ),
         None => error(

@@ -326,13 +326,14 @@ fn a_logger_may_read_the_instance_that_is_logging() {
     assert!(seen.len() >= 4, "only {} event messages", seen.len());
     let mut previous_events = 0;
     for (message, theta, events, last, st) in &seen {
-        assert!(message.starts_with("event "), "{message}");
+        assert!(message.starts_with("t = "), "{message}");
         assert_eq!(*st, [0, 0, 0], "reads from the logger: {st:?} at {message}");
         assert!(theta.is_finite() && *theta >= 0.0, "{theta}");
         // the message numbers its event; the instance has at least that many after the step
-        let n: i32 = message["event ".len()..]
-            .split_whitespace()
-            .next()
+        let n: i32 = message
+            .split("(event ")
+            .nth(1)
+            .and_then(|w| w.split(')').next())
             .and_then(|w| w.parse().ok())
             .expect("event number");
         assert!(*events >= n && *events >= previous_events, "{events} < {n}");

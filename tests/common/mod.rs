@@ -4,6 +4,7 @@
 
 use leadscrew_fmu::instance::{FmuError, Instance, Phase};
 use leadscrew_models::{vr, ModelKind};
+#[allow(unused_imports)] // not every test uses both
 pub use leadscrew_testkit::oracle::{xi, Basic};
 
 /// A parameter or start value to set before initialization.

@@ -8,7 +8,7 @@ import fmpy
 import numpy as np
 import pytest
 
-from fmuhelp import ANTIBACKLASH, ERROR, FMICallException, LogCapture, MODELS, demo_start_values, fmu_path
+from fmuhelp import ANTIBACKLASH, ERROR, FMICallException, LogCapture, MODELS, defaults, demo_start_values, fmu_path
 
 STOP = 0.05
 
@@ -82,9 +82,15 @@ def test_fmpy_simulate_with_the_defaults_shows_stick_slip(model):
     de = md.defaultExperiment
     r = fmpy.simulate_fmu(str(fmu_path(model)))
     assert r["time"][-1] == pytest.approx(float(de.stopTime), abs=1e-12)
-    assert len(r) == round(float(de.stopTime) / float(de.stepSize)) + 1
+    # fmpy picks its output interval (a multiple of stepSize, about 500 points): 80 µs here,
+    # some 19 points per stick-slip cycle
+    assert len(r) > 500
     mode = r["mode"]
-    assert (mode == 0).sum() > 100 and (mode == 1).sum() > 100, f"{model}: no stick-slip"
+    assert (mode == 0).sum() > 20 and (mode == 1).sum() > 20, f"{model}: no stick-slip"
     assert r["events"][-1] >= 10
-    # the screw follows the motor at 2 rad/s on average, within the coupling's wind-up
-    assert r["theta"][-1] == pytest.approx(2.0 * float(de.stopTime), abs=3e-3)
+    # speed drive: the motor side of the coupling turned by 2 rad/s x stopTime, theta_i =
+    # theta + tau_coupling / k, and the screw followed it
+    k = defaults(model)["k"]
+    theta_i = r["theta"][-1] + r["tau_coupling"][-1] / k
+    assert theta_i == pytest.approx(2.0 * float(de.stopTime), rel=1e-9)
+    assert r["theta"][-1] > 0.5 * theta_i

@@ -1,15 +1,20 @@
 """Every FMU in a second master nobody here wrote, libcosim (through libcosimpy), against fmpy on
 the same time grid: the results must be equal (the two masters call the same fmi2DoStep
-sequence; only the rounding of their time sums differs), and the selectors `drive` and
+sequence; only the rounding of their time sums differs: the same modes and event counts at
+every communication point, the Reals to the integrator's tolerance), and the selectors `drive` and
 `configuration`, which are Integers, must reach the FMU from libcosim (it ignores Enumeration
 variables)."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
+from pathlib import Path
+
 import fmpy
 import numpy as np
 import pytest
-from libcosimpy.CosimEnums import CosimVariableType
+from libcosimpy.CosimEnums import CosimVariableCausality, CosimVariableType
 from libcosimpy.CosimExecution import CosimExecution
 from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 from libcosimpy.CosimObserver import CosimObserver
@@ -21,13 +26,14 @@ STEP_NS = 10_000  # libcosim counts time in nanoseconds: 1e-5 s, the DefaultExpe
 STEPS = 2000  # 20 ms: some ten stick-slip cycles of the basic model
 STEP = STEP_NS * 1e-9
 STOP = STEPS * STEP
+RTOL = 1e-8  # the FMU's default relative tolerance (neither master sets one)
 
 log_output_level(CosimLogLevel.ERROR)
 
 
 def libcosim_run(model: str, reals: dict | None = None, ints: dict | None = None):
     """Runs one instance of `model` in libcosim with fixed steps; returns (ok, {name: array})
-    with every output at t = 0, STEP, ..., STOP."""
+    with every output at t = STEP, 2 STEP, ..., STOP."""
     ex = CosimExecution.from_step_size(step_size=STEP_NS)
     series = CosimObserver.create_time_series(buffer_size=STEPS + 10)
     ex.add_observer(series)
@@ -38,20 +44,24 @@ def libcosim_run(model: str, reals: dict | None = None, ints: dict | None = None
     for name, value in (ints or {}).items():
         assert ex.integer_initial_value(slave, variables[name].reference, int(value)), name
     outputs = {
-        n: v for n, v in variables.items() if v.causality.name == "OUTPUT" and v.type.name in ("REAL", "INTEGER")
+        n: CosimVariableType(v.type)
+        for n, v in variables.items()
+        if CosimVariableCausality(v.causality) == CosimVariableCausality.OUTPUT
+        and CosimVariableType(v.type) in (CosimVariableType.REAL, CosimVariableType.INTEGER)
     }
-    for v in outputs.values():
-        series.start_time_series(slave, v.reference, v.type)
+    for n, t in outputs.items():
+        series.start_time_series(slave, variables[n].reference, t)
     ok = ex.simulate_until(STEPS * STEP_NS)
     if not ok:
         return False, {}
     result = {}
-    for name, v in outputs.items():
-        get = series.time_series_real_samples if v.type == CosimVariableType.REAL else series.time_series_integer_samples
-        # libcosimpy trims one sample too many (it counts step number 0 as missing): ask for more
-        times, _, values = get(slave, v.reference, from_step=0, sample_count=STEPS + 2)
-        assert times[0] == 0 and len(times) == STEPS + 1, (name, len(times))
-        assert all(t == k * STEP_NS for k, t in enumerate(times)), name
+    for name, t in outputs.items():
+        get = series.time_series_real_samples if t == CosimVariableType.REAL else series.time_series_integer_samples
+        # the samples after steps 1..STEPS (libcosimpy takes a step number 0 for an empty slot, so
+        # the sample of step 0, at t = 0, is not read back reliably)
+        times, steps, values = get(slave, variables[name].reference, from_step=1, sample_count=STEPS + 1)
+        assert list(steps) == list(range(1, STEPS + 1)), (name, len(steps))
+        assert all(t == k * STEP_NS for k, t in zip(steps, times)), name
         result[name] = np.asarray(values)
     return True, result
 
@@ -66,14 +76,17 @@ def assert_equal_results(model: str, cosim: dict, ref) -> None:
     assert len(ref) == STEPS + 1, model
     assert np.allclose(ref["time"], np.arange(STEPS + 1) * STEP, rtol=0, atol=1e-15)
     for name, values in cosim.items():
-        theirs = np.asarray(ref[name])
+        theirs = np.asarray(ref[name])[1:]
         if values.dtype.kind in "iu":
             assert np.array_equal(values, theirs.astype(values.dtype)), f"{model}: {name} differs"
         else:
-            # equal up to the round-off of the two masters' time sums (a few ulps of t)
+            # The two masters' communication points differ by the round-off of their time sums
+            # (a few ulps of t), and the FMU's adaptive integrator then takes other steps: the
+            # results agree to its relative tolerance, the default 1e-8 that both leave in force
+            # (the rigid models to round-off, the compliant ones to about 1e-9).
             scale = max(np.max(np.abs(theirs)), 1e-300)
             dev = np.max(np.abs(values - theirs))
-            assert dev <= 1e-9 * scale, f"{model}: {name} differs by {dev:.3e} (scale {scale:.3e})"
+            assert dev <= RTOL * scale, f"{model}: {name} differs by {dev:.3e} (scale {scale:.3e})"
 
 
 @pytest.mark.parametrize("model", MODELS)
@@ -114,5 +127,21 @@ def test_configuration_is_settable_in_libcosim():
     assert ok
     for name in standard:
         assert np.array_equal(standard[name], fixed_screw[name]), name
-    ok, _ = libcosim_run(BASIC, ints={"configuration": 5})
-    assert not ok, "configuration = 5 must be refused"
+    # libcosim ends the process when an FMU's initialization fails: run it in a child process
+    child = subprocess.run(
+        [sys.executable, "-c", CHILD.format(model=BASIC)],
+        cwd=Path(__file__).parent,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert child.returncode != 0 and "SIMULATED" not in child.stdout, child.stdout
+    assert "parameter configuration = 5: must be 1 (standard)" in child.stdout + child.stderr
+
+
+CHILD = """
+from test_libcosim import libcosim_run
+ok, _ = libcosim_run("{model}", ints={{"configuration": 5}})
+print("SIMULATED" if ok else "REFUSED")
+raise SystemExit(0 if ok else 1)
+"""

@@ -209,18 +209,19 @@ fn group_state(md: &ModelData, mode: &Mode, g: usize) -> &'static str {
     }
 }
 
-/// `mode` as a user reads it: the state of every friction group, the loaded flank, and the
-/// backlash contact where there is one ("threads stuck, screw supports slipping forward, load on
-/// the + flank (N > 0)").
+/// Whether the group's name takes a plural verb ("the threads stop", "the nut bearing stops").
+fn plural(md: &ModelData, g: usize) -> bool {
+    (0..md.ne)
+        .find(|&j| md.group_of[j] == g)
+        .is_none_or(|j| md.elements[j].role != ElementRole::Nut)
+}
+
+/// `mode` as a user reads it: the state of every friction group and the backlash contact where
+/// there is one ("threads stuck, nut bearing slipping forward").
 pub fn describe_mode(md: &ModelData, mode: &Mode) -> String {
     let mut parts: Vec<String> = (0..md.ng)
         .map(|g| format!("{} {}", group_name(md, g), group_state(md, mode, g)))
         .collect();
-    parts.push(match mode.flank {
-        0 => "no thread contact force (N = 0)".to_string(),
-        f if f > 0 => "load on the + flank (N > 0)".to_string(),
-        _ => "load on the - flank (N < 0)".to_string(),
-    });
     if matches!(md.law, crate::contact::ContactLaw::Backlash { .. }) {
         parts.push(match mode.side {
             0 => "in the backlash gap".to_string(),
@@ -234,27 +235,50 @@ pub fn describe_mode(md: &ModelData, mode: &Mode) -> String {
 impl EventRecord {
     /// The event as a user reads it, for the `logEvents` category: time, what happened, to which
     /// friction group, the new mode and the forces at that instant, e.g.
-    /// `t = 0.000612345678901 s (event 3): the threads break away; now threads slipping forward,
-    /// load on the - flank (N < 0); N = -262.1 N, coupling torque 0.1079 N.m`.
+    /// `t = 0.000372181016401 s (event 1): the threads (with the screw supports and the nut
+    /// bearing) break away (the friction force reached its static limit); now threads (with the
+    /// screw supports and the nut bearing) slipping forward; N = -52.777248 N (on the - flank),
+    /// coupling torque 0.074436 N.m`.
     pub fn describe(&self, md: &ModelData) -> String {
+        let verb = |g: usize, many: &str, one: &str| {
+            let v = if plural(md, g) { many } else { one };
+            format!("the {} {v}", group_name(md, g))
+        };
         let what = match self.kind {
-            EventKind::SlipStop(g) => format!("the {} stop (slip velocity reaches zero)", group_name(md, g)),
+            EventKind::SlipStop(g) => {
+                format!("{} (slip velocity reaches zero)", verb(g, "stop", "stops"))
+            }
             EventKind::Breakaway(g, _) => format!(
-                "the {} break away (the friction force reached its static limit)",
-                group_name(md, g)
+                "{} (the friction force reached its static limit)",
+                verb(g, "break away", "breaks away")
             ),
-            EventKind::Flank => "the thread load moves to the other flank (N changes sign)".to_string(),
+            EventKind::Flank => {
+                "the thread load moves to the other flank (N changes sign)".to_string()
+            }
             EventKind::Painleve => "kinematic constraint instability".to_string(),
-            EventKind::LiftOff => "the main antibacklash nut half lifts off (N1 reaches 0)".to_string(),
-            EventKind::Contact(_) if self.to.side != 0 => "the thread flanks come into contact".to_string(),
-            EventKind::Contact(_) => "the thread flanks separate (into the backlash gap)".to_string(),
+            EventKind::LiftOff => {
+                "the main antibacklash nut half lifts off (N1 reaches 0)".to_string()
+            }
+            EventKind::Contact(_) if self.to.side != 0 => {
+                "the thread flanks come into contact".to_string()
+            }
+            EventKind::Contact(_) => {
+                "the thread flanks separate (into the backlash gap)".to_string()
+            }
             EventKind::Unclamp => "the clamped backlash contact force pushes again".to_string(),
             EventKind::Indeterminate => {
                 "the statically indeterminate stick cannot hold any more".to_string()
             }
         };
+        let flank = if self.normal > 0.0 {
+            "on the + flank"
+        } else if self.normal < 0.0 {
+            "on the - flank"
+        } else {
+            "no thread contact force"
+        };
         format!(
-            "t = {:.15} s (event {}): {what}; now {}; N = {:.6} N, coupling torque {:.6} N.m",
+            "t = {:.15} s (event {}): {what}; now {}; N = {:.6} N ({flank}), coupling torque {:.6} N.m",
             self.t,
             self.number,
             describe_mode(md, &self.to),

@@ -7,8 +7,9 @@
 //! rigid drive's statics (docs/physics.md §9, check 1 at rest: (5.11), (5.18)):
 //! τ_b = r_m ξ (R − F0) + T0 with ξ at μ_s = −μ̃1 (the resisting load presses the − flank), and
 //! for the antibacklash nut (docs/physics.md §4.2) the main half's ξ1 at μ_s = +μ̃1 plus the
-//! preload's r_m (ξ1 + ξ2) P. In the compliant models the springs carry the same static forces,
-//! so the line is the same; their torque crosses it with the oscillation the compliance adds.
+//! preload's r_m (ξ1 + ξ2) P. The rigid models break away on the line. In the compliant models
+//! the same static balance holds for a slowly loaded drive, but the compliance oscillates under
+//! the stick-slip and its inertial forces make the threads break away below the line.
 
 use super::escape;
 use leadscrew_fmu::instance::Instance;
@@ -52,8 +53,12 @@ fn run(kind: ModelKind) -> Result<Vec<(f64, f64, bool)>, String> {
         .and_then(|()| inst.exit_initialization())
         .map_err(|e| e.message().to_string())?;
     let sample = |inst: &Instance| -> Result<(f64, f64, bool), String> {
-        let tau = inst.get_real(vr::TAU_COUPLING).map_err(|e| e.message().to_string())?;
-        let mode = inst.get_integer(vr::MODE).map_err(|e| e.message().to_string())?;
+        let tau = inst
+            .get_real(vr::TAU_COUPLING)
+            .map_err(|e| e.message().to_string())?;
+        let mode = inst
+            .get_integer(vr::MODE)
+            .map_err(|e| e.message().to_string())?;
         Ok((inst.time(), tau, mode == 0))
     };
     let mut out = vec![sample(&inst)?];
@@ -97,7 +102,9 @@ pub fn cycle_svg(kind: ModelKind) -> String {
     let mut i = 0;
     while i < window.len() {
         if window[i].2 {
-            let j = (i..window.len()).find(|&j| !window[j].2).unwrap_or(window.len() - 1);
+            let j = (i..window.len())
+                .find(|&j| !window[j].2)
+                .unwrap_or(window.len() - 1);
             let _ = write!(
                 svg,
                 "<rect x=\"{:.1}\" y=\"{top}\" width=\"{:.1}\" height=\"{:.1}\" fill=\"#dde8f5\"/>",
@@ -170,7 +177,9 @@ pub fn cycle_svg(kind: ModelKind) -> String {
          phases (<code>mode</code> = 0) shaded, and the static breakaway torque \
          τ<sub>b</sub> = {tau_b:.4} N·m (red, dashed). While stuck, the motor winds the coupling \
          up at k·omega_in until the threads break away; the screw then slips, overtakes the motor \
-         and stops again.</figcaption></figure>",
+         and stops again. A model with rigid threads breaks away on the line; compliant threads \
+         and supports oscillate, and their inertial forces make the threads break away \
+         earlier.</figcaption></figure>",
         t0 * 1e3,
         t1 * 1e3
     )

@@ -22,9 +22,9 @@
 //! SVG drawn in `schematic.rs`) are trusted markup and written as they are.
 
 use super::{
-    causality_name, escape, initial_name, model_variables, presentation, schematic, selectors,
-    start_text, cycle_svg,
-    type_name, variability_name, CO_SIMULATION_FLAGS, DEFAULT_EXPERIMENT, GENERATION_TOOL,
+    causality_name, cycle_svg, escape, initial_name, model_variables, presentation, schematic,
+    selectors, start_text, type_name, variability_name, CO_SIMULATION_FLAGS, DEFAULT_EXPERIMENT,
+    GENERATION_TOOL,
 };
 use leadscrew_models::table::{Start, VarDef, LOG_CATEGORIES, SELECTORS};
 use leadscrew_models::ModelKind;

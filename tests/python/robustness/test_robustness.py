@@ -216,7 +216,7 @@ def test_unknown_and_wrong_type_vrs(lib, models):
             assert i.has_error(f"unknown value reference {vr}"), i.log
         ints = [v for v in md.modelVariables if v.type in ("Integer", "Enumeration")]
         assert lib.fmi2GetReal(i.c, vrs(ints[0].valueReference), 1, out) == ERROR
-        assert i.has_error("not Real"), i.log
+        assert i.has_error("not an fmi2Real"), i.log
         i.free()
 
 
