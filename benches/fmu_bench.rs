@@ -46,9 +46,10 @@
 //! - sweep: basic, 1000 instances, each 1 s of stick-slip at its own k (50 … 150 N m/rad), on 1
 //!   thread and on `--threads` threads, and 250 / 500 / 1000 instances on 1 thread (linearity).
 //!
-//! The antibacklash model runs with delta_n = 1e-2 m (P = 1000 N): with its default preload
-//! (100 N) the main nut half lifts off at the first stick-slip breakaway against F_load = −50 N
-//! (reported by the FMU as fmi2Error "antibacklash contact lost", which is the physics).
+//! The antibacklash model runs with delta_n = 1e-2 m (P = 1000 N, the default, stated here): with
+//! a preload of 100 N the main nut half lifts off at the first stick-slip breakaway against
+//! F_load = −50 N (reported by the FMU as fmi2Error "antibacklash contact lost", which is the
+//! physics).
 
 use std::ffi::c_int;
 use std::io::Read as _;

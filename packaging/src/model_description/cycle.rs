@@ -85,7 +85,7 @@ pub fn cycle_svg(kind: ModelKind) -> String {
     };
     let window = &samples[a.saturating_sub(1)..=b];
     let tau_b = breakaway_torque(kind);
-    let (w, h, left, bottom, top, right) = (640.0, 260.0, 64.0, 36.0, 12.0, 12.0);
+    let (w, h, left, bottom, top, right) = (640.0, 260.0, 64.0, 36.0, 12.0, 24.0);
     let (t0, t1) = (window[0].0, window[window.len() - 1].0);
     let lo = window.iter().map(|s| s.1).fold(tau_b, f64::min);
     let hi = window.iter().map(|s| s.1).fold(tau_b, f64::max);
@@ -159,6 +159,12 @@ pub fn cycle_svg(kind: ModelKind) -> String {
         w - right,
         y(tau_b),
         y(tau_b)
+    );
+    let _ = write!(
+        svg,
+        "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\" fill=\"#c0392b\">static breakaway torque</text>",
+        w - right - 4.0,
+        y(tau_b) - 4.0
     );
     let points: Vec<String> = window
         .iter()
