@@ -288,7 +288,8 @@ fn main() {
     }
 
     // Variables.
-    out.push_str("/// Every row of the variable table (a name may have one row per group of models).\npub static VARIABLES: &[VarDef] = &[\n");
+    // (lead_angle's max is π/2 as the table writes it)
+    out.push_str("/// Every row of the variable table (a name may have one row per group of models).\n#[allow(clippy::approx_constant)]\npub static VARIABLES: &[VarDef] = &[\n");
     for (v, mask) in table.variable.iter().zip(&masks) {
         let ty = match v.ty.as_str() {
             "Real" | "Integer" | "Boolean" => v.ty.clone(),

@@ -1,4 +1,4 @@
-//! The `.fmu` archive: writing one ([`write`]), reading one back ([`read`]) and merging the
+//! The `.fmu` archive: writing one ([`write()`]), reading one back ([`read()`]) and merging the
 //! binaries that several build hosts packaged into one archive ([`merge`]).
 //!
 //! An archive is a zip (deflate) of `modelDescription.xml`, `binaries/<platform>/<identifier>.<suffix>`

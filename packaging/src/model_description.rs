@@ -80,12 +80,15 @@ pub struct Presentation {
     /// The `quantity` attribute of the variables in this unit, if it names one
     pub quantity: Option<&'static str>,
     /// The display unit (`<DisplayUnit name factor>`, the variables' `displayUnit`), if any
-    pub display: Option<(&'static str, f64)>,
+    pub display: Option<Display>,
 }
+
+/// A display unit: its name and the factor from the SI value (display value = factor × SI).
+pub type Display = (&'static str, f64);
 
 /// The quantity and display unit of every unit the table uses: angles in degrees, angular
 /// speeds in rpm, the nut's (and every other) length in mm and its speed in mm/s.
-const PRESENTATIONS: &[(&str, Option<&str>, Option<(&str, f64)>)] = &[
+const PRESENTATIONS: &[(&str, Option<&str>, Option<Display>)] = &[
     ("1", None, None),
     ("J", Some("Energy"), None),
     ("N", Some("Force"), None),
