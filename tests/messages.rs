@@ -29,7 +29,9 @@ fn the_event_log_is_written_for_people() {
         }
         inst.enter_initialization().expect("enter");
         inst.exit_initialization().expect("exit");
-        run(&mut inst, 1e-4, 100, |_| {}).expect("steps");
+        // 50 ms: a few stick-slip cycles in every model (the antibacklash nut's first
+        // breakaway, at 2 N.m, comes after 10 ms)
+        run(&mut inst, 1e-4, 500, |_| {}).expect("steps");
         let mut lines = Vec::new();
         while let Some(l) = inst.pop_log() {
             lines.push(l);
