@@ -329,7 +329,7 @@ fn params_case(kind: ModelKind, seed: u64) -> String {
                 set.push(format!("{}={x:e}", d.name));
                 inst.set_real(d.vr, x)
             }
-            (Causality::Parameter, VarType::Integer | VarType::Enumeration) => {
+            (Causality::Parameter, VarType::Integer) => {
                 let start = match d.start {
                     Some(Start::Integer(n)) => n as c_int,
                     _ => 0,

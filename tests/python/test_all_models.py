@@ -8,7 +8,7 @@ import fmpy
 import numpy as np
 import pytest
 
-from fmuhelp import ANTIBACKLASH, ERROR, FMICallException, LogCapture, MODELS, demo_start_values, fmu_path
+from fmuhelp import ANTIBACKLASH, ERROR, FMICallException, LogCapture, MODELS, defaults, demo_start_values, fmu_path
 
 STOP = 0.05
 
@@ -59,14 +59,38 @@ def test_energy_balance(model, demo_results):
     assert np.all(D >= -1e-15) and np.all(np.diff(D) >= -1e-12 * D[-1]), f"{model}: E_dissipated decreases"
 
 
-def test_antibacklash_default_preload_loses_contact():
-    """With the default preload P = k_n delta_n = 100 N the main nut half lifts off at the first
-    breakaway of the demonstration; the FMU must report it, not simulate through it."""
+def test_antibacklash_small_preload_loses_contact():
+    """With a preload P = k_n delta_n = 100 N (delta_n = 1e-3 m) the main nut half lifts off at the
+    first breakaway of the demonstration; the FMU must report it, not simulate through it, and
+    say which parameters raise the preload."""
     log = LogCapture()
-    sv = demo_start_values(ANTIBACKLASH)
-    del sv["delta_n"]
+    sv = {**demo_start_values(ANTIBACKLASH), "delta_n": 1e-3}
     with pytest.raises(FMICallException) as info:
         fmpy.simulate_fmu(str(fmu_path(ANTIBACKLASH)), stop_time=STOP, output_interval=1e-5,
                           start_values=sv, logger=log)
     assert info.value.status == ERROR
-    assert any("antibacklash contact lost" in m for m in log.errors()), log.text()
+    lost = [m for m in log.errors() if "antibacklash contact lost" in m]
+    assert lost, log.text()
+    assert "delta_n" in lost[0] and "k_n" in lost[0], lost[0]
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_fmpy_simulate_with_the_defaults_shows_stick_slip(model):
+    """`fmpy simulate X.fmu` as a new user runs it: no start values, no stop time, the
+    DefaultExperiment's; the result is the model's stick-slip, not rows of zeros."""
+    md = fmpy.read_model_description(str(fmu_path(model)))
+    de = md.defaultExperiment
+    r = fmpy.simulate_fmu(str(fmu_path(model)))
+    assert r["time"][-1] == pytest.approx(float(de.stopTime), abs=1e-12)
+    # fmpy picks its output interval (a multiple of stepSize, about 500 points): 80 µs here,
+    # some 19 points per stick-slip cycle
+    assert len(r) > 500
+    mode = r["mode"]
+    assert (mode == 0).sum() > 20 and (mode == 1).sum() > 20, f"{model}: no stick-slip"
+    assert r["events"][-1] >= 10
+    # speed drive: the motor side of the coupling turned by 2 rad/s x stopTime, theta_i =
+    # theta + tau_coupling / k, and the screw followed it
+    k = defaults(model)["k"]
+    theta_i = r["theta"][-1] + r["tau_coupling"][-1] / k
+    assert theta_i == pytest.approx(2.0 * float(de.stopTime), rel=1e-9)
+    assert r["theta"][-1] > 0.5 * theta_i
