@@ -301,10 +301,10 @@ pub fn output_indices(kind: ModelKind) -> Vec<usize> {
 
 /// The knowns of Initialization Mode (FMI 2.0, 2.2.8: the inputs and the variables with initial
 /// `exact`) that the initial unknowns depend on, as 1-based indices, ascending: every known but
-/// the work limit `max_steps`, which the initial outputs do not read, and `omega_in`, which the
-/// initial mode decision does not read (it sees the motor angle θ_i(0) only; omega_in acts from
-/// the first `fmi2DoStep` on). `tests/model_structure.rs` perturbs every known and checks that
-/// no other one moves an initial unknown.
+/// the work limit `max_steps`, which the initial outputs do not read. (`omega_in` is the initial
+/// `omega_motor` of the speed drive, and the rotor's start speed in the torque drive.)
+/// `tests/model_structure.rs` perturbs every known and checks that no other one moves an
+/// initial unknown.
 pub fn initial_unknown_dependencies(kind: ModelKind) -> Vec<usize> {
     model_variables(kind)
         .iter()
@@ -313,7 +313,7 @@ pub fn initial_unknown_dependencies(kind: ModelKind) -> Vec<usize> {
             let known = v.causality == Causality::Input
                 || (v.causality != Causality::Independent
                     && effective_initial(v) == Some(Initial::Exact));
-            known && !matches!(v.name, "max_steps" | "omega_in")
+            known && v.name != "max_steps"
         })
         .map(|(i, _)| i + 1)
         .collect()
