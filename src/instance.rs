@@ -11,7 +11,10 @@ use leadscrew_models::values::Values;
 use leadscrew_models::{defs, vr, ModelKind};
 use std::collections::VecDeque;
 
+mod model_exchange;
 mod serial;
+
+pub use model_exchange::EventInfo;
 
 /// Why a call failed: the status to return and the text to log.
 #[derive(Clone, Debug, PartialEq)]
@@ -73,6 +76,8 @@ pub struct Instance {
     sim: Option<Simulation>,
     event_logging: bool,
     log: VecDeque<EventRecord>,
+    /// Model Exchange: what the instance keeps besides (`None`: Co-Simulation)
+    me: Option<model_exchange::MeData>,
 }
 
 /// The inputs with derivatives, in the order of `Instance::input_der`.
@@ -106,6 +111,7 @@ impl Instance {
             sim: None,
             event_logging: false,
             log: VecDeque::new(),
+            me: None,
         }
     }
 
@@ -156,7 +162,9 @@ impl Instance {
     /// Back to the state right after `new`: start values, time, tolerance (`fmi2Reset`).
     pub fn reset(&mut self) {
         let logging = self.event_logging;
+        let me = self.is_model_exchange();
         *self = Instance::new(self.kind);
+        self.set_model_exchange(me);
         self.event_logging = logging;
     }
 
@@ -230,6 +238,7 @@ impl Instance {
         if phase == Phase::Initialization {
             self.provisional_outputs();
         }
+        self.me_touch();
         Ok(())
     }
 
@@ -258,6 +267,9 @@ impl Instance {
     /// `fmi2GetReal` for one variable.
     pub fn get_real(&self, vref: u32) -> Result<f64, FmuError> {
         self.lookup(vref, VarType::Real, "fmi2GetReal")?;
+        if let Some(v) = self.derived_value(vref) {
+            return Ok(v);
+        }
         Ok(self.values.real[vref as usize])
     }
 
@@ -368,6 +380,7 @@ impl Instance {
         self.check_finite("fmi2ExitInitializationMode")?;
         self.sim = Some(sim);
         self.initialized = true;
+        self.me_start();
         Ok(())
     }
 
@@ -514,6 +527,9 @@ impl Instance {
         let (th_end, _) = exc.theta_i(t_end);
         if self.values.int[vr::DRIVE as usize] == drive::SPEED {
             self.theta_i = th_end;
+        } else {
+            // (the variable theta_i integrates omega_in in either drive)
+            self.theta_i += (t_end - t_start) * self.values.real[vr::OMEGA_IN as usize];
         }
         self.time = t_end;
         self.input_der = [0.0; 3];

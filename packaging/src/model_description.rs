@@ -1,7 +1,7 @@
 //! Renders, from the variable table (the one source of truth, `crates/models/models.toml` via
 //! its build script), the two generated files of each FMU:
 //!
-//! - [`render`]: `modelDescription.xml` (FMI 2.0 Co-Simulation), with the unit definitions
+//! - [`render`]: `modelDescription.xml` (FMI 2.0 Co-Simulation and Model Exchange), with the unit definitions
 //!   ([`base_unit`] knows the SI exponents of every unit the table uses), the enumeration types,
 //!   the log categories, the default experiment, the variables in table order and the model
 //!   structure (outputs and initial unknowns by the FMI 2.0 rules);
@@ -48,6 +48,29 @@ pub const CO_SIMULATION_FLAGS: &[(&str, &str)] = &[
     ("canSerializeFMUstate", "true"),
     ("providesDirectionalDerivative", "false"),
 ];
+
+/// The attributes of `<ModelExchange>` besides `modelIdentifier`, in the order written.
+pub const MODEL_EXCHANGE_FLAGS: &[(&str, &str)] = &[
+    // every event is a state event: fmi2CompletedIntegratorStep only stores the indicators
+    ("needsExecutionTool", "false"),
+    ("completedIntegratorStepNotNeeded", "false"),
+    ("canBeInstantiatedOnlyOncePerProcess", "false"),
+    ("canNotUseMemoryManagementFunctions", "true"),
+    ("canGetAndSetFMUstate", "true"),
+    ("canSerializeFMUstate", "true"),
+    ("providesDirectionalDerivative", "false"),
+];
+
+/// The continuous states of the model (Model Exchange) as 1-based indices of (state, derivative)
+/// in `<ModelVariables>`, in the order of the state vector (`<Derivatives>`).
+pub fn state_indices(kind: ModelKind) -> Vec<(usize, usize)> {
+    let vars = model_variables(kind);
+    let index = |vr: u32| vars.iter().position(|v| v.vr == vr).map(|i| i + 1);
+    leadscrew_models::model_exchange::states(kind)
+        .iter()
+        .filter_map(|s| Some((index(s.state)?, index(s.derivative)?)))
+        .collect()
+}
 
 /// The attributes of `<DefaultExperiment>`, in the order written.
 pub const DEFAULT_EXPERIMENT: &[(&str, &str)] = &[
@@ -232,15 +255,23 @@ pub fn output_indices(kind: ModelKind) -> Vec<usize> {
         .collect()
 }
 
-/// 1-based indices of the initial unknowns (`<ModelStructure><InitialUnknowns>`), ascending. For
-/// Co-Simulation (FMI 2.0, 2.2.8): the outputs with initial `approx` or `calculated` and the
-/// calculated parameters (there are no state derivatives in the model structure of a
-/// Co-Simulation FMU).
+/// 1-based indices of the initial unknowns (`<ModelStructure><InitialUnknowns>`), ascending
+/// (FMI 2.0, 2.2.8): the outputs with initial `approx` or `calculated`, the calculated
+/// parameters, and (Model Exchange) the continuous states and state derivatives with initial
+/// `approx` or `calculated`.
 pub fn initial_unknown_indices(kind: ModelKind) -> Vec<usize> {
+    let of_states: BTreeSet<usize> = state_indices(kind)
+        .into_iter()
+        .flat_map(|(s, d)| [s, d])
+        .collect();
     model_variables(kind)
         .iter()
         .enumerate()
-        .filter(|(_, v)| match v.causality {
+        .filter(|(i, v)| match v.causality {
+            _ if of_states.contains(&(i + 1)) => matches!(
+                effective_initial(v),
+                Some(Initial::Approx | Initial::Calculated)
+            ),
             Causality::Output => {
                 matches!(
                     effective_initial(v),
@@ -331,7 +362,21 @@ pub fn render(kind: ModelKind) -> String {
     let _ = writeln!(x, "  version=\"{}\"", escape(env!("CARGO_PKG_VERSION")));
     let _ = writeln!(x, "  generationTool=\"{}\"", escape(GENERATION_TOOL));
     let _ = writeln!(x, "  variableNamingConvention=\"flat\"");
-    let _ = writeln!(x, "  numberOfEventIndicators=\"0\">");
+    let _ = writeln!(
+        x,
+        "  numberOfEventIndicators=\"{}\">",
+        leadscrew_models::model_exchange::EVENT_INDICATORS
+    );
+
+    let _ = write!(
+        x,
+        "\n  <ModelExchange\n    modelIdentifier=\"{}\"",
+        escape(def.identifier)
+    );
+    for (name, value) in MODEL_EXCHANGE_FLAGS {
+        let _ = write!(x, "\n    {name}=\"{value}\"");
+    }
+    x.push_str("/>\n");
 
     let _ = write!(
         x,
@@ -406,6 +451,7 @@ pub fn render(kind: ModelKind) -> String {
     }
     x.push_str("/>\n");
 
+    let states = state_indices(kind);
     x.push_str("\n  <ModelVariables>\n");
     for (i, v) in vars.iter().enumerate() {
         let _ = writeln!(x, "    <!-- {} -->", i + 1);
@@ -438,6 +484,9 @@ pub fn render(kind: ModelKind) -> String {
         if let Some(s) = v.start {
             let _ = write!(x, " start=\"{}\"", escape(&start_text(s)));
         }
+        if let Some((state, _)) = states.iter().find(|(_, d)| *d == i + 1) {
+            let _ = write!(x, " derivative=\"{state}\"");
+        }
         x.push_str("/>\n    </ScalarVariable>\n");
     }
     x.push_str("  </ModelVariables>\n");
@@ -450,6 +499,13 @@ pub fn render(kind: ModelKind) -> String {
             let _ = writeln!(x, "      <Unknown index=\"{i}\"/>");
         }
         x.push_str("    </Outputs>\n");
+    }
+    if !states.is_empty() {
+        x.push_str("    <Derivatives>\n");
+        for (_, d) in &states {
+            let _ = writeln!(x, "      <Unknown index=\"{d}\"/>");
+        }
+        x.push_str("    </Derivatives>\n");
     }
     let initial = initial_unknown_indices(kind);
     if !initial.is_empty() {

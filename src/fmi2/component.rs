@@ -19,7 +19,7 @@ use std::fmt;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::ptr;
 
-use super::states::{Func, State};
+use super::states::{Func, Interface, State};
 use super::types::{fmi2CallbackFunctions, fmi2Component, fmi2FMUstate, fmi2Status};
 use crate::instance::{FmuError, Instance, Phase, Report};
 use leadscrew_models::table::LOG_CATEGORIES;
@@ -285,12 +285,16 @@ pub(crate) struct Component {
 }
 
 impl Component {
-    /// A new component in state `instantiated`.
-    pub(crate) fn new(kind: ModelKind, logger: Logger) -> Component {
+    /// A new component in state `instantiated`, serving `interface`.
+    pub(crate) fn new(kind: ModelKind, logger: Logger, interface: Interface) -> Component {
+        let instance = match interface {
+            Interface::CoSimulation => Instance::new(kind),
+            Interface::ModelExchange => Instance::new_model_exchange(kind),
+        };
         let mut c = Component {
             magic: COMPONENT_MAGIC,
             state: State::Instantiated,
-            instance: Instance::new(kind),
+            instance,
             logger,
             snapshots: Vec::new(),
             delivering: false,
@@ -356,7 +360,9 @@ impl Component {
         match self.state {
             State::Instantiated => Some(Phase::Instantiated),
             State::InitializationMode => Some(Phase::Initialization),
-            State::StepComplete => Some(Phase::Stepping),
+            State::StepComplete | State::EventMode | State::ContinuousTimeMode => {
+                Some(Phase::Stepping)
+            }
             _ => None,
         }
     }
@@ -450,8 +456,41 @@ impl Component {
         }
     }
 
+    /// The interface this instance serves.
+    pub(crate) fn interface(&self) -> Interface {
+        if self.instance.is_model_exchange() {
+            Interface::ModelExchange
+        } else {
+            Interface::CoSimulation
+        }
+    }
+
+    /// The state an initialized instance restored from an FMU state is in: Co-Simulation
+    /// stepComplete; Model Exchange the mode it was in (event or continuous-time mode), event
+    /// mode when it came from elsewhere.
+    pub(crate) fn restored_state(&self) -> State {
+        match (self.interface(), self.state) {
+            (Interface::CoSimulation, _) => State::StepComplete,
+            (_, s @ (State::EventMode | State::ContinuousTimeMode)) => s,
+            _ => State::EventMode,
+        }
+    }
+
     /// The state-machine check: `Err` (already logged) if `func` may not be called now.
     pub(crate) fn check(&mut self, func: Func) -> Result<(), ()> {
+        if let Some(only) = func.only_for() {
+            if only != self.interface() {
+                let (theirs, ours) = match only {
+                    Interface::CoSimulation => ("Co-Simulation", "Model Exchange"),
+                    Interface::ModelExchange => ("Model Exchange", "Co-Simulation"),
+                };
+                self.logger.error(&format!(
+                    "{}: Illegal call sequence: a {theirs} function, and this instance was instantiated for {ours}",
+                    func.name()
+                ));
+                return Err(());
+            }
+        }
         if func.allowed_in(self.state) {
             Ok(())
         } else {

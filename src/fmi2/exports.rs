@@ -1,4 +1,4 @@
-//! The 34 exported functions of the FMI 2.0 Co-Simulation interface, with the exact signatures
+//! The 44 exported functions of FMI 2.0 Co-Simulation and Model Exchange, with the exact signatures
 //! of `fmi2FunctionTypes.h`. Each one is a thin translation: C arguments → checked Rust values →
 //! one [`Instance`] call, inside [`with_component`] (or [`guard`] for the functions without a
 //! component), which owns the panic guard, the state-machine check, logging and the status.
@@ -16,7 +16,7 @@ use std::ptr;
 use super::component::{
     c_text, deliver, guard, in_array, out_array, with_component, Category, Component, Logger,
 };
-use super::states::{Func, State};
+use super::states::{Func, Interface, State};
 use super::types::*;
 use crate::instance::{FmuError, Instance, Phase, Report};
 use leadscrew_models::table::MODELS;
@@ -73,7 +73,7 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
     }
 }
 
-/// `fmi2Instantiate`: only `fmi2CoSimulation`, a GUID of one of the models, a non-empty name and
+/// `fmi2Instantiate`: `fmi2CoSimulation` or `fmi2ModelExchange`, a GUID of one of the models, a non-empty name and
 /// a callback struct (copied; any of its pointers may be NULL). `fmuResourceLocation` is not
 /// needed (NULL or any URI is accepted); `visible` changes nothing (no GUI); `loggingOn` enables
 /// every log category. Returns NULL on any error, after logging it if there is a logger.
@@ -119,9 +119,9 @@ pub unsafe extern "C" fn fmi2Instantiate(
             ),
         );
         let made = match instantiate(name, fmuType, guid.as_deref()) {
-            Ok((kind, name)) => {
+            Ok((kind, name, interface)) => {
                 let logger = Logger::new(callbacks, name, loggingOn != fmi2False);
-                Box::into_raw(Box::new(Component::new(kind, logger))).cast()
+                Box::into_raw(Box::new(Component::new(kind, logger, interface))).cast()
             }
             Err(message) => {
                 logger.error(&format!("fmi2Instantiate: {message}"));
@@ -144,26 +144,27 @@ fn instantiate(
     name: Option<CString>,
     fmu_type: fmi2Type,
     guid: Option<&str>,
-) -> Result<(ModelKind, CString), String> {
+) -> Result<(ModelKind, CString, Interface), String> {
     let name = match name {
         None => return Err("argument instanceName is NULL".into()),
         Some(n) if n.as_bytes().is_empty() => return Err("argument instanceName is empty".into()),
         Some(n) => n,
     };
-    if fmu_type == fmi2Type::fmi2ModelExchange {
-        return Err("fmuType = fmi2ModelExchange: this FMU provides Co-Simulation only".into());
-    }
-    if fmu_type != fmi2Type::fmi2CoSimulation {
-        return Err(format!(
-            "fmuType = {}: not an fmi2Type (fmi2CoSimulation = 1)",
-            fmu_type.0
-        ));
-    }
+    let interface = match fmu_type {
+        fmi2Type::fmi2CoSimulation => Interface::CoSimulation,
+        fmi2Type::fmi2ModelExchange => Interface::ModelExchange,
+        _ => {
+            return Err(format!(
+                "fmuType = {}: not an fmi2Type (fmi2ModelExchange = 0, fmi2CoSimulation = 1)",
+                fmu_type.0
+            ))
+        }
+    };
     let Some(guid) = guid else {
         return Err("argument fmuGUID is NULL".into());
     };
     match ModelKind::from_guid(guid) {
-        Some(kind) => Ok((kind, name)),
+        Some(kind) => Ok((kind, name, interface)),
         None => {
             let known: Vec<String> = MODELS
                 .iter()
@@ -243,12 +244,15 @@ pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2St
     unsafe { with_component(c, Func::EnterInitializationMode, format_args!(""), body) }
 }
 
-/// `fmi2ExitInitializationMode`: → stepComplete.
+/// `fmi2ExitInitializationMode`: → stepComplete (Co-Simulation), eventMode (Model Exchange).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
     let body = |comp: &mut Component| {
         comp.instance.exit_initialization()?;
-        comp.state = State::StepComplete;
+        comp.state = match comp.interface() {
+            Interface::CoSimulation => State::StepComplete,
+            Interface::ModelExchange => State::EventMode,
+        };
         Ok(Report::Ok)
     };
     // SAFETY: `c` per the FMI contract (module doc).
@@ -295,6 +299,8 @@ unsafe fn get_values<T>(
         // SAFETY: FMI contract: `vr` has nvr elements (NULL checked there).
         let vrs = unsafe { in_array(vr, nvr, func, "vr[]") }?;
         out_array(value, nvr, func, "value[]")?;
+        // (Model Exchange: the outputs of the time, states and inputs set last)
+        comp.instance.refresh_outputs()?;
         for (i, &r) in vrs.iter().enumerate() {
             let x = get(&comp.instance, r)?;
             // SAFETY: `value` is non-NULL and aligned (checked) and has nvr > i elements.
@@ -508,15 +514,16 @@ pub unsafe extern "C" fn fmi2GetFMUstate(
     unsafe { with_component(c, func, format_args!("FMUstate={FMUstate:p}"), body) }
 }
 
-/// `fmi2SetFMUstate`: restores a snapshot of this instance; the state becomes stepComplete if the
-/// snapshot was initialized, else instantiated.
+/// `fmi2SetFMUstate`: restores a snapshot of this instance; the state becomes instantiated if the
+/// snapshot was not initialized, else stepComplete (Co-Simulation) or, for Model Exchange, the
+/// event or continuous-time mode the instance is in (event mode from any other state).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, FMUstate: fmi2FMUstate) -> fmi2Status {
     let func = Func::SetFMUstate;
     let body = |comp: &mut Component| {
         let instance = comp.snapshot(FMUstate, func)?.instance.clone();
         comp.state = if instance.is_initialized() {
-            State::StepComplete
+            comp.restored_state()
         } else {
             State::Instantiated
         };
@@ -634,7 +641,8 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
                 "serializedState[]",
             )
         }?;
-        let instance = Instance::from_bytes(comp.instance.kind(), bytes)?;
+        let mut instance = Instance::from_bytes(comp.instance.kind(), bytes)?;
+        instance.set_model_exchange(comp.interface() == Interface::ModelExchange);
         let p = comp.new_snapshot(instance);
         // SAFETY: non-NULL and aligned (checked); FMI contract: points to an fmi2FMUstate.
         unsafe { FMUstate.write(p) };

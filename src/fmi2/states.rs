@@ -1,8 +1,10 @@
-//! The FMI 2.0 Co-Simulation state machine as data: the states of an instance, the 34 functions
-//! and ONE table saying in which states each function may be called (FMI 2.0.x, section 4.2.4,
-//! "State Machine of Calling Sequence from Master to Slave"; the same masks as the Modelica
-//! Association's Reference FMUs). Every exported function checks its row through
-//! [`Func::allowed_in`].
+//! The FMI 2.0 state machines as data: the states of an instance, the 44 functions and ONE
+//! table saying in which states each function may be called (FMI 2.0.x, section 4.2.4,
+//! "State Machine of Calling Sequence from Master to Slave" for Co-Simulation, section 3.2.3
+//! for Model Exchange; the same masks as the Modelica Association's Reference FMUs). The two
+//! interfaces share the states before and after the simulation (instantiated, initialization
+//! mode, terminated, error); [`Func::only_for`] says which functions belong to one interface
+//! only. Every exported function checks its row through [`Func::allowed_in`].
 //!
 //! The tests do not read this table: they check the FMU's answers against the standard's own
 //! table, written out independently in `crates/testkit` (`leadscrew_testkit::fmi2`).
@@ -29,12 +31,16 @@ pub(crate) enum State {
     Error,
     /// After a call returned `fmi2Fatal` (never happens here: internal failures are `fmi2Error`)
     Fatal,
+    /// Model Exchange: after `fmi2ExitInitializationMode` or `fmi2EnterEventMode`
+    EventMode,
+    /// Model Exchange: after `fmi2EnterContinuousTimeMode`
+    ContinuousTimeMode,
 }
 
 impl State {
     /// Every state, in the order of the standard's table (for the tests).
     #[allow(dead_code)]
-    pub(crate) const ALL: [State; 9] = [
+    pub(crate) const ALL: [State; 11] = [
         State::Instantiated,
         State::InitializationMode,
         State::StepComplete,
@@ -44,6 +50,8 @@ impl State {
         State::Terminated,
         State::Error,
         State::Fatal,
+        State::EventMode,
+        State::ContinuousTimeMode,
     ];
 
     /// The state's bit in a mask of [`STATE_TABLE`].
@@ -63,12 +71,14 @@ impl State {
             State::Terminated => "terminated",
             State::Error => "error",
             State::Fatal => "fatal",
+            State::EventMode => "eventMode",
+            State::ContinuousTimeMode => "continuousTimeMode",
         }
     }
 }
 
-/// The 34 functions of the FMI 2.0 Co-Simulation interface; `Func::X as usize` is X's row in
-/// [`STATE_TABLE`].
+/// The 34 functions of the FMI 2.0 Co-Simulation interface and the 10 of Model Exchange;
+/// `Func::X as usize` is X's row in [`STATE_TABLE`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub(crate) enum Func {
     GetTypesPlatform,
@@ -105,6 +115,25 @@ pub(crate) enum Func {
     GetIntegerStatus,
     GetBooleanStatus,
     GetStringStatus,
+    EnterEventMode,
+    NewDiscreteStates,
+    EnterContinuousTimeMode,
+    CompletedIntegratorStep,
+    SetTime,
+    SetContinuousStates,
+    GetEventIndicators,
+    GetContinuousStates,
+    GetDerivatives,
+    GetNominalsOfContinuousStates,
+}
+
+/// The interface an instance serves (`fmuType` of `fmi2Instantiate`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub(crate) enum Interface {
+    /// `fmi2CoSimulation`
+    CoSimulation,
+    /// `fmi2ModelExchange`
+    ModelExchange,
 }
 
 /// One row of the state table.
@@ -127,14 +156,21 @@ const X: u16 = State::StepCanceled.bit();
 const T: u16 = State::Terminated.bit();
 const E: u16 = State::Error.bit();
 const Z: u16 = State::Fatal.bit();
+const V: u16 = State::EventMode.bit();
+const K: u16 = State::ContinuousTimeMode.bit();
 
 /// Every state with an instance that is not broken or running: where the instance can be freed,
 /// reset, and its FMU state taken, restored or serialized.
-const ANY_IDLE: u16 = I | M | C | F | X | T | E;
+const ANY_IDLE: u16 = I | M | C | F | X | T | E | V | K;
 /// Where values can be read (in `error` for debugging only).
-const READABLE: u16 = M | C | F | X | T | E;
-/// Where values can be written (which ones: `Instance::set_*` decides by `Phase`).
-const WRITABLE: u16 = I | M | C;
+const READABLE: u16 = M | C | F | X | T | E | V | K;
+/// Where Reals can be written (which ones: `Instance::set_*` decides by `Phase`).
+const WRITABLE: u16 = I | M | C | V | K;
+/// Where Integers, Booleans and Strings can be written: Model Exchange changes discrete
+/// variables in event mode only.
+const WRITABLE_DISCRETE: u16 = I | M | C | V;
+/// Where the Model Exchange functions that read the model at the current state can be called.
+const ME_READABLE: u16 = M | V | K | T | E;
 /// Where the `fmi2Get*Status` functions can be called.
 const STATUS: u16 = C | P | F | T;
 
@@ -144,7 +180,7 @@ const STATUS: u16 = C | P | F | T;
 ///
 /// `fmi2Instantiate` has no instance to check (it is only allowed in `startAndEnd`), and
 /// `fmi2GetTypesPlatform`/`fmi2GetVersion` take none: their rows are for completeness.
-pub(crate) const STATE_TABLE: [Rule; 34] = [
+pub(crate) const STATE_TABLE: [Rule; 44] = [
     rule(
         Func::GetTypesPlatform,
         "fmi2GetTypesPlatform",
@@ -165,16 +201,16 @@ pub(crate) const STATE_TABLE: [Rule; 34] = [
         "fmi2ExitInitializationMode",
         M,
     ),
-    rule(Func::Terminate, "fmi2Terminate", C | F),
+    rule(Func::Terminate, "fmi2Terminate", C | F | V | K),
     rule(Func::Reset, "fmi2Reset", ANY_IDLE),
     rule(Func::GetReal, "fmi2GetReal", READABLE),
     rule(Func::GetInteger, "fmi2GetInteger", READABLE),
     rule(Func::GetBoolean, "fmi2GetBoolean", READABLE),
     rule(Func::GetString, "fmi2GetString", READABLE),
     rule(Func::SetReal, "fmi2SetReal", WRITABLE),
-    rule(Func::SetInteger, "fmi2SetInteger", WRITABLE),
-    rule(Func::SetBoolean, "fmi2SetBoolean", WRITABLE),
-    rule(Func::SetString, "fmi2SetString", WRITABLE),
+    rule(Func::SetInteger, "fmi2SetInteger", WRITABLE_DISCRETE),
+    rule(Func::SetBoolean, "fmi2SetBoolean", WRITABLE_DISCRETE),
+    rule(Func::SetString, "fmi2SetString", WRITABLE_DISCRETE),
     rule(Func::GetFMUstate, "fmi2GetFMUstate", ANY_IDLE),
     rule(Func::SetFMUstate, "fmi2SetFMUstate", ANY_IDLE),
     rule(Func::FreeFMUstate, "fmi2FreeFMUstate", ANY_IDLE),
@@ -197,7 +233,7 @@ pub(crate) const STATE_TABLE: [Rule; 34] = [
     rule(
         Func::SetRealInputDerivatives,
         "fmi2SetRealInputDerivatives",
-        WRITABLE,
+        I | M | C,
     ),
     rule(
         Func::GetRealOutputDerivatives,
@@ -211,6 +247,36 @@ pub(crate) const STATE_TABLE: [Rule; 34] = [
     rule(Func::GetIntegerStatus, "fmi2GetIntegerStatus", STATUS),
     rule(Func::GetBooleanStatus, "fmi2GetBooleanStatus", STATUS),
     rule(Func::GetStringStatus, "fmi2GetStringStatus", STATUS),
+    rule(Func::EnterEventMode, "fmi2EnterEventMode", V | K),
+    rule(Func::NewDiscreteStates, "fmi2NewDiscreteStates", V),
+    rule(
+        Func::EnterContinuousTimeMode,
+        "fmi2EnterContinuousTimeMode",
+        V,
+    ),
+    rule(
+        Func::CompletedIntegratorStep,
+        "fmi2CompletedIntegratorStep",
+        K,
+    ),
+    rule(Func::SetTime, "fmi2SetTime", V | K),
+    rule(Func::SetContinuousStates, "fmi2SetContinuousStates", K),
+    rule(
+        Func::GetEventIndicators,
+        "fmi2GetEventIndicators",
+        ME_READABLE,
+    ),
+    rule(
+        Func::GetContinuousStates,
+        "fmi2GetContinuousStates",
+        ME_READABLE,
+    ),
+    rule(Func::GetDerivatives, "fmi2GetDerivatives", ME_READABLE),
+    rule(
+        Func::GetNominalsOfContinuousStates,
+        "fmi2GetNominalsOfContinuousStates",
+        I | V | K | T | E,
+    ),
 ];
 
 // Row `i` of the table is the function `i`: checked at compile time.
@@ -242,6 +308,33 @@ impl Func {
     /// The function's C name.
     pub(crate) const fn name(self) -> &'static str {
         self.rule().name
+    }
+
+    /// The interface the function belongs to, if only one: called on an instance of the other,
+    /// it is an illegal call whatever the state.
+    pub(crate) const fn only_for(self) -> Option<Interface> {
+        match self {
+            Func::SetRealInputDerivatives
+            | Func::GetRealOutputDerivatives
+            | Func::DoStep
+            | Func::CancelStep
+            | Func::GetStatus
+            | Func::GetRealStatus
+            | Func::GetIntegerStatus
+            | Func::GetBooleanStatus
+            | Func::GetStringStatus => Some(Interface::CoSimulation),
+            Func::EnterEventMode
+            | Func::NewDiscreteStates
+            | Func::EnterContinuousTimeMode
+            | Func::CompletedIntegratorStep
+            | Func::SetTime
+            | Func::SetContinuousStates
+            | Func::GetEventIndicators
+            | Func::GetContinuousStates
+            | Func::GetDerivatives
+            | Func::GetNominalsOfContinuousStates => Some(Interface::ModelExchange),
+            _ => None,
+        }
     }
 
     /// Whether the function may be called in `state`: THE check of the state machine.

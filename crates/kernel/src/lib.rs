@@ -31,7 +31,8 @@
 //! - `outputs`: [`Outputs`] (§5.8) and the stored energy (§8.2).
 //! - `error`: [`KernelError`] (§7.11).
 //! - [`simulation`]: [`simulation::Simulation`], the event loop of a communication step (§6.3),
-//!   the frames its angles and times are counted in (§3.8), and its recorded state.
+//!   the frames its angles and times are counted in (§3.8), and its recorded state; and the
+//!   same simulation answering a Model Exchange master one instant at a time (§6.5).
 
 #![forbid(unsafe_code)]
 // The numerics index several parallel fixed-size arrays in one loop (q, q̇, M, g_j, stages);

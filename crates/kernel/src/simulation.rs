@@ -6,6 +6,9 @@ use crate::data::ModelData;
 use crate::{EventKind, Excitation, Kernel, KernelError, Mode, ModeInfo, Outputs, NEV, NY};
 use leadscrew_numerics::integrator::{Carry, Integrator, Ode, Start, Stats, Stop};
 
+mod model_exchange;
+pub use model_exchange::{EventUpdate, UNUSED_INDICATOR};
+
 /// Events closer together than this many in one communication step, all at the same instant to
 /// the event tolerance, are a Zeno accumulation: reported, not simulated.
 const ZENO_LIMIT: u32 = 64;

@@ -1,0 +1,354 @@
+//! The instance as a Model Exchange FMU (docs/physics.md §6.5): the master sets time and
+//! continuous states, and reads derivatives and event indicators of the current mode; in event
+//! mode, `fmi2NewDiscreteStates` decides the new mode with the kernel's decision of a
+//! Co-Simulation step. The state vector is [`leadscrew_models::model_exchange::states`]: the
+//! kernel's integrator state (p, ṗ, E_dissipated, W_input) and θ_i.
+//!
+//! Inputs act at the instant they are set (no input derivatives: the master integrates); in
+//! drive = angle, θ̇_i of the input power is omega_in.
+
+use super::{FmuError, Instance};
+use leadscrew_kernel::simulation::Simulation;
+use leadscrew_kernel::{Excitation, MODE_EVENTS};
+use leadscrew_models::table::drive;
+use leadscrew_models::vr;
+use std::borrow::Cow;
+
+/// What a Model Exchange instance keeps besides a Co-Simulation one.
+#[derive(Clone, Debug)]
+pub(crate) struct MeData {
+    /// The event indicators at the last accepted integrator step (or the entry into
+    /// continuous-time mode): which one crossed first is judged against them
+    reference: [f64; MODE_EVENTS],
+    /// Mode decisions made at the current instant (event mode), against the Zeno limit
+    decisions: u32,
+    /// The outputs do not belong to the current time, states and inputs yet
+    dirty: bool,
+}
+
+impl Default for MeData {
+    fn default() -> MeData {
+        MeData {
+            reference: [1.0; MODE_EVENTS],
+            decisions: 0,
+            dirty: true,
+        }
+    }
+}
+
+/// `fmi2EventInfo`, as the instance answers it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct EventInfo {
+    /// Another `fmi2NewDiscreteStates` is due at this instant
+    pub new_discrete_states_needed: bool,
+    /// The continuous states changed (take them again with `fmi2GetContinuousStates`)
+    pub values_of_continuous_states_changed: bool,
+}
+
+impl Instance {
+    /// A fresh Model Exchange instance with the start values of the table.
+    pub fn new_model_exchange(kind: leadscrew_models::ModelKind) -> Instance {
+        let mut i = Instance::new(kind);
+        i.me = Some(MeData::default());
+        i
+    }
+
+    /// Whether this instance serves Model Exchange.
+    pub fn is_model_exchange(&self) -> bool {
+        self.me.is_some()
+    }
+
+    /// Makes this instance serve Model Exchange (`on`) or Co-Simulation (a deserialized FMU
+    /// state takes the interface of the instance it is restored into).
+    pub fn set_model_exchange(&mut self, on: bool) {
+        if on != self.me.is_some() {
+            self.me = on.then(MeData::default);
+        }
+    }
+
+    /// Number of continuous states.
+    pub fn state_count(&self) -> usize {
+        leadscrew_models::model_exchange::states(self.kind).len()
+    }
+
+    /// Number of event indicators.
+    pub fn indicator_count(&self) -> usize {
+        MODE_EVENTS
+    }
+
+    /// The excitation at the current instant: θ_i (drive = speed: the state; angle: theta_in)
+    /// with θ̇_i = omega_in, and the load.
+    pub(super) fn me_excitation(&self) -> Excitation {
+        let v = &self.values.real;
+        let speed = self.values.int[vr::DRIVE as usize] == drive::SPEED;
+        let th = if speed {
+            self.theta_i
+        } else {
+            v[vr::THETA_IN as usize]
+        };
+        Excitation {
+            t0: self.time,
+            theta: [th, v[vr::OMEGA_IN as usize], 0.0],
+            load: [v[vr::F_LOAD as usize], 0.0],
+        }
+    }
+
+    /// The simulation the Model Exchange functions answer from: the running one, or in
+    /// initialization mode one started from the current values.
+    fn me_sim(&self, what: &str) -> Result<Cow<'_, Simulation>, FmuError> {
+        match &self.sim {
+            Some(sim) => Ok(Cow::Borrowed(sim)),
+            None => {
+                let mut probe = Instance::clone(self);
+                probe.theta_i = self.values.real[vr::THETA_IN as usize];
+                let mut sim = probe
+                    .start_simulation()
+                    .map_err(|e| FmuError::Error(format!("{what}: {e}")))?;
+                sim.into_absolute_frame(&probe.me_excitation());
+                Ok(Cow::Owned(sim))
+            }
+        }
+    }
+
+    /// The length check of an array argument of `n` elements against the model's count.
+    fn me_length(what: &str, arg: &str, n: usize, expected: usize) -> Result<(), FmuError> {
+        if n == expected {
+            Ok(())
+        } else {
+            Err(FmuError::Error(format!(
+                "{what}: {arg} = {n}, but the model has {expected} (numberOfContinuousStates / numberOfEventIndicators of modelDescription.xml)"
+            )))
+        }
+    }
+
+    /// After `fmi2ExitInitializationMode` of a Model Exchange instance: the simulation in the
+    /// absolute frame and the reference indicators.
+    pub(super) fn me_start(&mut self) {
+        let exc = self.me_excitation();
+        if let (Some(sim), Some(me)) = (self.sim.as_mut(), self.me.as_mut()) {
+            sim.into_absolute_frame(&exc);
+            me.reference = sim.indicators(&exc);
+            me.dirty = true;
+        }
+    }
+
+    /// The outputs for the current time, states and inputs (before `fmi2Get*`).
+    pub fn refresh_outputs(&mut self) -> Result<(), FmuError> {
+        if !self.me.as_ref().is_some_and(|m| m.dirty) {
+            return Ok(());
+        }
+        let exc = self.me_excitation();
+        if let Some(sim) = self.sim.as_ref() {
+            Self::write_values(&mut self.values, self.kind, sim, &exc);
+            if let Some(me) = self.me.as_mut() {
+                me.dirty = false;
+            }
+            self.check_finite("fmi2GetReal")?;
+        }
+        Ok(())
+    }
+
+    /// Marks the outputs stale (an input, the time or the states changed).
+    pub(super) fn me_touch(&mut self) {
+        if let Some(me) = self.me.as_mut() {
+            me.dirty = true;
+        }
+    }
+
+    /// `fmi2SetTime`.
+    pub fn me_set_time(&mut self, t: f64) -> Result<(), FmuError> {
+        if !t.is_finite() {
+            return Err(FmuError::Error(format!(
+                "fmi2SetTime: time = {t}: must be finite"
+            )));
+        }
+        if t < self.start_time {
+            return Err(FmuError::Error(format!(
+                "fmi2SetTime: time = {t:e} s is before startTime = {:e} s of fmi2SetupExperiment",
+                self.start_time
+            )));
+        }
+        self.time = t;
+        if let Some(sim) = self.sim.as_mut() {
+            sim.set_time_and_states(t, None);
+        }
+        self.me_touch();
+        Ok(())
+    }
+
+    /// `fmi2SetContinuousStates`.
+    pub fn me_set_states(&mut self, x: &[f64]) -> Result<(), FmuError> {
+        let what = "fmi2SetContinuousStates";
+        Self::me_length(what, "nx", x.len(), self.state_count())?;
+        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+            let name = self.state_name(i);
+            return Err(FmuError::Error(format!(
+                "{what}: x[{i}] ({name}) = {}: states must be finite",
+                x[i]
+            )));
+        }
+        let Some(sim) = self.sim.as_mut() else {
+            return Err(FmuError::Error(format!(
+                "{what}: the instance is not initialized"
+            )));
+        };
+        let n = sim.state_count();
+        let t = self.time;
+        sim.set_time_and_states(t, Some(&x[..n]));
+        self.theta_i = x[n];
+        self.me_touch();
+        Ok(())
+    }
+
+    /// The name of continuous state `i`.
+    fn state_name(&self, i: usize) -> &'static str {
+        leadscrew_models::model_exchange::states(self.kind)
+            .get(i)
+            .and_then(|s| self.kind.variable(s.state))
+            .map_or("?", |d| d.name)
+    }
+
+    /// `fmi2GetContinuousStates`.
+    pub fn me_get_states(&self, out: &mut [f64]) -> Result<(), FmuError> {
+        let what = "fmi2GetContinuousStates";
+        Self::me_length(what, "nx", out.len(), self.state_count())?;
+        let sim = self.me_sim(what)?;
+        let x = sim.states();
+        out[..x.len()].copy_from_slice(x);
+        out[x.len()] = match &self.sim {
+            Some(_) => self.theta_i,
+            None => self.values.real[vr::THETA_IN as usize],
+        };
+        Ok(())
+    }
+
+    /// `fmi2GetNominalsOfContinuousStates`: the kernel's absolute error scales; θ_i has the
+    /// scale of θ.
+    pub fn me_nominals(&self, out: &mut [f64]) -> Result<(), FmuError> {
+        let what = "fmi2GetNominalsOfContinuousStates";
+        Self::me_length(what, "nx", out.len(), self.state_count())?;
+        let sim = self.me_sim(what)?;
+        let s = sim.nominals();
+        out[..s.len()].copy_from_slice(s);
+        out[s.len()] = s[0];
+        Ok(())
+    }
+
+    /// `fmi2GetDerivatives`.
+    pub fn me_derivatives(&self, out: &mut [f64]) -> Result<(), FmuError> {
+        let what = "fmi2GetDerivatives";
+        Self::me_length(what, "nx", out.len(), self.state_count())?;
+        let exc = self.me_excitation();
+        let sim = self.me_sim(what)?;
+        let dy = sim.derivatives(&exc);
+        let n = sim.state_count();
+        out[..n].copy_from_slice(&dy[..n]);
+        out[n] = exc.theta[1];
+        if let Some(i) = out.iter().position(|v| !v.is_finite()) {
+            return Err(FmuError::Error(format!(
+                "{what}: the derivative of {} = {} at t = {:e} s is not finite: the model's numbers overflowed; check the magnitudes of the parameters, inputs and states",
+                self.state_name(i),
+                out[i],
+                self.time
+            )));
+        }
+        Ok(())
+    }
+
+    /// `fmi2GetEventIndicators`: the event functions of the current mode, then constants.
+    pub fn me_indicators(&self, out: &mut [f64]) -> Result<(), FmuError> {
+        let what = "fmi2GetEventIndicators";
+        Self::me_length(what, "ni", out.len(), MODE_EVENTS)?;
+        let exc = self.me_excitation();
+        let sim = self.me_sim(what)?;
+        out.copy_from_slice(&sim.indicators(&exc));
+        if let Some(i) = out.iter().position(|v| v.is_nan()) {
+            return Err(FmuError::Error(format!(
+                "{what}: event indicator {i} is NaN at t = {:e} s: the model's numbers overflowed",
+                self.time
+            )));
+        }
+        Ok(())
+    }
+
+    /// `fmi2EnterEventMode`.
+    pub fn me_enter_event_mode(&mut self) {
+        if let Some(me) = self.me.as_mut() {
+            me.decisions = 0;
+        }
+    }
+
+    /// `fmi2EnterContinuousTimeMode` and `fmi2CompletedIntegratorStep`: the indicators at this
+    /// state become the reference of the next crossing.
+    pub fn me_accept(&mut self) {
+        let exc = self.me_excitation();
+        if let (Some(sim), Some(me)) = (self.sim.as_ref(), self.me.as_mut()) {
+            me.reference = sim.indicators(&exc);
+        }
+    }
+
+    /// `fmi2NewDiscreteStates`: if an event function of the mode has crossed zero, the new mode
+    /// (the decision of a Co-Simulation step at an event, with its projection of the
+    /// velocities); Painlevé, lift-off, no consistent mode and Zeno are errors with the
+    /// messages of `fmi2DoStep`.
+    pub fn me_new_discrete_states(&mut self) -> Result<EventInfo, FmuError> {
+        let exc = self.me_excitation();
+        let (Some(sim), Some(me)) = (self.sim.as_mut(), self.me.as_mut()) else {
+            return Err(FmuError::Error(
+                "fmi2NewDiscreteStates: the instance is not initialized".into(),
+            ));
+        };
+        let mut info = EventInfo::default();
+        if let Some(kind) = sim.crossed(&exc, &me.reference) {
+            me.decisions += 1;
+            let result = sim.decide_event(kind, &exc, me.decisions);
+            if let Some(log) = sim.drain_log() {
+                self.log.extend(log);
+            }
+            let update =
+                result.map_err(|e| FmuError::Error(format!("fmi2NewDiscreteStates: {e}")))?;
+            me.reference = sim.indicators(&exc);
+            info.new_discrete_states_needed = update.again;
+            info.values_of_continuous_states_changed = update.states_changed;
+        }
+        me.dirty = true;
+        self.refresh_outputs()?;
+        Ok(info)
+    }
+
+    /// The value of a variable that is computed when it is read: the state derivatives and θ_i
+    /// of Model Exchange (also readable in Co-Simulation, at the communication point).
+    pub(super) fn derived_value(&self, vref: u32) -> Option<f64> {
+        let derivative = |i: usize| -> Option<f64> {
+            let sim = self.sim.as_ref()?;
+            let exc = if self.me.is_some() {
+                self.me_excitation()
+            } else {
+                self.excitation(self.time)
+            };
+            Some(sim.derivative(&exc)[i])
+        };
+        let sim_d = || self.sim.as_ref().map(|s| s.model().d);
+        let third = || {
+            let sim = self.sim.as_ref()?;
+            let md = sim.model();
+            // the third coordinate's index among p
+            Some(md.d + if md.d < md.n { 1 } else { 2 })
+        };
+        match vref {
+            vr::THETA_I => Some(if self.sim.is_some() {
+                self.theta_i
+            } else {
+                self.values.real[vr::THETA_IN as usize]
+            }),
+            vr::OMEGA_I => Some(self.values.real[vr::OMEGA_IN as usize]),
+            // (before initialization: nothing moves yet)
+            vr::ALPHA => Some(sim_d().and_then(derivative).unwrap_or(0.0)),
+            vr::A => Some(sim_d().and_then(|d| derivative(d + 1)).unwrap_or(0.0)),
+            vr::A1 | vr::ALPHA2 => Some(third().and_then(derivative).unwrap_or(0.0)),
+            vr::P_DISSIPATED => Some(sim_d().and_then(|d| derivative(2 * d)).unwrap_or(0.0)),
+            vr::P_INPUT => Some(sim_d().and_then(|d| derivative(2 * d + 1)).unwrap_or(0.0)),
+            _ => None,
+        }
+    }
+}
