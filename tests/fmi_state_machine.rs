@@ -181,8 +181,8 @@ fn instantiate_refuses_what_it_cannot_serve() {
         (
             Some(c"x"),
             MODEL_EXCHANGE,
-            Some(&guid),
-            "Co-Simulation only",
+            Some(c"{00000000-0000-0000-0000-000000000000}"),
+            "unknown fmuGUID",
         ),
         (Some(c"x"), 7, Some(&guid), "not an fmi2Type"),
         (None, CO_SIMULATION, Some(&guid), "instanceName is NULL"),
@@ -209,6 +209,13 @@ fn instantiate_refuses_what_it_cannot_serve() {
     }
     // NULL callbacks: NULL, and nothing to log with.
     assert!(instantiate_raw(Some(c"x"), CO_SIMULATION, Some(&guid), None).is_null());
+    // Model Exchange is served (FMI 2.0 §3): an instance, freed again.
+    let capture = Capture::default();
+    let cb = callbacks(&capture);
+    let c = instantiate_raw(Some(c"x"), MODEL_EXCHANGE, Some(&guid), Some(&cb));
+    assert!(!c.is_null(), "{:?}", capture.entries.lock().expect("log"));
+    // SAFETY: a live instance of this library, freed once.
+    unsafe { (api().free_instance)(c) };
 }
 
 #[test]

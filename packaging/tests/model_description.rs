@@ -227,6 +227,9 @@ fn expected_base_unit(unit: &str) -> BTreeMap<&'static str, i32> {
         "s/m" => &[("m", -1), ("s", 1)],
         "m/s" => &[("m", 1), ("s", -1)],
         "rad/s" => &[("rad", 1), ("s", -1)],
+        "rad/s2" => &[("rad", 1), ("s", -2)],
+        "m/s2" => &[("m", 1), ("s", -2)],
+        "W" => &[("kg", 1), ("m", 2), ("s", -3)],
         other => panic!("unit {other} is new: add its SI exponents to this test"),
     };
     e.iter().copied().collect()
@@ -334,6 +337,8 @@ fn check_variable(id: &str, index: usize, sv: &Elem, v: &VarDef) {
         ("declaredType", v.declared_type.is_some()),
         ("unit", v.unit.is_some()),
         ("start", v.start.is_some()),
+        // a state derivative of Model Exchange (checked in `check_model`)
+        ("derivative", t.attr("derivative").is_some()),
     ] {
         if present {
             allowed.insert(k);
@@ -423,7 +428,9 @@ fn check_model(m: &ModelDef) {
             concat!("leadscrew-fmu ", env!("CARGO_PKG_VERSION")),
         ),
         ("variableNamingConvention", "flat"),
-        ("numberOfEventIndicators", "0"),
+        // the most event functions of one mode (docs/physics.md §6.2): per friction group
+        // two Breakaways (three groups), and the contact law's two
+        ("numberOfEventIndicators", "8"),
     ]);
     let got_root: BTreeMap<&str, &str> = root
         .attrs
@@ -442,6 +449,7 @@ fn check_model(m: &ModelDef) {
 
     let order: Vec<&str> = root.children.iter().map(|c| c.name.as_str()).collect();
     let schema_order = [
+        "ModelExchange",
         "CoSimulation",
         "UnitDefinitions",
         "TypeDefinitions",
@@ -463,10 +471,26 @@ fn check_model(m: &ModelDef) {
         positions.windows(2).all(|w| w[0] < w[1]),
         "{id}: element order {order:?}"
     );
-    assert!(
-        root.child("ModelExchange").is_none(),
-        "{id}: no Model Exchange"
-    );
+    // <ModelExchange>
+    let me = root
+        .child("ModelExchange")
+        .unwrap_or_else(|| panic!("{id}: no <ModelExchange>"));
+    let expected_me: BTreeMap<&str, &str> = BTreeMap::from([
+        ("modelIdentifier", id),
+        ("needsExecutionTool", "false"),
+        ("completedIntegratorStepNotNeeded", "false"),
+        ("canBeInstantiatedOnlyOncePerProcess", "false"),
+        ("canNotUseMemoryManagementFunctions", "true"),
+        ("canGetAndSetFMUstate", "true"),
+        ("canSerializeFMUstate", "true"),
+        ("providesDirectionalDerivative", "false"),
+    ]);
+    let got_me: BTreeMap<&str, &str> = me
+        .attrs
+        .iter()
+        .map(|(k, v)| (k.as_str(), v.as_str()))
+        .collect();
+    assert_eq!(got_me, expected_me, "{id}: attributes of <ModelExchange>");
 
     // <CoSimulation>
     let cs = root
@@ -670,27 +694,87 @@ fn check_model(m: &ModelDef) {
         .map(|(i, _)| i + 1)
         .collect();
     assert_eq!(outputs, expected_outputs, "{id}: ModelStructure/Outputs");
+    // Derivatives: the states of docs/physics.md §6.5 by name — the coordinates that have a
+    // start value (x only where the threads are compliant), their velocities, the two energies
+    // and θ_i — each with its derivative, in the order of the state vector (positions,
+    // velocities, energies, θ_i).
+    let derivative_of: BTreeMap<&str, &str> = BTreeMap::from([
+        ("theta", "omega"),
+        ("x", "v"),
+        ("x1", "v1"),
+        ("theta2", "omega2"),
+        ("omega", "alpha"),
+        ("v", "a"),
+        ("v1", "a1"),
+        ("omega2", "alpha2"),
+        ("E_dissipated", "P_dissipated"),
+        ("W_input", "P_input"),
+        ("theta_i", "omega_i"),
+    ]);
+    let index_of = |name: &str| table.iter().position(|v| v.name == name).map(|i| i + 1);
+    let is_state = |name: &str| {
+        table.iter().any(|v| {
+            v.name == name
+                && (matches!(name, "E_dissipated" | "W_input" | "theta_i")
+                    || initial_in_force(v) == Some(Initial::Exact))
+        })
+    };
+    let mut expected_states: Vec<&str> = Vec::new();
+    for group in [
+        &["theta", "x", "x1", "theta2"][..],
+        &["omega", "v", "v1", "omega2"][..],
+        &["E_dissipated", "W_input", "theta_i"][..],
+    ] {
+        expected_states.extend(group.iter().copied().filter(|n| is_state(n)));
+    }
+    let derivatives = unknown_indices(ms.child("Derivatives"), "Derivatives");
+    let expected_derivatives: Vec<usize> = expected_states
+        .iter()
+        .map(|s| index_of(derivative_of[s]).unwrap_or_else(|| panic!("{id}: no derivative of {s}")))
+        .collect();
+    assert_eq!(
+        derivatives, expected_derivatives,
+        "{id}: ModelStructure/Derivatives ({expected_states:?})"
+    );
+    for (state, d) in expected_states.iter().zip(&derivatives) {
+        let t = &mv.children[d - 1].children[0];
+        assert_eq!(
+            t.attr("derivative").and_then(|s| s.parse::<usize>().ok()),
+            index_of(state),
+            "{id}: the derivative attribute of {}",
+            derivative_of[state]
+        );
+    }
+    let declared: usize = mv
+        .children
+        .iter()
+        .filter(|sv| sv.children[0].attr("derivative").is_some())
+        .count();
+    assert_eq!(declared, derivatives.len(), "{id}: derivative attributes");
+    let of_states: BTreeSet<usize> = expected_states
+        .iter()
+        .flat_map(|s| [index_of(s), index_of(derivative_of[s])])
+        .flatten()
+        .collect();
+
     let initial_unknowns = unknown_indices(ms.child("InitialUnknowns"), "InitialUnknowns");
     let expected_initial: Vec<usize> = table
         .iter()
         .enumerate()
-        .filter(|(_, v)| {
-            (v.causality == Causality::Output
-                && matches!(
-                    initial_in_force(v),
-                    Some(Initial::Approx | Initial::Calculated)
-                ))
+        .filter(|(i, v)| {
+            let approx_or_calculated = matches!(
+                initial_in_force(v),
+                Some(Initial::Approx | Initial::Calculated)
+            );
+            (v.causality == Causality::Output && approx_or_calculated)
                 || v.causality == Causality::CalculatedParameter
+                || (of_states.contains(&(i + 1)) && approx_or_calculated)
         })
         .map(|(i, _)| i + 1)
         .collect();
     assert_eq!(
         initial_unknowns, expected_initial,
         "{id}: ModelStructure/InitialUnknowns"
-    );
-    assert!(
-        ms.child("Derivatives").is_none(),
-        "{id}: Derivatives are for Model Exchange"
     );
     for u in ms.children.iter().flat_map(|c| c.children.iter()) {
         assert_eq!(

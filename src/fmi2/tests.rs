@@ -74,7 +74,7 @@ fn instantiate(log: &Log, kind: ModelKind) -> fmi2Component {
 
 #[test]
 fn table_rows_are_named_after_their_function() {
-    assert_eq!(STATE_TABLE.len(), 34);
+    assert_eq!(STATE_TABLE.len(), 44);
     for (i, rule) in STATE_TABLE.iter().enumerate() {
         assert_eq!(rule.func as usize, i);
         assert_eq!(rule.name, format!("fmi2{:?}", rule.func));
