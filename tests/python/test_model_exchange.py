@@ -72,3 +72,105 @@ def test_lift_off_ends_model_exchange_with_the_co_simulation_message():
     assert number.sub("#", messages["ModelExchange"]) == number.sub("#", messages["CoSimulation"])
     t_me, t_cs = (float(number.findall(messages[k])[0]) for k in ("ModelExchange", "CoSimulation"))
     assert abs(t_me - t_cs) < 1e-9
+
+
+# ------------------------------------------------------------------ the state machine
+# FMI 2.0.5 §3.2.3, the table of the functions a master may call in each state of a Model
+# Exchange instance (written out here from the standard, not from src/fmi2/states.rs), for the
+# Model Exchange functions and the shared ones whose rows differ from Co-Simulation's.
+STATES = ["instantiated", "initializationMode", "eventMode", "continuousTimeMode", "terminated",
+          "error"]
+ALLOWED = {
+    "setTime": {"eventMode", "continuousTimeMode"},
+    "setContinuousStates": {"continuousTimeMode"},
+    "enterEventMode": {"eventMode", "continuousTimeMode"},
+    "newDiscreteStates": {"eventMode"},
+    "enterContinuousTimeMode": {"eventMode"},
+    "completedIntegratorStep": {"continuousTimeMode"},
+    "getDerivatives": {"initializationMode", "eventMode", "continuousTimeMode", "terminated",
+                       "error"},
+    "getEventIndicators": {"initializationMode", "eventMode", "continuousTimeMode", "terminated",
+                           "error"},
+    "getContinuousStates": {"initializationMode", "eventMode", "continuousTimeMode",
+                            "terminated", "error"},
+    "getNominalsOfContinuousStates": {"instantiated", "eventMode", "continuousTimeMode",
+                                      "terminated", "error"},
+    "terminate": {"eventMode", "continuousTimeMode"},
+    "setInteger": {"instantiated", "initializationMode", "eventMode"},
+}
+
+
+def me_instance(state: str):
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Model
+
+    md = fmpy.read_model_description(str(fmu_path("LeadScrewBasic")))
+    d = extract(str(fmu_path("LeadScrewBasic")))
+    log = LogCapture()
+    m = FMU2Model(guid=md.guid, unzipDirectory=d, modelIdentifier="LeadScrewBasic",
+                  instanceName="sm")
+    m.instantiate(callbacks=log.callbacks)
+    m.setupExperiment(startTime=0.0)
+    if state != "instantiated":
+        m.enterInitializationMode()
+    if state not in ("instantiated", "initializationMode"):
+        m.exitInitializationMode()
+    if state == "continuousTimeMode":
+        m.enterContinuousTimeMode()
+    if state == "terminated":
+        m.terminate()
+    if state == "error":
+        with pytest.raises(Exception):
+            m.setReal([20], [float("nan")])  # theta_in = NaN: fmi2Error
+    return md, m, log, d
+
+
+def call(md, m, name):
+    from ctypes import POINTER, c_double
+
+    n = md.numberOfContinuousStates
+    buf = np.zeros(max(n, md.numberOfEventIndicators))
+    p = buf.ctypes.data_as(POINTER(c_double))
+    vr_drive = next(v.valueReference for v in md.modelVariables if v.name == "drive")
+    calls = {
+        "setTime": lambda: m.setTime(0.0),
+        "setContinuousStates": lambda: m.setContinuousStates(p, n),
+        "enterEventMode": m.enterEventMode,
+        "newDiscreteStates": m.newDiscreteStates,
+        "enterContinuousTimeMode": m.enterContinuousTimeMode,
+        "completedIntegratorStep": m.completedIntegratorStep,
+        "getDerivatives": lambda: m.getDerivatives(p, n),
+        "getEventIndicators": lambda: m.getEventIndicators(p, md.numberOfEventIndicators),
+        "getContinuousStates": lambda: m.getContinuousStates(p, n),
+        "getNominalsOfContinuousStates": lambda: m.getNominalsOfContinuousStates(p, n),
+        "terminate": m.terminate,
+        "setInteger": lambda: m.setInteger([vr_drive], [2]),
+    }
+    calls[name]()
+
+
+@pytest.mark.parametrize("state", STATES)
+def test_model_exchange_call_sequences_follow_the_standard(state):
+    import shutil
+
+    for name, allowed in ALLOWED.items():
+        md, m, log, d = me_instance(state)
+        try:
+            if state in allowed and name == "setInteger" and state == "eventMode":
+                # allowed by the table; drive is a fixed parameter, which the instance refuses
+                # after initialization for that reason, not for the call sequence
+                with pytest.raises(Exception):
+                    call(md, m, name)
+                assert not any("Illegal call sequence" in msg for _, _, msg in log.records)
+                assert any("cannot be set now" in msg for _, _, msg in log.records), log.text()
+            elif state in allowed:
+                call(md, m, name)  # raises on fmi2Error
+            else:
+                with pytest.raises(Exception):
+                    call(md, m, name)
+                assert any("Illegal call sequence" in msg for _, _, msg in log.records), (
+                    name, log.text())
+        finally:
+            m.freeInstance()
+            shutil.rmtree(d, ignore_errors=True)
+
