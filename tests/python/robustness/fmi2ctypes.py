@@ -111,8 +111,18 @@ def load(path: Path) -> C.CDLL:
     return lib
 
 
+MODEL_EXCHANGE_ONLY = {
+    "fmi2EnterEventMode", "fmi2NewDiscreteStates", "fmi2EnterContinuousTimeMode",
+    "fmi2CompletedIntegratorStep", "fmi2SetTime", "fmi2SetContinuousStates",
+    "fmi2GetEventIndicators", "fmi2GetContinuousStates", "fmi2GetDerivatives",
+    "fmi2GetNominalsOfContinuousStates",
+}
+
+
 def parse_state_table(path: Path = ROOT / "src" / "fmi2" / "states.rs"):
-    """({function name: set of allowed state names}, [state names in order]) from states.rs."""
+    """({function name: set of allowed state names}, [state names in order]) from states.rs: the
+    34 functions of Co-Simulation, which this suite drives (the rows of the Model Exchange
+    functions are checked by tests/python/test_model_exchange.py against the standard)."""
     src = path.read_text()
     enum = re.search(r"pub\(crate\) enum State \{(.*?)\n\}", src, re.S).group(1)
     variants = re.findall(r"^\s+([A-Z][A-Za-z]+),", enum, re.M)
@@ -129,7 +139,8 @@ def parse_state_table(path: Path = ROOT / "src" / "fmi2" / "states.rs"):
             t = t.strip()
             if t != "0":
                 allowed |= masks[t]
-        table[fname] = allowed
+        if fname not in MODEL_EXCHANGE_ONLY:
+            table[fname] = allowed
     assert len(table) == 34, sorted(table)
     return table, [names[v] for v in variants]
 
