@@ -11,7 +11,10 @@ use leadscrew_models::values::Values;
 use leadscrew_models::{defs, vr, ModelKind};
 use std::collections::VecDeque;
 
+mod model_exchange;
 mod serial;
+
+pub use model_exchange::EventInfo;
 
 /// Why a call failed: the status to return and the text to log.
 #[derive(Clone, Debug, PartialEq)]
@@ -74,6 +77,8 @@ pub struct Instance {
     sim: Option<Simulation>,
     event_logging: bool,
     log: VecDeque<EventRecord>,
+    /// Model Exchange: what the instance keeps besides (`None`: Co-Simulation)
+    me: Option<model_exchange::MeData>,
 }
 
 /// Number of inputs.
@@ -110,6 +115,7 @@ impl Instance {
             sim: None,
             event_logging: false,
             log: VecDeque::new(),
+            me: None,
         }
     }
 
@@ -165,7 +171,9 @@ impl Instance {
     /// Back to the state right after `new`: start values, time, tolerance (`fmi2Reset`).
     pub fn reset(&mut self) {
         let logging = self.event_logging;
+        let me = self.is_model_exchange();
         *self = Instance::new(self.kind);
+        self.set_model_exchange(me);
         self.event_logging = logging;
     }
 
@@ -241,6 +249,7 @@ impl Instance {
         if phase == Phase::Initialization {
             self.provisional_outputs();
         }
+        self.me_touch();
         Ok(())
     }
 
@@ -269,7 +278,9 @@ impl Instance {
     /// `fmi2GetReal` for one variable.
     pub fn get_real(&self, vref: u32) -> Result<f64, FmuError> {
         let d = self.lookup(vref, VarType::Real, "fmi2GetReal")?;
-        let x = self.values.real[vref as usize];
+        let x = self
+            .derived_value(vref)
+            .unwrap_or(self.values.real[vref as usize]);
         if !x.is_finite() {
             // Only outputs computed from values of absurd size get here (in initialization
             // mode, before the parameter rules have run: k = 1e300 turns any twist into an
@@ -381,6 +392,12 @@ impl Instance {
 
     /// `fmi2ExitInitializationMode`: validates the parameters and computes the initial outputs.
     pub fn exit_initialization(&mut self) -> Result<(), FmuError> {
+        if self.is_model_exchange() && self.values.int[vr::DRIVE as usize] == drive::TORQUE {
+            // the Model Exchange state vector has no rotor (docs/physics.md §6.5)
+            return Err(FmuError::Error(
+                "fmi2ExitInitializationMode: parameter drive = 3 (torque): Model Exchange supports drive = 1 (angle) and 2 (speed); integrate the motor's rotor in the master's model and drive the FMU by its angle or speed, or use Co-Simulation".into(),
+            ));
+        }
         self.theta_i = self.values.real[vr::THETA_IN as usize];
         let mut sim = self
             .start_simulation()
@@ -393,6 +410,7 @@ impl Instance {
         self.check_finite("fmi2ExitInitializationMode")?;
         self.sim = Some(sim);
         self.initialized = true;
+        self.me_start();
         Ok(())
     }
 
@@ -542,6 +560,9 @@ impl Instance {
         let (th_end, _) = exc.theta_i(t_end);
         if self.values.int[vr::DRIVE as usize] == drive::SPEED {
             self.theta_i = th_end;
+        } else {
+            // (the variable theta_i integrates omega_in in either drive)
+            self.theta_i += (t_end - t_start) * self.values.real[vr::OMEGA_IN as usize];
         }
         self.time = t_end;
         self.input_der = [0.0; NIN];
