@@ -120,10 +120,12 @@ const PRESENTATIONS: &[(&str, Option<&str>, Option<Display>)] = &[
     ("N.m/rad", Some("RotationalSpringConstant"), None),
     ("N.s/m", Some("TranslationalDampingConstant"), None),
     ("N/m", Some("TranslationalSpringConstant"), None),
+    ("W", Some("Power"), None),
     ("kg", Some("Mass"), None),
     ("kg.m2", Some("MomentOfInertia"), None),
     ("m", Some("Length"), Some(("mm", 1e3))),
     ("m/s", Some("Velocity"), Some(("mm/s", 1e3))),
+    ("m/s2", Some("Acceleration"), None),
     (
         "rad",
         Some("Angle"),
@@ -134,6 +136,7 @@ const PRESENTATIONS: &[(&str, Option<&str>, Option<Display>)] = &[
         Some("AngularVelocity"),
         Some(("rpm", 30.0 / std::f64::consts::PI)),
     ),
+    ("rad/s2", Some("AngularAcceleration"), None),
     // the viscous slope of the friction coefficient (μ per m/s): no quantity of its own
     ("s/m", None, None),
 ];

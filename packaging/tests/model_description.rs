@@ -231,6 +231,9 @@ fn expected_presentation(unit: &str) -> (Option<&'static str>, Option<(&'static 
         "N.m.s/rad" => (Some("RotationalDampingConstant"), None),
         "N.s/m" => (Some("TranslationalDampingConstant"), None),
         "N/m" => (Some("TranslationalSpringConstant"), None),
+        "W" => (Some("Power"), None),
+        "m/s2" => (Some("Acceleration"), None),
+        "rad/s2" => (Some("AngularAcceleration"), None),
         other => panic!("unit {other} is new: add its presentation to this test"),
     }
 }

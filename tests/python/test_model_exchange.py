@@ -56,13 +56,14 @@ def test_model_exchange_agrees_with_co_simulation(identifier):
 
 
 def test_lift_off_ends_model_exchange_with_the_co_simulation_message():
-    """The default antibacklash preload loses contact at the first breakaway: fmi2Error in
+    """A preload of 100 N (delta_n = 1e-3 m) loses contact at the first breakaway: fmi2Error in
     both interfaces, with the same message."""
     messages = {}
     for fmi_type in ("CoSimulation", "ModelExchange"):
         log = LogCapture()
         with pytest.raises(Exception):
-            run(ANTIBACKLASH, fmi_type, {"omega_in": 2.0, "F_load": -50.0}, logger=log)
+            run(ANTIBACKLASH, fmi_type, {"omega_in": 2.0, "F_load": -50.0, "delta_n": 1e-3},
+                logger=log)
         errors = [m for s, _, m in log.records if s == 3]
         assert errors, log.text()
         messages[fmi_type] = errors[-1].split(": ", 1)[1]
