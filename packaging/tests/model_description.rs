@@ -840,7 +840,14 @@ fn check_model(m: &ModelDef) {
         initial_unknowns, expected_initial,
         "{id}: ModelStructure/InitialUnknowns"
     );
-    for u in ms.children.iter().flat_map(|c| c.children.iter()) {
+    // (the Model Exchange <Derivatives> declare no dependencies: each depends on the states and
+    // the inputs, the default)
+    for u in ms
+        .children
+        .iter()
+        .filter(|c| c.name != "Derivatives")
+        .flat_map(|c| c.children.iter())
+    {
         assert_eq!(
             u.attr_names(),
             BTreeSet::from(["index", "dependencies"]),
