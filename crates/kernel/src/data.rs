@@ -1,6 +1,7 @@
 //! The generic description of a lead screw model that the kernel solves (docs/physics.md §3):
 //! coordinates q, diagonal M, f = b(t) − K q − C q̇, contact directions v_n and v_t, the contact
-//! law, the friction elements with their groups, and the antibacklash half (§4.2).
+//! law, the friction elements with their groups, the antibacklash half (§4.2) and the end stops
+//! (§11.5).
 //!
 //! A model (crates/models/src/defs.rs, §4) only fills one [`ModelData`]; everything derived from
 //! it (independent coordinates of a rigid pair, friction groups) is computed here, generically.
@@ -8,6 +9,7 @@
 pub use crate::contact::ContactLaw;
 pub use crate::limits::{ND, NE, NG, NQ};
 pub use crate::preload::PreloadedHalf;
+pub use crate::stops::EndStops;
 
 /// Index of θ (screw rotation) in q; the coupling acts on it.
 pub const THETA: usize = 0;
@@ -99,6 +101,8 @@ pub struct ModelData {
     pub ne: usize,
     /// The preloaded second half of the antibacklash nut (5.4), if the model has one
     pub preload: Option<PreloadedHalf>,
+    /// The end stops of the nut's travel (docs/physics.md §11.5), if they are on
+    pub stops: Option<EndStops>,
     /// r_m
     pub r_m: f64,
     /// tan λ
@@ -262,6 +266,19 @@ impl ModelData {
     #[inline]
     pub fn preload_force(&self) -> f64 {
         self.preload.map_or(0.0, |half| half.preload)
+    }
+
+    /// The nut position x and its rate from the independent coordinates and velocities (x = q_X
+    /// of q = B p).
+    #[inline]
+    pub fn axial(&self, p: &[f64], pd: &[f64]) -> (f64, f64) {
+        let mut x = 0.0;
+        let mut xd = 0.0;
+        for k in 0..self.d {
+            x += self.basis[k][X] * p[k];
+            xd += self.basis[k][X] * pd[k];
+        }
+        (x, xd)
     }
 
     /// Thread deflection δ = −v_n · q and its rate.

@@ -1,8 +1,8 @@
 //! The mode decision at an accepted state (docs/physics.md §7), in its steps: the contact
-//! sub-mode (§7.2), the groups at zero velocity (§7.3), the enumeration of the candidates
-//! (§7.6), the consistency of each (§7.4), the flank choice and the ties (§7.6, §7.7), the
-//! error when no candidate is consistent (§7.11), and the projection of the velocities
-//! (§7.10). [`Kernel::decide`] adds the first decision from rest of a compliant contact (§7.9).
+//! sub-mode (§7.2) and the end stops' (§11.5), the groups at zero velocity (§7.3), the
+//! enumeration of the candidates (§7.6), the consistency of each (§7.4), the flank choice and
+//! the ties (§7.6, §7.7), the error when no candidate is consistent (§7.11), and the projection
+//! of the velocities (§7.10). [`Kernel::decide`] adds the first decision from rest of a compliant contact (§7.9).
 
 use crate::data::{PreloadedHalf, ND, NG, NQ};
 use crate::{sgn, EventKind, Excitation, Kernel, KernelError, Mode, System, NY};
@@ -140,6 +140,8 @@ struct Decision<'a> {
     forced: Option<(usize, i8)>,
     /// ε_N of §7.4: below it, |N| counts as zero
     tiny_n: f64,
+    /// The end stops' state of every candidate (§11.5)
+    stop: i8,
 }
 
 impl<'a> Decision<'a> {
@@ -177,6 +179,7 @@ impl<'a> Decision<'a> {
                 flank: 0,
                 side: 0,
                 implied: 0,
+                stop: 0,
             };
             for g in 0..md.ng {
                 if at_zero[g] {
@@ -206,7 +209,14 @@ impl<'a> Decision<'a> {
             Some(EventKind::Breakaway(g, dir)) => Some((g, dir)),
             _ => None,
         };
-        let tiny_n = 1e-9 * (1.0 + exc.load(t).abs() + md.preload_force());
+        // The end stops' sub-mode (§11.5) comes from the geometry and the event alone, before
+        // any friction candidate: every candidate sees the stop's force.
+        let (x, xd) = md.axial(&y[..d], &y[d..2 * d]);
+        let (stop, f_stop) = md.stops.map_or((0, 0.0), |stops| {
+            let stop = stops.sub_mode(x, xd, prev, fired);
+            (stop, stops.force(stop, x, xd).0)
+        });
+        let tiny_n = 1e-9 * (1.0 + exc.load(t).abs() + md.preload_force() + f_stop.abs());
         Decision {
             kernel,
             t,
@@ -218,6 +228,7 @@ impl<'a> Decision<'a> {
             fixed,
             forced,
             tiny_n,
+            stop,
         }
     }
 
@@ -264,6 +275,7 @@ impl<'a> Decision<'a> {
             flank,
             side,
             implied: 0,
+            stop: self.stop,
         };
         let mut c = code;
         let mut ok = true;
@@ -449,6 +461,7 @@ impl<'a> Decision<'a> {
             flank: 1,
             side: 0,
             implied: 0,
+            stop: self.stop,
         };
         for g in 0..md.ng {
             if self.at_zero[g] {

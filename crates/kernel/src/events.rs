@@ -1,5 +1,5 @@
-//! The event functions of a mode (docs/physics.md §6.2): their values at a state, each > 0 inside
-//! the mode's domain.
+//! The event functions of a mode (docs/physics.md §6.2, §11.5): their values at a state, each > 0
+//! inside the mode's domain, and their rates where they have a closed form.
 
 use crate::data::NQ;
 use crate::{sgn, trial_slot, EventKind, Excitation, Kernel, Mode, ModeInfo, SlipContact, NEV, NY};
@@ -34,6 +34,9 @@ impl Kernel {
         }
         md.law
             .events(mode, mode.slip[gt] != 0, md.preload.as_ref(), &mut push);
+        if md.stops.is_some() {
+            crate::stops::EndStops::events(mode.stop, &mut push);
+        }
         (ev, k)
     }
 
@@ -118,9 +121,18 @@ impl Kernel {
             md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
             md.deflection(&q, &qd)
         };
+        // the nut's position and speed, read by the end stops' events only
+        let (x, xd) = if md.stops.is_some() {
+            md.axial(&y[..d], &y[d..2 * d])
+        } else {
+            (0.0, 0.0)
+        };
         for (i, e) in info.events[..info.nev].iter().enumerate() {
             out[i] = match *e {
                 EventKind::SlipStop(g) => sgn(mode.slip[g]) * md.group_velocity(g, &y[d..2 * d]),
+                EventKind::StopContact(_) | EventKind::StopClamp | EventKind::StopUnclamp => md
+                    .stops
+                    .map_or(1.0, |stops| stops.event(*e, mode.stop, x, xd)),
                 EventKind::Breakaway(g, dir) => {
                     -sgn(dir)
                         * if info.frozen {
@@ -157,7 +169,8 @@ impl Kernel {
     /// - Breakaway of a frozen mode: affine in θ_i and R (§5.6), so its rate is exact from θ̇_i
     ///   and Ṙ;
     /// - Flank, Unclamp and Contact of a compliant law: affine in δ and δ̇ (§3.3), with δ̈ = v_n ·
-    ///   q̈ (the compliant models have q = p).
+    ///   q̈ (the compliant models have q = p);
+    /// - the end stops' events: affine in x and ẋ (§11.5), with ẍ from q̈ = B p̈.
     ///
     /// Unknown (NaN): the breakaway of a group stuck while others slip, the rigid pair's flank,
     /// the antibacklash lift-off, the Painlevé function and the end of an indeterminate stick.
@@ -184,6 +197,12 @@ impl Kernel {
         for (i, e) in info.events[..info.nev].iter().enumerate() {
             out[i] = match *e {
                 EventKind::SlipStop(g) => sgn(mode.slip[g]) * md.group_velocity(g, &dy[d..2 * d]),
+                EventKind::StopContact(_) | EventKind::StopClamp | EventKind::StopUnclamp => {
+                    md.stops.map_or(f64::NAN, |stops| {
+                        let (xd, xdd) = md.axial(&y[d..2 * d], &dy[d..2 * d]);
+                        stops.event_rate(*e, mode.stop, xd, xdd)
+                    })
+                }
                 EventKind::Breakaway(g, dir) if info.frozen => {
                     let (th, om) = exc.theta_i(t);
                     -sgn(dir)

@@ -19,6 +19,7 @@
 //! - `contact`: one module per contact law (§3.3), `rigid`, `linear` and `backlash`, and the
 //!   one dispatch on [`data::ContactLaw`].
 //! - `preload`: what the antibacklash half contributes (§4.2).
+//! - `stops`: the end stops of the nut's travel (§11.5), [`data::EndStops`].
 //! - `solve`: the general solve of a mode (§5.2), [`Solution`].
 //! - `slipping`: the all-slipping closed form (§5.3), [`SlipContact`].
 //! - `rhs`: the integrator's right-hand side in a mode.
@@ -55,6 +56,7 @@ mod rhs;
 mod slipping;
 mod solve;
 mod stick;
+mod stops;
 mod trial;
 
 pub use error::KernelError;

@@ -46,9 +46,12 @@ pub const NY: usize = 2 * ND + 2;
 /// slips) or its two Breakaways (it is stuck); an indeterminate stick (§7.8) has one
 /// Indeterminate instead of the Breakaways of its stuck groups, at most 1 + NG. The contact law
 /// adds at most two: Flank or LiftOff, and Painlevé (rigid pair), Flank (linear law), the two
-/// Contacts in the gap or Contact with Flank or Unclamp (backlash).
-pub const MODE_EVENTS: usize =
-    if 2 * NG > 1 + NG { 2 * NG } else { 1 + NG } + crate::contact::MAX_EVENTS;
+/// Contacts in the gap or Contact with Flank or Unclamp (backlash). The end stops add at most two
+/// more (§11.5): the two StopContacts between the limits, or StopContact with StopClamp or
+/// StopUnclamp against a stop.
+pub const MODE_EVENTS: usize = if 2 * NG > 1 + NG { 2 * NG } else { 1 + NG }
+    + crate::contact::MAX_EVENTS
+    + crate::stops::MAX_EVENTS;
 
 /// Capacity for the event functions of one mode: the length of the event arrays that the
 /// integrator keeps per step (and carries from one communication step to the next). It is a

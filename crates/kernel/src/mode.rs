@@ -1,6 +1,6 @@
 //! The mode (docs/physics.md §5.1): the discrete state between events, the kinds of event that
-//! end it (§6.2) with the integrator's restart slot of each, and [`ModeInfo`], what the kernel
-//! derives from a mode once, at its entry.
+//! end it (§6.2, §11.5) with the integrator's restart slot of each, and [`ModeInfo`], what the
+//! kernel derives from a mode once, at its entry.
 
 use crate::data::{ElementLaw, NG, NQ};
 use crate::{sgn, Excitation, FrozenTrial, Kernel, NEV, NY};
@@ -19,6 +19,9 @@ pub struct Mode {
     /// Bit G set: group G is stuck but its constraint is implied by the other stuck groups
     /// (a statically indeterminate stick, handled by [`Kernel`]'s interval test).
     pub implied: u8,
+    /// End stops (docs/physics.md §11.5): 0 between the limits (or without stops); +1 / −1
+    /// pushing against the upper / lower stop; +2 / −2 beyond that limit with the pull clamped.
+    pub stop: i8,
 }
 
 /// What an event function watches.
@@ -41,11 +44,17 @@ pub enum EventKind {
     Unclamp,
     /// The statically indeterminate stick has no admissible friction forces any more.
     Indeterminate,
+    /// The nut reaches end stop +1 (upper) or −1 (lower), or is back inside that limit.
+    StopContact(i8),
+    /// A pushing end stop would pull: its force is clamped to zero.
+    StopClamp,
+    /// A clamped end stop would push again.
+    StopUnclamp,
 }
 
 impl EventKind {
     /// Number of distinct [`EventKind::restart_slot`]s.
-    pub const SLOTS: usize = 3 * NG + 7;
+    pub const SLOTS: usize = 3 * NG + 11;
 
     /// A number per kind of event, group and direction (< [`EventKind::SLOTS`]): the integrator
     /// keeps the step size that suited the last restart after each (its restart hints), since
@@ -62,6 +71,9 @@ impl EventKind {
             EventKind::Indeterminate => 3 * NG + 4,
             EventKind::Painleve => 3 * NG + 5,
             EventKind::LiftOff => 3 * NG + 6,
+            EventKind::StopContact(side) => 3 * NG + 7 + usize::from(side < 0),
+            EventKind::StopClamp => 3 * NG + 9,
+            EventKind::StopUnclamp => 3 * NG + 10,
         }
     }
 }

@@ -1,6 +1,7 @@
-//! What an FMU reports at a state (docs/physics.md §5.8) and the stored energy (§8.2).
+//! What an FMU reports at a state (docs/physics.md §5.8) and the stored energy (§8.2, with the
+//! end stops' of §11.5).
 
-use crate::data::{NQ, THETA};
+use crate::data::{NQ, THETA, X};
 use crate::{sgn, Excitation, Kernel, Mode, ModeInfo, NY};
 
 /// Everything an FMU reports at a state.
@@ -26,6 +27,8 @@ pub struct Outputs {
     pub n2: f64,
     /// Whether a flank is in contact
     pub in_contact: bool,
+    /// Force of the end stops on the nut along +x (docs/physics.md §11.5)
+    pub f_stop: f64,
 }
 
 impl Kernel {
@@ -101,6 +104,10 @@ impl Kernel {
         e += md.law.energy(delta);
         if let Some(half) = &md.preload {
             e += half.stored_energy();
+        }
+        if let Some(stops) = &md.stops {
+            o.f_stop = stops.force(mode.stop, o.q[X], o.qd[X]).0;
+            e += stops.energy(mode.stop, o.q[X]);
         }
         o.e_stored = e;
         o

@@ -260,7 +260,12 @@ impl Simulation {
             t_origin,
             tau,
         } = state;
-        let kernel = Kernel::new(md);
+        let mut kernel = Kernel::new(md);
+        let ell = kernel.md.r_m * kernel.md.tan_l;
+        if let Some(stops) = &mut kernel.md.stops {
+            // the stops stay put while the frame moves with the offset (§3.8, §11.5)
+            stops.origin = ell * offset;
+        }
         let d = kernel.md.d;
         // Absolute error scales: those of the independent coordinates, for their velocities the
         // same over 1 ms (a coordinate's scale covered in a millisecond: the time scale of the
@@ -413,7 +418,8 @@ impl Simulation {
     ///
     /// Every model is invariant under the rigid motion θ → θ + a, x → x + r_m tan λ · a,
     /// θ_i → θ_i + a: the coupling twist θ_i − θ, the thread deflection, the constraint and
-    /// the supports and nut mounting do not change. Integrating the absolute angle loses
+    /// the supports and nut mounting do not change. The end stops do not move: their limits
+    /// are counted from the same origin as x (`EndStops::origin`). Integrating the absolute angle loses
     /// digits as it grows: at θ = 1000 rad a stage value carries 1e-13 rad of round-off, which
     /// the coupling turns into 1e-11 N m of torque noise; at rtol 1e-10 the error test of the
     /// velocities then rejects steps on noise, and the step size falls with 1/θ.
@@ -461,6 +467,10 @@ impl Simulation {
             self.y[1] -= self.lead() * a;
         }
         self.offset += a;
+        let origin = self.lead() * self.offset;
+        if let Some(stops) = &mut self.kernel.md.stops {
+            stops.origin = origin;
+        }
         for (_, local) in &mut self.anchors {
             *local -= a;
         }

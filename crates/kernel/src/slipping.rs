@@ -100,6 +100,11 @@ impl Kernel {
         f[THETA] += md.k_coupling * th_i;
         f[X] += load;
         let p_in = md.k_coupling * (th_i - q[THETA]) * om_i + load * qd[X];
+        if let Some(stops) = &md.stops {
+            let (fs, el) = stops.force(info.mode.stop, q[X], qd[X]);
+            f[X] += fs;
+            p_diss += qd[X] * (el - fs);
+        }
         let s_t = info.s_thread;
         let mu = md.tustin.mu(s_t * v_s);
         // thread friction F_t = μ flank N s_t along −v_t

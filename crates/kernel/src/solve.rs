@@ -79,6 +79,12 @@ impl Kernel {
         f[X] += load;
         let tau = md.k_coupling * (th_i - q[THETA]);
         let p_in = tau * om_i + load * qd[X];
+        // End stops (docs/physics.md §11.5): one more force on x, dissipating ẋ (F_el − F_s).
+        if let Some(stops) = &md.stops {
+            let (fs, el) = stops.force(mode.stop, q[X], qd[X]);
+            f[X] += fs;
+            p_diss += qd[X] * (el - fs);
+        }
 
         // Thread sliding velocity and friction coefficient with the held sign.
         let v_s: f64 = (0..n).map(|i| md.v_t[i] * qd[i]).sum();

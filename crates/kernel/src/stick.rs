@@ -127,6 +127,9 @@ impl Kernel {
         }
         f[THETA] += md.k_coupling * th_i;
         f[X] += exc.load(t);
+        if let Some(stops) = &md.stops {
+            f[X] += stops.force(mode.stop, q[X], qd[X]).0;
+        }
         let (delta, ddelta) = md.deflection(&q, &qd);
         let (nf, _) = md.law.force(delta, ddelta, mode);
         for i in 0..md.n {

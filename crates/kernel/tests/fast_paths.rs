@@ -32,6 +32,7 @@ fn rhs_slipping_equals_general_solve() {
                         flank,
                         side,
                         implied: 0,
+                        stop: 0,
                     };
                     for g in 0..ng {
                         mode.slip[g] = if code & (1 << g) != 0 { 1 } else { -1 };
@@ -125,6 +126,7 @@ fn frozen_trials_equal_breakaway() {
                     flank,
                     side: flank,
                     implied: 0,
+                    stop: 0,
                 };
                 let mut y = [0.0; NY];
                 for x in y[..d].iter_mut() {

@@ -1,5 +1,6 @@
-//! The size limits against the models: no mode of any model has more event functions than
-//! `MODE_EVENTS`, and every event has a restart slot below `EventKind::SLOTS`.
+//! The size limits against the models: no mode of any model (with its end stops on) has more
+//! event functions than `MODE_EVENTS`, and every event has a restart slot below
+//! `EventKind::SLOTS`.
 
 use leadscrew_kernel::data::NG;
 use leadscrew_kernel::{EventKind, Excitation, Kernel, Mode, MODE_EVENTS, NY};
@@ -12,6 +13,8 @@ fn every_mode_fits_the_limits() {
     for &kind in ModelKind::ALL {
         let mut v = Values::start(kind);
         v.real[vr::DELTA_N as usize] = 1e-2;
+        // with the end stops on, whose events every mode has besides its own
+        v.boolean[vr::END_STOPS as usize] = true;
         let k = Kernel::new(defs::build(kind, &v).expect("defaults are valid"));
         let ng = k.md.ng;
         let exc = Excitation {
@@ -29,12 +32,16 @@ fn every_mode_fits_the_limits() {
             }
             for flank in [1i8, 0, -1] {
                 for side in [1i8, 0, -1] {
-                    for implied in [0u8, 1] {
+                    for (implied, stop) in [0u8, 1]
+                        .into_iter()
+                        .flat_map(|i| (-2i8..=2).map(move |s| (i, s)))
+                    {
                         let mode = Mode {
                             slip,
                             flank,
                             side,
                             implied,
+                            stop,
                         };
                         let info = k.mode_info(0.0, &y, mode, &exc);
                         assert!(

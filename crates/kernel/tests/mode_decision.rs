@@ -83,7 +83,8 @@ fn setup_with(kind: ModelKind, set: &[(u32, f64)], clamp: bool) -> (Kernel, Par)
     v.boolean[vr::CLAMP_PULL as usize] = clamp;
     let md = defs::build(kind, &v).expect("the test's parameters are valid");
     let g = |r: u32| v.real[r as usize];
-    let lambda = g(vr::LEAD_ANGLE);
+    // λ = atan(|l| / (2π r_m)) (docs/physics.md §11.1)
+    let lambda = (g(vr::LEAD).abs() / (2.0 * std::f64::consts::PI * g(vr::R_M))).atan();
     let p = Par {
         r_m: g(vr::R_M),
         tl: lambda.tan(),
@@ -178,6 +179,7 @@ fn mode(slip: [i8; 3], flank: i8, side: i8) -> Mode {
         flank,
         side,
         implied: 0,
+        stop: 0,
     }
 }
 
@@ -260,7 +262,8 @@ fn basic_parameter_sets() -> Vec<(&'static str, Vec<(u32, f64)>)> {
         (
             "steep lead",
             vec![
-                (vr::LEAD_ANGLE, 0.5),
+                // λ = 0.5 rad on r_m = 5 mm
+                (vr::LEAD, 2.0 * std::f64::consts::PI * 0.005 * 0.5f64.tan()),
                 (vr::MU_COULOMB, 0.1),
                 (vr::MU_STRIBECK, 0.05),
             ],
@@ -758,6 +761,7 @@ fn indeterminate_stick_end_has_no_round_off_hole() {
         flank: -1,
         side: 0,
         implied: 1,
+        stop: 0,
     };
     let mut y = [0.0; NY];
     y[1] = x0;

@@ -37,6 +37,7 @@ fn kernel_slip(k: &Kernel, y: &[f64; NY], slip: [i8; 3], exc: &Excitation) -> ([
             flank,
             side: 0,
             implied: 0,
+            stop: 0,
         };
         let s = k.solve(0.0, y, &m, exc);
         if f64::from(flank) * s.normal > 0.0 {
@@ -59,7 +60,10 @@ fn setup(kind: ModelKind, tweak: &[(u32, f64)]) -> Setup {
         v.real[r as usize] = x;
     }
     let md = defs::build(kind, &v).expect("valid parameters");
-    let lambda = v.real[vr::LEAD_ANGLE as usize];
+    // λ = atan(|l| / (2π r_m)) (docs/physics.md §11.1)
+    let lambda = (v.real[vr::LEAD as usize].abs()
+        / (2.0 * std::f64::consts::PI * v.real[vr::R_M as usize]))
+        .atan();
     Setup {
         k: Kernel::new(md),
         r_m: v.real[vr::R_M as usize],
@@ -138,6 +142,7 @@ fn antibacklash_matches_reduced_form() {
             flank: 1,
             side: 0,
             implied: 0,
+            stop: 0,
         };
         let sol = s.k.solve(0.0, &y, &m1, &exc);
         if sol.normal <= 0.0 {

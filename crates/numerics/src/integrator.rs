@@ -193,7 +193,7 @@ pub enum Stop {
 }
 
 /// Number of restart hints an [`Integrator`] keeps ([`Integrator::hints`]).
-pub const HINTS: usize = 16;
+pub const HINTS: usize = 20;
 
 /// How a call of [`Integrator::advance_carried`] starts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
