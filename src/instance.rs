@@ -71,6 +71,8 @@ pub struct Instance {
     theta_i: f64,
     /// The running simulation, after initialization
     sim: Option<Simulation>,
+    /// 1 / cos α_n of the thread form (docs/physics.md §11.2): `N_flank` = N times this
+    pub(crate) flank_factor: f64,
     event_logging: bool,
     log: VecDeque<EventRecord>,
 }
@@ -104,6 +106,7 @@ impl Instance {
             input_der_set: [false; 3],
             theta_i: 0.0,
             sim: None,
+            flank_factor: 1.0,
             event_logging: false,
             log: VecDeque::new(),
         }
@@ -332,24 +335,35 @@ impl Instance {
         }
     }
 
-    fn start_simulation(&self) -> Result<Simulation, String> {
+    /// The simulation from the start values, with the calculated parameters written and the
+    /// flank factor taken (docs/physics.md §11).
+    fn start_simulation(&mut self) -> Result<Simulation, String> {
+        let calc = defs::calculated(&self.values)?;
         let md = defs::build(self.kind, &self.values)?;
+        calc.write(&mut self.values);
+        self.flank_factor = calc.flank_factor;
         let mut p = [0.0; NQ];
         let mut pd = [0.0; NQ];
         let mut k = 0;
-        // the model's coordinates as (position, velocity) value references, q's order
+        // the model's coordinates as (position, velocity) value references, q's order; the
+        // kernel is right-handed, so a left hand's axial start values enter negated (§11.1)
         for (i, &(pos, vel)) in defs::coordinates(self.kind).iter().enumerate() {
             if md.d < md.n && i == X {
                 continue; // eliminated by the kinematic constraint
             }
-            p[k] = self.values.real[pos as usize];
-            pd[k] = self.values.real[vel as usize];
+            let h = if defs::AXIAL.contains(&pos) {
+                calc.hand
+            } else {
+                1.0
+            };
+            p[k] = h * self.values.real[pos as usize];
+            pd[k] = h * self.values.real[vel as usize];
             k += 1;
         }
         let exc = Excitation {
             t0: self.time,
             theta: [self.values.real[vr::THETA_IN as usize], 0.0, 0.0],
-            load: [self.values.real[vr::F_LOAD as usize], 0.0],
+            load: [calc.hand * self.values.real[vr::F_LOAD as usize], 0.0],
         };
         Simulation::start(md, self.time, &p, &pd, &exc).map_err(|e| e.to_string())
     }
@@ -371,7 +385,8 @@ impl Instance {
         Ok(())
     }
 
-    /// θ_i(t) and R(t) over the step starting at t0, from the inputs and their derivatives.
+    /// θ_i(t) and R(t) over the step starting at t0, from the inputs and their derivatives; R as
+    /// the right-handed kernel sees it (negated for a left hand, docs/physics.md §11.1).
     fn excitation(&self, t0: f64) -> Excitation {
         let v = &self.values.real;
         let om = v[vr::OMEGA_IN as usize];
@@ -385,21 +400,28 @@ impl Instance {
             };
             [v[vr::THETA_IN as usize], slope, 0.0]
         };
+        let hand = defs::hand(&self.values);
         Excitation {
             t0,
             theta,
-            load: [v[vr::F_LOAD as usize], self.input_der[2]],
+            load: [hand * v[vr::F_LOAD as usize], hand * self.input_der[2]],
         }
     }
 
     fn write_outputs(&mut self, sim: &Simulation, exc: &Excitation) {
-        Self::write_values(&mut self.values, self.kind, sim, exc);
+        Self::write_values(&mut self.values, self.kind, sim, exc, self.flank_factor);
     }
 
     /// The outputs of `sim` into `values` (an associated function, so that it can borrow the
     /// instance's simulation and its values at once: moving the simulation out and back cost
     /// two copies of it per doStep).
-    fn write_values(values: &mut Values, kind: ModelKind, sim: &Simulation, exc: &Excitation) {
+    fn write_values(
+        values: &mut Values,
+        kind: ModelKind,
+        sim: &Simulation,
+        exc: &Excitation,
+        flank_factor: f64,
+    ) {
         let o = sim.outputs(exc);
         let md = sim.model();
         let r = &mut values.real;
@@ -417,6 +439,14 @@ impl Instance {
         r[vr::W_INPUT as usize] = sim.work_input();
         r[vr::E_STORED as usize] = o.e_stored;
         r[vr::DELTA as usize] = o.delta;
+        r[vr::N_FLANK as usize] = o.normal * flank_factor;
+        r[vr::F_STOP as usize] = o.f_stop;
+        if defs::hand(values) < 0.0 {
+            // the mirror of the right-handed kernel's axial outputs (§11.1)
+            for vref in defs::AXIAL {
+                values.real[vref as usize] = -values.real[vref as usize];
+            }
+        }
         let mode = sim.mode();
         let role_mode = |role: ElementRole| -> i32 {
             (0..md.ne)
@@ -497,7 +527,7 @@ impl Instance {
         if let Err(e) = result {
             let sim_t = sim.time();
             if let Some(sim) = self.sim.as_ref() {
-                Self::write_values(&mut self.values, self.kind, sim, &exc);
+                Self::write_values(&mut self.values, self.kind, sim, &exc, self.flank_factor);
             }
             self.time = sim_t;
             if self.values.int[vr::DRIVE as usize] == drive::SPEED {
@@ -519,7 +549,7 @@ impl Instance {
         self.input_der = [0.0; 3];
         self.input_der_set = [false; 3];
         if let Some(sim) = self.sim.as_ref() {
-            Self::write_values(&mut self.values, self.kind, sim, &exc);
+            Self::write_values(&mut self.values, self.kind, sim, &exc, self.flank_factor);
         }
         self.check_finite("fmi2DoStep")?;
         Ok(Report::Ok)
@@ -632,6 +662,12 @@ impl Instance {
         let eps = 1e-7;
         let (p, m) = sim.outputs_along_flow(&exc, eps);
         let diff = |a: f64, b: f64| (a - b) / (2.0 * eps);
+        // the axial outputs of a left hand are the kernel's negated (§11.1)
+        let hand = if defs::AXIAL.contains(&vref) {
+            defs::hand(&self.values)
+        } else {
+            1.0
+        };
         let md = sim.model();
         let dd = md.d;
         let y = sim.y();
@@ -669,6 +705,8 @@ impl Instance {
             vr::TAU_COUPLING => md.k_coupling * (exc.theta_i(self.time).1 - y[dd]),
             vr::E_STORED => dy[2 * dd + 1] - dy[2 * dd],
             vr::DELTA => diff(p.delta, m.delta),
+            vr::N_FLANK => self.flank_factor * diff(p.normal, m.normal),
+            vr::F_STOP => diff(p.f_stop, m.f_stop),
             _ => {
                 return Err(FmuError::Error(format!(
                     "{what}: variable {} has no derivative",
@@ -676,7 +714,7 @@ impl Instance {
                 )))
             }
         };
-        Ok(v)
+        Ok(hand * v)
     }
 
     /// Serialized FMU state: self-contained bytes (see `serial`).

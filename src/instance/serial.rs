@@ -17,8 +17,9 @@ use leadscrew_numerics::integrator::{Integrator, Stats, HINTS};
 const MAGIC: &[u8; 8] = b"LSFMUST\0";
 /// Format version; bump it whenever the layout or the meaning of a field changes (2: the
 /// variable table gained `max_steps`; 3: the angle offset of the integrator's positions and its
-/// time origin; 4: the integrator's restart hints).
-pub const VERSION: u32 = 4;
+/// time origin; 4: the integrator's restart hints; 5: the end stops' state of the mode, 20
+/// restart hints, and the variables of the lead, the thread form and the end stops).
+pub const VERSION: u32 = 5;
 
 /// Largest counter value a state may carry (see `from_bytes`).
 const COUNTER_MAX: u64 = 1 << 62;
@@ -163,6 +164,7 @@ pub fn to_bytes(inst: &Instance) -> Vec<u8> {
         w.i8(m.flank);
         w.i8(m.side);
         w.0.push(m.implied);
+        w.i8(m.stop);
         w.f(st.integ.h);
         w.f(st.integ.err_old);
         for h in st.integ.hints {
@@ -282,6 +284,7 @@ pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
             flank: 0,
             side: 0,
             implied: 0,
+            stop: 0,
         };
         for x in mode.slip.iter_mut() {
             *x = r.sign("slip mode")?;
@@ -293,6 +296,13 @@ pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
             return Err(format!(
                 "implied-stick mask {} is out of range",
                 mode.implied
+            ));
+        }
+        mode.stop = r.arr::<1>()?[0] as i8;
+        if !(-2..=2).contains(&mode.stop) {
+            return Err(format!(
+                "end stop state {} is not -2, -1, 0, 1 or 2",
+                mode.stop
             ));
         }
         let mut integ = Integrator {
@@ -363,6 +373,13 @@ pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
             ));
         }
         let md = defs::build(kind, &inst.values)?;
+        if md.stops.is_none() && mode.stop != 0 {
+            return Err(format!(
+                "end stop state {} in a model without end stops",
+                mode.stop
+            ));
+        }
+        inst.flank_factor = defs::calculated(&inst.values)?.flank_factor;
         for g in md.ng..NG {
             if mode.slip[g] != 0 {
                 return Err(format!(

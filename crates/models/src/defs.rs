@@ -6,13 +6,18 @@
 //!
 //! [`model`] is the one place that maps a [`ModelKind`] to its file, by an exhaustive `match`:
 //! a model added to `models.toml` does not compile until it has one.
+//!
+//! [`calculated`] gives what every model derives from its parameters for the instance: the
+//! calculated parameters (lead angle, efficiencies, self-locking; docs/physics.md §11.1, §11.3)
+//! and what the instance applies at the model's boundary (the hand, §11.1, and the flank factor
+//! of `N_flank`, §11.2).
 
 use crate::models::{
     antibacklash, backlash, basic, nut_compliance, support_compliance, thread_compliance,
     thread_support_compliance,
 };
 use crate::rules::{self, Shared};
-use crate::table::ModelKind;
+use crate::table::{vr, ModelKind};
 use crate::values::Values;
 use leadscrew_kernel::data::ModelData;
 
@@ -52,4 +57,65 @@ pub fn coordinates(kind: ModelKind) -> &'static [(u32, u32)] {
 pub fn build(kind: ModelKind, v: &Values) -> Result<ModelData, String> {
     let shared = rules::shared(v)?;
     (model(kind).data)(&shared, v)?.derive()
+}
+
+/// What the instance derives from the parameters besides the kernel data: the calculated
+/// parameters and the boundary of a model (docs/physics.md §11.1–§11.3).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Calculated {
+    /// λ = atan(|l| / (2π r_m)), rad (`lead_angle`)
+    pub lead_angle: f64,
+    /// η_f at μ' = (μ̃1 − μ̃2) / cos α_n (`efficiency_forward`)
+    pub efficiency_forward: f64,
+    /// η_b at the same μ' (`efficiency_backward`)
+    pub efficiency_backward: f64,
+    /// μ̃1 / cos α_n ≥ tan λ (`self_locking`)
+    pub self_locking: bool,
+    /// +1 right hand, −1 left hand: the factor of every axial input and output (§11.1)
+    pub hand: f64,
+    /// 1 / cos α_n: `N_flank` = N times this (§11.2)
+    pub flank_factor: f64,
+}
+
+impl Calculated {
+    /// The calculated parameters into the value arrays, at their value references.
+    pub fn write(&self, v: &mut Values) {
+        v.real[vr::LEAD_ANGLE as usize] = self.lead_angle;
+        v.real[vr::EFFICIENCY_FORWARD as usize] = self.efficiency_forward;
+        v.real[vr::EFFICIENCY_BACKWARD as usize] = self.efficiency_backward;
+        v.boolean[vr::SELF_LOCKING as usize] = self.self_locking;
+    }
+}
+
+/// The axial outputs, which a left-hand thread negates at the model's boundary along with the
+/// load `F_load` (docs/physics.md §11.1): the nut's and the screw's axial positions and speeds
+/// and the end stops' force. Every other variable is the same number for either hand.
+pub const AXIAL: [u32; 5] = [vr::X, vr::V, vr::X1, vr::V1, vr::F_STOP];
+
+/// The sign of the lead in `v`: −1 for a left-hand thread, +1 otherwise (also for values the
+/// rules reject, which never reach a simulation).
+pub fn hand(v: &Values) -> f64 {
+    if v.real[vr::LEAD as usize] < 0.0 {
+        -1.0
+    } else {
+        1.0
+    }
+}
+
+/// Validates the shared parameters and derives the calculated ones (docs/physics.md §11.3):
+/// with μ' = (μ̃1 − μ̃2) / cos α_n the Coulomb level at speed,
+/// η_f = tan λ (1 − μ' tan λ) / (tan λ + μ') and η_b = (tan λ − μ') / (tan λ (1 + μ' tan λ));
+/// self-locking when μ̃1 / cos α_n ≥ tan λ.
+pub fn calculated(v: &Values) -> Result<Calculated, String> {
+    let s = rules::shared(v)?;
+    let tl = s.tl;
+    let mu = s.tustin.mu_rest - s.tustin.mu_drop;
+    Ok(Calculated {
+        lead_angle: s.lambda,
+        efficiency_forward: tl * (1.0 - mu * tl) / (tl + mu),
+        efficiency_backward: (tl - mu) / (tl * (1.0 + mu * tl)),
+        self_locking: s.tustin.mu_rest >= tl,
+        hand: s.hand,
+        flank_factor: s.flank_factor,
+    })
 }

@@ -83,7 +83,8 @@ impl Basic {
         let r = |vref: u32| v.real[vref as usize];
         Basic {
             r_m: r(vr::R_M),
-            lambda: r(vr::LEAD_ANGLE),
+            // λ = atan(|l| / (2π r_m)) (docs/physics.md §11.1)
+            lambda: (r(vr::LEAD).abs() / (2.0 * std::f64::consts::PI * r(vr::R_M))).atan(),
             inertia: r(vr::I),
             m: r(vr::M),
             k: r(vr::K),

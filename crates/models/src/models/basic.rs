@@ -43,6 +43,7 @@ pub(super) fn base(s: &Shared) -> ModelData {
         cl,
         tl,
         lead_per_rad,
+        stops,
         ..
     } = *s;
     let unused = Element {
@@ -66,6 +67,7 @@ pub(super) fn base(s: &Shared) -> ModelData {
         elements,
         ne: 3,
         preload: None,
+        stops,
         r_m,
         tan_l: tl,
         scale: [1e-3, 1e-3 * lead_per_rad, 1e-3],
