@@ -129,7 +129,8 @@ def breakaway_torque(identifier: str) -> float:
     """Forward breakaway torque of the basic model, r_m xi (R - F0) + T0, xi at mu_s = -mu_coulomb
     (docs/physics.md §9, check 1 at rest: (5.11), (5.18), load on the flank N < 0)."""
     r_m = default(identifier, "r_m")
-    tl = math.tan(default(identifier, "lead_angle"))
+    # tan λ = |lead| / (2π r_m) (docs/physics.md §11.1)
+    tl = abs(default(identifier, "lead")) / (2.0 * math.pi * r_m)
     mu_s = -default(identifier, "mu_coulomb")
     xi = (mu_s - tl) / (1.0 + mu_s * tl)
     return r_m * xi * (F_LOAD - default(identifier, "F0")) + default(identifier, "T0")

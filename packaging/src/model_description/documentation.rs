@@ -25,7 +25,9 @@ use super::{
     causality_name, enumerations, escape, initial_name, model_variables, schematic, start_text,
     type_name, variability_name, CO_SIMULATION_FLAGS, DEFAULT_EXPERIMENT, GENERATION_TOOL,
 };
-use leadscrew_models::table::{Start, VarDef, VarType, ENUMERATIONS, LOG_CATEGORIES};
+use leadscrew_models::defs;
+use leadscrew_models::table::{Causality, Start, VarDef, VarType, ENUMERATIONS, LOG_CATEGORIES};
+use leadscrew_models::values::Values;
 use leadscrew_models::ModelKind;
 use minijinja::syntax::SyntaxConfig;
 use minijinja::value::Value;
@@ -127,13 +129,35 @@ fn start_cell(v: &VarDef) -> String {
     }
 }
 
+/// The calculated parameters of `kind` at the table's defaults (docs/physics.md §11.1, §11.3),
+/// as (name, value) in the text of the page; an error if the defaults do not validate.
+fn calculated_at_defaults(kind: ModelKind) -> Result<Vec<(&'static str, String)>, String> {
+    let c = defs::calculated(&Values::start(kind))
+        .map_err(|e| format!("the defaults of {}: {e}", kind.def().identifier))?;
+    let num = |x: f64| format!("{x:.6}");
+    Ok(vec![
+        ("lead_angle", num(c.lead_angle)),
+        ("efficiency_forward", num(c.efficiency_forward)),
+        ("efficiency_backward", num(c.efficiency_backward)),
+        ("self_locking", c.self_locking.to_string()),
+    ])
+}
+
 /// The variables of the template `index.html` for `kind`; the values are plain text (escaped on
 /// output), except `schematic`.
-fn page_context(kind: ModelKind) -> Value {
+fn page_context(kind: ModelKind) -> Result<Value, String> {
     let def = kind.def();
+    let calculated = calculated_at_defaults(kind)?;
     let variables: Vec<Value> = model_variables(kind)
         .into_iter()
         .map(|v| {
+            // a calculated parameter has no start value: the page gives its value at the defaults
+            let start = match calculated.iter().find(|(name, _)| *name == v.name) {
+                Some((_, value)) if v.causality == Causality::CalculatedParameter => {
+                    format!("{value} (at the defaults)")
+                }
+                _ => start_cell(v),
+            };
             let ty = match v.declared_type {
                 Some(d) => format!("{} {d}", type_name(v.ty)),
                 None => type_name(v.ty).to_string(),
@@ -145,7 +169,7 @@ fn page_context(kind: ModelKind) -> Value {
                 causality => causality_name(v.causality),
                 variability => variability_name(v.variability),
                 initial => v.initial.map(initial_name).unwrap_or(""),
-                start => start_cell(v),
+                start,
                 unit => v.unit.unwrap_or(""),
                 description => v.description,
             }
@@ -171,7 +195,11 @@ fn page_context(kind: ModelKind) -> Value {
         .iter()
         .map(|&(name, description)| context! { name, description })
         .collect();
-    context! {
+    let calculated: Vec<Value> = calculated
+        .into_iter()
+        .map(|(name, value)| context! { name, value })
+        .collect();
+    Ok(context! {
         identifier => def.identifier,
         title => def.title,
         section => def.section,
@@ -183,7 +211,8 @@ fn page_context(kind: ModelKind) -> Value {
         co_simulation => pairs(CO_SIMULATION_FLAGS),
         default_experiment => pairs(DEFAULT_EXPERIMENT),
         log_categories,
-    }
+        calculated,
+    })
 }
 
 /// `documentation/index.html` of the model: a self-contained page (inline CSS, no scripts, no
@@ -193,8 +222,9 @@ fn page_context(kind: ModelKind) -> Value {
 pub fn render_documentation(kind: ModelKind) -> Result<String, String> {
     let env = shared_environment()?;
     let (name, _) = model_template(kind);
+    let ctx = page_context(kind)?;
     env.get_template(name)
-        .and_then(|t| t.render(page_context(kind)))
+        .and_then(|t| t.render(ctx))
         .map_err(|e| format!("{name}: {e}"))
 }
 
@@ -231,6 +261,50 @@ mod tests {
         }
     }
 
+    /// Every page documents the lead, the thread form, the efficiencies and the end stops
+    /// (docs/physics.md §11) and gives the calculated parameters at the defaults: 2 mm per turn
+    /// on r_m = 5 mm, μ' = 0.2 − 0.08 on the square thread, μ̃1 = 0.2 > tan λ.
+    #[test]
+    fn every_page_shows_the_lead_thread_form_efficiency_and_stops() {
+        let tl = 0.002 / (2.0 * std::f64::consts::PI * 0.005);
+        let mu = 0.2 - 0.08;
+        let eta_f = tl * (1.0 - mu * tl) / (tl + mu);
+        let eta_b = (tl - mu) / (tl * (1.0 + mu * tl));
+        for &kind in ModelKind::ALL {
+            let html = render_documentation(kind).unwrap_or_else(|e| panic!("{kind:?}: {e}"));
+            for name in [
+                "lead",
+                "flank_angle",
+                "N_flank",
+                "end_stops",
+                "x_min",
+                "x_max",
+                "k_stop",
+                "c_stop",
+                "F_stop",
+            ] {
+                assert!(
+                    html.contains(&format!("<code>{name}</code>")),
+                    "{kind:?}: {name}"
+                );
+            }
+            for (name, value) in [
+                ("lead_angle", format!("{:.6}", tl.atan())),
+                ("efficiency_forward", format!("{eta_f:.6}")),
+                ("efficiency_backward", format!("{eta_b:.6}")),
+                ("self_locking", "true".to_string()),
+            ] {
+                let row =
+                    format!("<tr><td><code>{name}</code></td><td class=\"num\">{value}</td></tr>");
+                assert!(html.contains(&row), "{kind:?}: no row {row}");
+            }
+            assert!(
+                html.contains("an end stop would pull"),
+                "{kind:?}: stop events"
+            );
+        }
+    }
+
     /// A model template that leaves out a required block, or names a variable the page does not
     /// have, fails to render (with the block's or the variable's place), instead of rendering a
     /// page with a blank.
@@ -246,7 +320,7 @@ mod tests {
             .expect("parses");
         let e = env
             .get_template("models/NoBook.html")
-            .and_then(|t| t.render(page_context(ModelKind::Basic)))
+            .and_then(|t| t.render(page_context(ModelKind::Basic).expect("defaults")))
             .expect_err("a missing block must fail");
         assert!(e.to_string().contains("block book"), "{e}");
 
@@ -255,7 +329,7 @@ mod tests {
             .expect("parses");
         let e = env
             .get_template("models/Typo.html")
-            .and_then(|t| t.render(page_context(ModelKind::Basic)))
+            .and_then(|t| t.render(page_context(ModelKind::Basic).expect("defaults")))
             .expect_err("an undefined variable must fail");
         assert_eq!(e.kind(), ErrorKind::UndefinedError, "{e}");
     }
