@@ -102,7 +102,8 @@ def simulate(omega_set, h=1e-3, t_end=T_END, t_move=T_MOVE, fmus=None, screw=SCR
     out["h"] = h
     out["load"] = load
     p = u_screw.parameters(screw)
-    out["x_ref"] = p["r_m"] * np.tan(p["lead_angle"]) * out["theta_ref"]
+    # the lead per radian, r_m tan(lambda) = |lead| / (2 pi) (docs/physics.md §11.1)
+    out["x_ref"] = abs(p["lead"]) / (2.0 * np.pi) * out["theta_ref"]
     return out
 
 

@@ -56,6 +56,11 @@ def parameters(unpacked, overrides=PARAMS):
     return unpacked.parameters(overrides)
 
 
+def lead_angle(p):
+    """The lead angle the FMU calculates from its lead: atan(|lead| / (2 pi r_m)) (docs/physics.md §11.1)."""
+    return math.atan(abs(p["lead"]) / (2.0 * math.pi * p["r_m"]))
+
+
 def mu(p, v):
     """Tustin law (5.1) at the sliding speed v (m/s) and its slope dmu/dv (v != 0)."""
     a = abs(v)
@@ -69,7 +74,7 @@ def steady(p, omega, load):
     """Steady sliding at theta_dot = omega > 0 with the resisting load: (xi, d xi/d theta_dot,
     coupling torque, effective inertia, sgn N). The flank (sign of N) is the consistent one of
     the normal force of docs/physics.md §4.1."""
-    r, lam = p["r_m"], p["lead_angle"]
+    r, lam = p["r_m"], lead_angle(p)
     tl = math.tan(lam)
     s = 1.0
     v_s = r * omega / math.cos(lam)
@@ -92,14 +97,14 @@ def steady(p, omega, load):
 def c_critical(p, omega, load=F_LOAD):
     """The support damping c above which steady sliding at omega is linearly stable:
     c_crit = r_m^2 tan(l) c_x (xi + omega xi') - r_m (R - F0) xi'   (examples/stability.md)."""
-    r, tl = p["r_m"], math.tan(p["lead_angle"])
+    r, tl = p["r_m"], math.tan(lead_angle(p))
     xi, dxi, _, _, _ = steady(p, omega, load)
     return r * r * tl * p["c_x"] * (xi + omega * dxi) - r * (load - p["F0"]) * dxi
 
 
 def breakaway_torque(p, load=F_LOAD):
     """Coupling torque at which the stuck drive breaks away forward (theta_dot = 0+)."""
-    r, lam = p["r_m"], p["lead_angle"]
+    r, lam = p["r_m"], lead_angle(p)
     tl = math.tan(lam)
     mu_s = -p["mu_coulomb"]  # resisting load: N < 0 (checked by `steady` at speed)
     xi = (mu_s - tl) / (1.0 + mu_s * tl)

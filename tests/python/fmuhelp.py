@@ -51,8 +51,16 @@ def variables(identifier: str) -> list[dict]:
 
 
 def defaults(identifier: str) -> dict:
-    """Start values of the model's variables, from models.toml."""
-    return {v["name"]: v["start"] for v in variables(identifier) if "start" in v}
+    """Start values of the model's variables, from models.toml, with the lead angle that the
+    FMU calculates from them, atan(|lead| / (2 pi r_m)) (docs/physics.md §11.1)."""
+    d = {v["name"]: v["start"] for v in variables(identifier) if "start" in v}
+    d["lead_angle"] = lead_angle(d["lead"], d["r_m"])
+    return d
+
+
+def lead_angle(lead: float, r_m: float) -> float:
+    """The lead angle of a lead per turn `lead` (m, signed by the hand) on the mean radius `r_m`."""
+    return math.atan(abs(lead) / (2.0 * math.pi * r_m))
 
 
 def vr_of(identifier: str) -> dict:
@@ -206,6 +214,7 @@ __all__ = [
     "defaults",
     "demo_start_values",
     "fmu_path",
+    "lead_angle",
     "mu",
     "variables",
     "vr_of",

@@ -23,8 +23,9 @@ def names(name: str, text: str) -> bool:
 
 def test_parameter_list_is_complete():
     assert set(REAL_PARAMETERS) == {
-        "r_m", "lead_angle", "I", "m", "k", "c", "T0", "c_x", "F0",
+        "r_m", "lead", "flank_angle", "I", "m", "k", "c", "T0", "c_x", "F0",
         "mu_coulomb", "mu_stribeck", "mu_viscous", "v_stribeck",
+        "x_min", "x_max", "k_stop", "c_stop",
     }
 
 
@@ -47,7 +48,8 @@ INVALID = [
     ("r_m", 0.0), ("r_m", -0.005),
     ("I", 0.0), ("I", -2e-6),
     ("m", 0.0), ("m", -5.0),
-    ("lead_angle", 0.0), ("lead_angle", -0.1), ("lead_angle", 1.6), ("lead_angle", math.pi / 2),
+    ("lead", 0.0), ("lead", 1e-310),
+    ("flank_angle", -0.1), ("flank_angle", math.pi / 2), ("flank_angle", 2.0),
     ("k", -1.0), ("c", -1e-4), ("T0", -0.005), ("c_x", -10.0), ("F0", -2.0),
     ("mu_coulomb", -0.2), ("mu_stribeck", -0.08), ("mu_viscous", -0.002),
     ("v_stribeck", 0.0), ("v_stribeck", -0.005),

@@ -293,7 +293,7 @@ def test_damaged_states_are_rejected(lib, models):
             assert lib.fmi2DoStep(i.c, k * 1e-3, 1e-3, 0) == OK
         data = i.serialize(i.snapshot())
         blobs[ident] = data
-        assert data[:8] == b"LSFMUST\0" and struct.unpack("<I", data[8:12]) == (4,)
+        assert data[:8] == b"LSFMUST\0" and struct.unpack("<I", data[8:12]) == (5,)
         (n,) = struct.unpack("<H", data[12:14])
         assert data[14:14 + n] == ident.encode()
         assert i.deserialize(data) == OK
