@@ -713,3 +713,39 @@ fn bad_lead_thread_and_stop_parameters_are_errors() {
     ];
     instance(ModelKind::Basic, &off, 1e-8).expect("end_stops = false ignores the stops");
 }
+
+/// An FMU state taken against a stop, after the angle offset of §3.8 has moved the frame (the
+/// stop lies 2 rad of screw rotation out), and restored into a fresh instance, continues bit for
+/// bit as the original does: the stop's place is derived from the offset, not stored twice.
+#[test]
+fn fmu_state_against_a_stop_resumes_identically() {
+    let x_max = 2.0 * lead_angle().tan() * 0.005;
+    for kind in [ModelKind::Basic, ModelKind::ThreadCompliance] {
+        let mut set = vec![
+            P::R(vr::LEAD, -0.002),
+            P::R(vr::OMEGA_IN, 5.0),
+            P::R(vr::F_LOAD, 10.0),
+        ];
+        // a left hand: its nut travels towards −x, into the stop at x_min
+        set.extend(stops(-x_max, 1.0, 1e6, 1e3));
+        let mut a = instance(kind, &set, 1e-9).expect("init");
+        run(&mut a, 1e-3, 450, |_| {}).expect("steps");
+        assert!(r(&a, vr::F_STOP) > 0.0, "{kind:?}: against the lower stop");
+        let mut b = Instance::from_bytes(kind, &a.to_bytes()).expect("state");
+        let t = a.time();
+        for k in 0..100 {
+            let tk = t + k as f64 * 1e-3;
+            a.do_step(tk, 1e-3).expect("step");
+            b.do_step(tk, 1e-3).expect("step");
+            for v in [
+                vr::THETA,
+                vr::X,
+                vr::F_STOP,
+                vr::TAU_COUPLING,
+                vr::E_DISSIPATED,
+            ] {
+                assert_eq!(r(&a, v).to_bits(), r(&b, v).to_bits(), "{kind:?} step {k}");
+            }
+        }
+    }
+}

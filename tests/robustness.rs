@@ -932,14 +932,14 @@ fn states_of(kind: ModelKind) -> Vec<(&'static str, Vec<u8>)> {
     out
 }
 
-/// The bytes start with the magic `LSFMUST\0`, the format version (4), the model identifier, and
+/// The bytes start with the magic `LSFMUST\0`, the format version (5), the model identifier, and
 /// end with the FNV-1a checksum of everything before; an intact state deserializes and restores.
 #[test]
 fn serialized_states_carry_magic_version_model_and_checksum() {
     for m in MODELS {
         for (what, bytes) in states_of(m.kind) {
             assert_eq!(&bytes[..8], b"LSFMUST\0", "{} {what}", m.identifier);
-            assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().expect("4")), 4);
+            assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().expect("4")), 5);
             let n = u16::from_le_bytes(bytes[12..14].try_into().expect("2")) as usize;
             assert_eq!(&bytes[14..14 + n], m.identifier.as_bytes());
             let body = bytes.len() - 8;
@@ -1042,7 +1042,7 @@ fn foreign_versioned_and_padded_states_are_rejected() {
     }
     let (kind, bytes) = &all[0];
     let i = Inst::new(*kind);
-    for version in [0u32, 1, 2, 3, 5, 7, u32::MAX] {
+    for version in [0u32, 1, 2, 3, 4, 6, 7, u32::MAX] {
         let mut b = bytes.clone();
         b[8..12].copy_from_slice(&version.to_le_bytes());
         let b = fix_checksum(b);
@@ -1077,7 +1077,8 @@ fn offsets(kind: ModelKind, fresh_len: usize) -> (usize, usize, usize) {
     let has_sim = has_stop + 1 + 8 + 8 + 1 + 24 + 3 + 8;
     let ny = leadscrew_kernel::NY;
     let ng = leadscrew_kernel::data::NG;
-    let err_old = has_sim + 1 + 8 * ny + ng + 3 + 8;
+    // the mode: the slip signs, flank, side, implied mask and the end stops' state
+    let err_old = has_sim + 1 + 8 * ny + ng + 4 + 8;
     (tol, has_stop, err_old)
 }
 
