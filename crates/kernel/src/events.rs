@@ -130,9 +130,6 @@ impl Kernel {
         for (i, e) in info.events[..info.nev].iter().enumerate() {
             out[i] = match *e {
                 EventKind::SlipStop(g) => sgn(mode.slip[g]) * md.group_velocity(g, &y[d..2 * d]),
-                EventKind::StopContact(_) | EventKind::StopClamp | EventKind::StopUnclamp => md
-                    .stops
-                    .map_or(1.0, |stops| stops.event(*e, mode.stop, x, xd)),
                 EventKind::Breakaway(g, dir) => {
                     -sgn(dir)
                         * if info.frozen {
@@ -158,6 +155,9 @@ impl Kernel {
                 EventKind::Contact(side) => md.law.contact_event(mode, side, delta),
                 EventKind::Unclamp => md.law.unclamp_event(mode, delta, ddelta),
                 EventKind::Indeterminate => self.indeterminate_margin(t, y, mode, exc).0,
+                EventKind::StopContact(_) | EventKind::StopClamp | EventKind::StopUnclamp => md
+                    .stops
+                    .map_or(1.0, |stops| stops.event(*e, mode.stop, x, xd)),
             };
         }
     }
@@ -197,12 +197,6 @@ impl Kernel {
         for (i, e) in info.events[..info.nev].iter().enumerate() {
             out[i] = match *e {
                 EventKind::SlipStop(g) => sgn(mode.slip[g]) * md.group_velocity(g, &dy[d..2 * d]),
-                EventKind::StopContact(_) | EventKind::StopClamp | EventKind::StopUnclamp => {
-                    md.stops.map_or(f64::NAN, |stops| {
-                        let (xd, xdd) = md.axial(&y[d..2 * d], &dy[d..2 * d]);
-                        stops.event_rate(*e, mode.stop, xd, xdd)
-                    })
-                }
                 EventKind::Breakaway(g, dir) if info.frozen => {
                     let (th, om) = exc.theta_i(t);
                     -sgn(dir)
@@ -223,6 +217,12 @@ impl Kernel {
                 }
                 EventKind::Contact(side) if md.d == md.n => {
                     md.law.contact_event_rate(mode, side, rates().0)
+                }
+                EventKind::StopContact(_) | EventKind::StopClamp | EventKind::StopUnclamp => {
+                    md.stops.map_or(f64::NAN, |stops| {
+                        let (xd, xdd) = md.axial(&y[d..2 * d], &dy[d..2 * d]);
+                        stops.event_rate(*e, mode.stop, xd, xdd)
+                    })
                 }
                 _ => f64::NAN,
             };

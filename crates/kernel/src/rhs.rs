@@ -45,8 +45,8 @@ impl Kernel {
         // Every group slipping: the same equations as `solve_with` (and a unit test holds the two
         // together), without its generality: the Coulomb forces come precomputed with the mode,
         // and N has its closed form. This is the path of nearly every integrator stage, so it
-        // is kept short, and compiled once per shape (n, d) of the models (`slipping::<N, D>`),
-        // so that its loops have fixed lengths.
+        // is kept short, and compiled once per shape (n, d) of the models and with or without
+        // end stops (`slipping::<N, D, STOPS>`), so that its loops have fixed lengths.
         if info.slipping {
             let contact = self.slipping_shaped(t, y, info, exc, Some(&mut *dy));
             if contact.is_some() {

@@ -46,22 +46,29 @@ impl Kernel {
         exc: &Excitation,
         dy: Option<&mut [f64; NY]>,
     ) -> Option<SlipContact> {
-        Some(match (self.md.n, self.md.d) {
-            (2, 1) => self.slipping::<2, 1>(t, y, info, exc, dy),
-            (2, 2) => self.slipping::<2, 2>(t, y, info, exc, dy),
-            (3, 2) => self.slipping::<3, 2>(t, y, info, exc, dy),
-            (3, 3) => self.slipping::<3, 3>(t, y, info, exc, dy),
+        // Compiled apart with and without end stops (§11.5): without them the closed form is the
+        // code it was before they existed (the branch on them alone cost the loops their
+        // vectorisation: 2 % more instructions in the stiff benchmark).
+        Some(match (self.md.n, self.md.d, self.md.stops.is_some()) {
+            (2, 1, false) => self.slipping::<2, 1, false>(t, y, info, exc, dy),
+            (2, 2, false) => self.slipping::<2, 2, false>(t, y, info, exc, dy),
+            (3, 2, false) => self.slipping::<3, 2, false>(t, y, info, exc, dy),
+            (3, 3, false) => self.slipping::<3, 3, false>(t, y, info, exc, dy),
+            (2, 1, true) => self.slipping::<2, 1, true>(t, y, info, exc, dy),
+            (2, 2, true) => self.slipping::<2, 2, true>(t, y, info, exc, dy),
+            (3, 2, true) => self.slipping::<3, 2, true>(t, y, info, exc, dy),
+            (3, 3, true) => self.slipping::<3, 3, true>(t, y, info, exc, dy),
             _ => return None,
         })
     }
 
     /// The all-slipping closed form for a model with `N` coordinates and `D` independent ones
-    /// (`N == md.n`, `D == md.d`, checked by the callers' dispatch). Writes ẏ into `dy` when
-    /// given, and returns the normal force N and, for rigid contact, A = w · M⁻¹ a_N
-    /// (docs/physics.md §5.3, §5.4; 1 for compliant contact), as `solve_with` reports them,
-    /// with v_s and μ.
+    /// (`N == md.n`, `D == md.d`, checked by the callers' dispatch), with end stops when `STOPS`
+    /// (= `md.stops.is_some()`). Writes ẏ into `dy` when given, and returns the normal force N
+    /// and, for rigid contact, A = w · M⁻¹ a_N (docs/physics.md §5.3, §5.4; 1 for compliant
+    /// contact), as `solve_with` reports them, with v_s and μ.
     #[inline(always)]
-    fn slipping<const N: usize, const D: usize>(
+    fn slipping<const N: usize, const D: usize, const STOPS: bool>(
         &self,
         t: f64,
         y: &[f64; NY],
@@ -100,10 +107,12 @@ impl Kernel {
         f[THETA] += md.k_coupling * th_i;
         f[X] += load;
         let p_in = md.k_coupling * (th_i - q[THETA]) * om_i + load * qd[X];
-        if let Some(stops) = &md.stops {
-            let (fs, el) = stops.force(info.mode.stop, q[X], qd[X]);
-            f[X] += fs;
-            p_diss += qd[X] * (el - fs);
+        if STOPS {
+            if let Some(stops) = &md.stops {
+                let (fs, el) = stops.force(info.mode.stop, q[X], qd[X]);
+                f[X] += fs;
+                p_diss += qd[X] * (el - fs);
+            }
         }
         let s_t = info.s_thread;
         let mu = md.tustin.mu(s_t * v_s);
