@@ -8,7 +8,8 @@ use leadscrew_models::values::Values;
 use leadscrew_models::{defs, vr, ModelKind};
 
 /// The streamlined right-hand side of slipping modes equals the general solve, for every
-/// model, every slip-direction combination and both flanks, at pseudo-random states.
+/// model, every slip-direction combination and both flanks, without and with end stops in each
+/// of their states, at pseudo-random states.
 #[test]
 fn rhs_slipping_equals_general_solve() {
     // (also: the event functions from the closed form's contact quantities)
@@ -19,9 +20,24 @@ fn rhs_slipping_equals_general_solve() {
         seed ^= seed << 17;
         (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
     };
-    for &kind in ModelKind::ALL {
+    // with the end stops off, and on (limits within the random positions) in each of their states
+    let cases = [
+        (false, 0i8),
+        (true, 0),
+        (true, 1),
+        (true, 2),
+        (true, -1),
+        (true, -2),
+    ];
+    for (&kind, (on, stop)) in ModelKind::ALL
+        .iter()
+        .flat_map(|k| cases.iter().map(move |c| (k, *c)))
+    {
         let mut v = Values::start(kind);
         v.real[vr::DELTA_N as usize] = 1e-2;
+        v.boolean[vr::END_STOPS as usize] = on;
+        v.real[vr::X_MIN as usize] = -1e-4;
+        v.real[vr::X_MAX as usize] = 1e-4;
         let k = Kernel::new(defs::build(kind, &v).expect("defaults are valid"));
         let ng = k.md.ng;
         for code in 0..(1usize << ng) {
@@ -32,7 +48,7 @@ fn rhs_slipping_equals_general_solve() {
                         flank,
                         side,
                         implied: 0,
-                        stop: 0,
+                        stop,
                     };
                     for g in 0..ng {
                         mode.slip[g] = if code & (1 << g) != 0 { 1 } else { -1 };
