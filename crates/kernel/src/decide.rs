@@ -211,8 +211,8 @@ impl<'a> Decision<'a> {
         };
         // The end stops' sub-mode (§11.5) comes from the geometry and the event alone, before
         // any friction candidate: every candidate sees the stop's force.
-        let (x, xd) = md.axial(&y[..d], &y[d..2 * d]);
-        let (stop, f_stop) = md.stops.map_or((0, 0.0), |stops| {
+        let (stop, f_stop) = md.stops.as_ref().map_or((0, 0.0), |stops| {
+            let (x, xd) = md.axial(&y[..d], &y[d..2 * d]);
             let stop = stops.sub_mode(x, xd, prev, fired);
             (stop, stops.force(stop, x, xd).0)
         });

@@ -157,6 +157,7 @@ impl Kernel {
                 EventKind::Indeterminate => self.indeterminate_margin(t, y, mode, exc).0,
                 EventKind::StopContact(_) | EventKind::StopClamp | EventKind::StopUnclamp => md
                     .stops
+                    .as_ref()
                     .map_or(1.0, |stops| stops.event(*e, mode.stop, x, xd)),
             };
         }
@@ -219,7 +220,7 @@ impl Kernel {
                     md.law.contact_event_rate(mode, side, rates().0)
                 }
                 EventKind::StopContact(_) | EventKind::StopClamp | EventKind::StopUnclamp => {
-                    md.stops.map_or(f64::NAN, |stops| {
+                    md.stops.as_ref().map_or(f64::NAN, |stops| {
                         let (xd, xdd) = md.axial(&y[d..2 * d], &dy[d..2 * d]);
                         stops.event_rate(*e, mode.stop, xd, xdd)
                     })
