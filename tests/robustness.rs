@@ -937,7 +937,7 @@ fn states_of(kind: ModelKind) -> Vec<(&'static str, Vec<u8>)> {
     out
 }
 
-/// The bytes start with the magic `LSFMUST\0`, the format version (4), the model identifier, and
+/// The bytes start with the magic `LSFMUST\0`, the format version (5), the model identifier, and
 /// end with the FNV-1a checksum of everything before; an intact state deserializes and restores.
 #[test]
 fn serialized_states_carry_magic_version_model_and_checksum() {
@@ -1082,7 +1082,8 @@ fn offsets(kind: ModelKind, fresh_len: usize) -> (usize, usize, usize) {
     let has_sim = has_stop + 1 + 8 + 8 + 1 + 32 + 4 + 8;
     let ny = leadscrew_kernel::NY;
     let ng = leadscrew_kernel::data::NG;
-    let err_old = has_sim + 1 + 8 * ny + ng + 3 + 8;
+    // the mode: the slip signs, flank, side, implied mask and the end stops' state
+    let err_old = has_sim + 1 + 8 * ny + ng + 4 + 8;
     (tol, has_stop, err_old)
 }
 

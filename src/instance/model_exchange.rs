@@ -140,7 +140,7 @@ impl Instance {
         }
         let exc = self.me_excitation();
         if let Some(sim) = self.sim.as_ref() {
-            Self::write_values(&mut self.values, self.kind, sim, &exc);
+            Self::write_values(&mut self.values, self.kind, sim, &exc, self.flank_factor);
             if let Some(me) = self.me.as_mut() {
                 me.dirty = false;
             }

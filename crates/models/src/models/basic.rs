@@ -44,6 +44,7 @@ pub(super) fn base(s: &Shared) -> ModelData {
         tl,
         lead_per_rad,
         rotor,
+        stops,
         ..
     } = *s;
     let unused = Element {
@@ -68,6 +69,7 @@ pub(super) fn base(s: &Shared) -> ModelData {
         elements,
         ne: 3,
         preload: None,
+        stops,
         r_m,
         tan_l: tl,
         scale: [1e-3, 1e-3 * lead_per_rad, 1e-3],
