@@ -42,11 +42,18 @@ fn every_value_outside_the_declared_bounds_is_refused_with_its_name() {
                     v.name
                 );
                 let mut inst = Instance::new(kind);
+                // the end stops' parameters are checked where the stops are on
+                if matches!(v.name, "k_stop" | "c_stop" | "x_min" | "x_max") {
+                    inst.set_boolean(vr::END_STOPS, true, Phase::Instantiated)
+                        .expect("end_stops");
+                }
                 set(&mut inst, v.vr, outside(b, dir));
                 inst.enter_initialization().expect("enter");
-                let err = inst
-                    .exit_initialization()
-                    .expect_err("a value outside the declared bounds must be refused");
+                let err = inst.exit_initialization().expect_err(&format!(
+                    "{kind:?}: {} = {:?} outside its {word} must be refused",
+                    v.name,
+                    outside(b, dir)
+                ));
                 let msg = err.message();
                 assert!(
                     msg.contains(&format!("parameter {} =", v.name)),

@@ -330,6 +330,8 @@ fn near_simultaneous_stops_keep_the_energy_balance() {
             (vr::OMEGA_IN, 20.0),
             (vr::F_LOAD, -200.0),
             (vr::R_M, 0.127),
+            // the default lead angle at this radius: l = 2 pi r_m tan(lambda) = 0.002 m x 0.127 / 0.005
+            (vr::LEAD, 0.0508),
             (vr::MU_STRIBECK, 0.2), // = mu_coulomb
             (vr::K_C, 1.43e8),
             (vr::C_C, 44.0),

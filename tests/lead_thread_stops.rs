@@ -630,6 +630,9 @@ fn bounce_off_a_stop_has_the_restitution_of_k_and_c() {
         vr::MU_COULOMB,
         vr::MU_STRIBECK,
         vr::MU_VISCOUS,
+        // no load and the motor at rest (the inputs' defaults are the stick-slip scenario)
+        vr::F_LOAD,
+        vr::OMEGA_IN,
     ]
     .iter()
     .map(|&v| P::R(v, 0.0))

@@ -535,8 +535,8 @@ fn check_model(m: &ModelDef) {
         ),
         ("variableNamingConvention", "flat"),
         // the most event functions of one mode (docs/physics.md §6.2): per friction group
-        // two Breakaways (three groups), and the contact law's two
-        ("numberOfEventIndicators", "8"),
+        // two Breakaways (three groups), the contact law's two and the end stops' two (§11.5)
+        ("numberOfEventIndicators", "10"),
     ]);
     let got_root: BTreeMap<&str, &str> = root
         .attrs

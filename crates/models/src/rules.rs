@@ -149,8 +149,8 @@ pub(crate) fn shared(v: &Values) -> Result<Shared, String> {
                 "parameters x_min = {x_min} m and x_max = {x_max} m: with end_stops = true, x_min must be < x_max (the nut travels between them)"
             ));
         }
-        let k = p("k_stop", vr::K_STOP, Positive)?;
-        let c = p("c_stop", vr::C_STOP, NonNegative)?;
+        let k_stop = p("k_stop", vr::K_STOP, Positive)?;
+        let c_stop = p("c_stop", vr::C_STOP, NonNegative)?;
         // a left hand runs as the mirrored right hand: its stops at −x_max and −x_min
         let (lower, upper) = if hand < 0.0 {
             (-x_max, -x_min)
@@ -160,8 +160,8 @@ pub(crate) fn shared(v: &Values) -> Result<Shared, String> {
         Some(EndStops {
             lower,
             upper,
-            k,
-            c,
+            k: k_stop,
+            c: c_stop,
             origin: 0.0,
         })
     } else {
