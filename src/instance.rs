@@ -193,8 +193,8 @@ impl Instance {
                 d.name,
                 type_word(d.ty),
                 type_word(ty),
-                type_name(d.ty),
-                type_name(d.ty)
+                d.ty.name(),
+                d.ty.name()
             )));
         }
         Ok(d)
@@ -228,8 +228,8 @@ impl Instance {
             Err(FmuError::Error(format!(
                 "{what}: variable {} (causality {}, variability {}) cannot be set now: {rule}",
                 d.name,
-                causality_word(d.causality),
-                variability_word(d.variability)
+                d.causality.name(),
+                d.variability.name()
             )))
         }
     }
@@ -802,44 +802,12 @@ impl Instance {
     }
 }
 
-/// The standard's name of a base type (`fmi2Real` is "Real").
-fn type_name(t: VarType) -> &'static str {
-    match t {
-        VarType::Real => "Real",
-        VarType::Integer => "Integer",
-        VarType::Boolean => "Boolean",
-    }
-}
-
 /// A base type as the messages say it ("an fmi2Real").
 fn type_word(t: VarType) -> &'static str {
     match t {
         VarType::Real => "fmi2Real",
         VarType::Integer => "fmi2Integer",
         VarType::Boolean => "fmi2Boolean",
-    }
-}
-
-/// The causality as `modelDescription.xml` writes it.
-fn causality_word(c: Causality) -> &'static str {
-    match c {
-        Causality::Parameter => "parameter",
-        Causality::CalculatedParameter => "calculatedParameter",
-        Causality::Input => "input",
-        Causality::Output => "output",
-        Causality::Local => "local",
-        Causality::Independent => "independent",
-    }
-}
-
-/// The variability as `modelDescription.xml` writes it.
-fn variability_word(v: Variability) -> &'static str {
-    match v {
-        Variability::Constant => "constant",
-        Variability::Fixed => "fixed",
-        Variability::Tunable => "tunable",
-        Variability::Discrete => "discrete",
-        Variability::Continuous => "continuous",
     }
 }
 

@@ -23,7 +23,7 @@
 //! [`VARIABLES`]: leadscrew_models::table::VARIABLES
 
 use leadscrew_models::table::{
-    Causality, Initial, SelectorDef, Start, VarDef, VarType, Variability, LOG_CATEGORIES, SELECTORS,
+    Causality, Initial, SelectorDef, Start, VarDef, Variability, LOG_CATEGORIES, SELECTORS,
 };
 use leadscrew_models::ModelKind;
 use std::collections::BTreeSet;
@@ -392,43 +392,6 @@ pub fn selectors(kind: ModelKind) -> Vec<&'static SelectorDef> {
         .collect()
 }
 
-fn causality_name(c: Causality) -> &'static str {
-    match c {
-        Causality::Parameter => "parameter",
-        Causality::CalculatedParameter => "calculatedParameter",
-        Causality::Input => "input",
-        Causality::Output => "output",
-        Causality::Local => "local",
-        Causality::Independent => "independent",
-    }
-}
-
-fn variability_name(v: Variability) -> &'static str {
-    match v {
-        Variability::Constant => "constant",
-        Variability::Fixed => "fixed",
-        Variability::Tunable => "tunable",
-        Variability::Discrete => "discrete",
-        Variability::Continuous => "continuous",
-    }
-}
-
-fn initial_name(i: Initial) -> &'static str {
-    match i {
-        Initial::Exact => "exact",
-        Initial::Approx => "approx",
-        Initial::Calculated => "calculated",
-    }
-}
-
-fn type_name(t: VarType) -> &'static str {
-    match t {
-        VarType::Real => "Real",
-        VarType::Integer => "Integer",
-        VarType::Boolean => "Boolean",
-    }
-}
-
 fn start_text(s: Start) -> String {
     match s {
         Start::Real(x) => xml_double(x),
@@ -544,14 +507,14 @@ pub fn render(kind: ModelKind) -> String {
         let _ = write!(
             x,
             "\n      causality=\"{}\"\n      variability=\"{}\"",
-            causality_name(v.causality),
-            variability_name(v.variability)
+            v.causality.name(),
+            v.variability.name()
         );
         if let Some(init) = v.initial {
-            let _ = write!(x, "\n      initial=\"{}\"", initial_name(init));
+            let _ = write!(x, "\n      initial=\"{}\"", init.name());
         }
         x.push_str(">\n      <");
-        x.push_str(type_name(v.ty));
+        x.push_str(v.ty.name());
         let shown = v.unit.and_then(presentation);
         if let Some(q) = shown.and_then(|p| p.quantity) {
             let _ = write!(x, " quantity=\"{}\"", escape(q));

@@ -13,6 +13,18 @@ pub enum VarType {
     Boolean,
 }
 
+impl VarType {
+    /// The standard's name of the base type: the element of a ScalarVariable in
+    /// modelDescription.xml and the suffix of its get and set functions (`fmi2GetReal`).
+    pub const fn name(self) -> &'static str {
+        match self {
+            VarType::Real => "Real",
+            VarType::Integer => "Integer",
+            VarType::Boolean => "Boolean",
+        }
+    }
+}
+
 /// FMI 2.0 causality.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Causality {
@@ -30,6 +42,20 @@ pub enum Causality {
     Independent,
 }
 
+impl Causality {
+    /// The attribute's value in modelDescription.xml.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Causality::Parameter => "parameter",
+            Causality::CalculatedParameter => "calculatedParameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+            Causality::Local => "local",
+            Causality::Independent => "independent",
+        }
+    }
+}
+
 /// FMI 2.0 variability.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Variability {
@@ -45,6 +71,19 @@ pub enum Variability {
     Continuous,
 }
 
+impl Variability {
+    /// The attribute's value in modelDescription.xml.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Variability::Constant => "constant",
+            Variability::Fixed => "fixed",
+            Variability::Tunable => "tunable",
+            Variability::Discrete => "discrete",
+            Variability::Continuous => "continuous",
+        }
+    }
+}
+
 /// FMI 2.0 `initial` attribute.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Initial {
@@ -54,6 +93,17 @@ pub enum Initial {
     Approx,
     /// calculated
     Calculated,
+}
+
+impl Initial {
+    /// The attribute's value in modelDescription.xml.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Initial::Exact => "exact",
+            Initial::Approx => "approx",
+            Initial::Calculated => "calculated",
+        }
+    }
 }
 
 /// A start value.

@@ -22,12 +22,11 @@
 //! SVG drawn in `schematic.rs`) are trusted markup and written as they are.
 
 use super::{
-    causality_name, cycle_svg, escape, initial_name, model_variables, presentation, schematic,
-    selectors, start_text, type_name, variability_name, CO_SIMULATION_FLAGS, DEFAULT_EXPERIMENT,
-    GENERATION_TOOL,
+    cycle_svg, escape, model_variables, presentation, schematic, selectors, start_text,
+    CO_SIMULATION_FLAGS, DEFAULT_EXPERIMENT, GENERATION_TOOL,
 };
 use leadscrew_models::defs;
-use leadscrew_models::table::{Causality, Start, VarDef, LOG_CATEGORIES, SELECTORS};
+use leadscrew_models::table::{Causality, Initial, Start, VarDef, LOG_CATEGORIES, SELECTORS};
 use leadscrew_models::values::Values;
 use leadscrew_models::ModelKind;
 use minijinja::syntax::SyntaxConfig;
@@ -160,8 +159,8 @@ fn page_context(kind: ModelKind) -> Result<Value, String> {
                 _ => start_cell(v),
             };
             let ty = match v.selector {
-                Some(d) => format!("{} ({d})", type_name(v.ty)),
-                None => type_name(v.ty).to_string(),
+                Some(d) => format!("{} ({d})", v.ty.name()),
+                None => v.ty.name().to_string(),
             };
             let bound = |b: Option<Start>| b.map(start_text).unwrap_or_default();
             let display = v
@@ -174,9 +173,9 @@ fn page_context(kind: ModelKind) -> Result<Value, String> {
                 name => v.name,
                 vr => v.vr,
                 type => ty,
-                causality => causality_name(v.causality),
-                variability => variability_name(v.variability),
-                initial => v.initial.map(initial_name).unwrap_or(""),
+                causality => v.causality.name(),
+                variability => v.variability.name(),
+                initial => v.initial.map(Initial::name).unwrap_or(""),
                 start,
                 unit => v.unit.unwrap_or(""),
                 display_unit => display,
