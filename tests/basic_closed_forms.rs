@@ -131,19 +131,7 @@ fn check3_efficiency() {
 fn check4_self_locking_both_sides() {
     let tl = lead_angle().tan();
     for (factor, locks) in [(1.01, true), (0.99, false)] {
-        let set = [
-            P::R(vr::K, 0.0),
-            P::R(vr::C, 0.0),
-            P::R(vr::C_X, 0.0),
-            P::R(vr::T0, 0.0),
-            P::R(vr::F0, 0.0),
-            P::R(vr::MU_STRIBECK, 0.0),
-            P::R(vr::MU_VISCOUS, 0.0),
-            P::R(vr::MU_COULOMB, factor * tl),
-            P::R(vr::F_LOAD, 50.0),
-        ];
-        let mut inst = instance(B, &set, 1e-10).expect("init");
-        run(&mut inst, 1e-3, 20, |_| {}).expect("steps");
+        let (inst, _) = self_locking_run(factor * tl, &[]);
         let w = r(&inst, vr::OMEGA);
         if locks {
             assert_eq!(w, 0.0, "mu(0) = {factor} tan(lambda) must self-lock");
@@ -153,18 +141,8 @@ fn check4_self_locking_both_sides() {
                 w > 0.0,
                 "mu(0) = {factor} tan(lambda) must back-drive, omega = {w}"
             );
-            assert_eq!(i(&inst, vr::MODE), 1);
-            // back-driving acceleration from (5.18) with k = c = c_x = T0 = F0 = 0:
-            // (I − r_m² tan λ ξ m) θ̈ = −r_m ξ R, N > 0 for an assisting load
-            let mu_s = factor * tl; // sgn(v_s N) = +1
-            let x = xi(mu_s, tl);
-            let acc = -0.005 * x * 50.0 / (2e-6 - 0.005f64.powi(2) * tl * x * 5.0);
-            let t = inst.time();
-            assert!(
-                ((w - acc * t) / (acc * t)).abs() < 1e-8,
-                "omega {w} vs {}",
-                acc * t
-            );
+            // sgn(v_s N) = +1: μ_s = μ(0)
+            assert_back_drives_as_5_18(&inst, factor * tl);
         }
     }
 }

@@ -380,35 +380,13 @@ fn flank_angle_moves_the_self_locking_boundary() {
     let alpha = 15f64.to_radians();
     assert!(mu1 < tl && mu1 * flank_factor(alpha) > tl);
     for (a, locks) in [(0.0, false), (alpha, true)] {
-        let set = [
-            P::R(vr::K, 0.0),
-            P::R(vr::C, 0.0),
-            P::R(vr::C_X, 0.0),
-            P::R(vr::T0, 0.0),
-            P::R(vr::F0, 0.0),
-            P::R(vr::MU_STRIBECK, 0.0),
-            P::R(vr::MU_VISCOUS, 0.0),
-            P::R(vr::MU_COULOMB, mu1),
-            P::R(vr::F_LOAD, 50.0),
-            P::R(vr::FLANK_ANGLE, a),
-        ];
-        let mut inst = instance(ModelKind::Basic, &set, 1e-10).expect("init");
-        assert_eq!(inst.get_boolean(vr::SELF_LOCKING).expect("boolean"), locks);
-        run(&mut inst, 1e-3, 20, |_| {}).expect("steps");
-        let w = r(&inst, vr::OMEGA);
+        let (inst, said) = self_locking_run(mu1, &[P::R(vr::FLANK_ANGLE, a)]);
+        assert_eq!(said, locks, "alpha {a}: self_locking");
         if locks {
-            assert_eq!(w, 0.0, "alpha {a}: must self-lock");
+            assert_eq!(r(&inst, vr::OMEGA), 0.0, "alpha {a}: must self-lock");
             assert_eq!(i(&inst, vr::MODE), 0);
         } else {
-            // (5.18) with k = c = c_x = T0 = F0 = 0: (I − r_m² tan λ ξ m) θ̈ = −r_m ξ R
-            let x = xi(mu1, tl);
-            let acc = -0.005 * x * 50.0 / (2e-6 - 0.005f64.powi(2) * tl * x * 5.0);
-            let t = inst.time();
-            assert!(
-                ((w - acc * t) / (acc * t)).abs() < 1e-8,
-                "omega {w} vs {}",
-                acc * t
-            );
+            assert_back_drives_as_5_18(&inst, mu1);
         }
     }
 }

@@ -8,6 +8,7 @@ use leadscrew_models::{vr, ModelKind};
 pub use leadscrew_testkit::oracle::{xi, Basic};
 
 /// A parameter or start value to set before initialization.
+#[derive(Clone, Copy)]
 pub enum P {
     R(u32, f64),
     I(u32, i32),
@@ -74,6 +75,46 @@ pub fn energy_basic(inst: &Instance, inertia: f64, mass: f64, k: f64, theta_i: f
     let v = r(inst, vr::V);
     let th = r(inst, vr::THETA);
     0.5 * inertia * w * w + 0.5 * mass * v * v + 0.5 * k * (theta_i - th).powi(2)
+}
+
+/// The self-locking experiment of check 4 (docs/physics.md §9) on the basic model: the motor
+/// side free (k = c = 0), no support or bearing friction, a constant thread coefficient
+/// `mu_coulomb` and an assisting load of 50 N, with `extra` settings after those; 20 ms in
+/// steps of 1 ms. Returns the instance after the run and `self_locking` as it read before it.
+pub fn self_locking_run(mu_coulomb: f64, extra: &[P]) -> (Instance, bool) {
+    let mut set = vec![
+        P::R(vr::K, 0.0),
+        P::R(vr::C, 0.0),
+        P::R(vr::C_X, 0.0),
+        P::R(vr::T0, 0.0),
+        P::R(vr::F0, 0.0),
+        P::R(vr::MU_STRIBECK, 0.0),
+        P::R(vr::MU_VISCOUS, 0.0),
+        P::R(vr::MU_COULOMB, mu_coulomb),
+        P::R(vr::F_LOAD, 50.0),
+    ];
+    set.extend_from_slice(extra);
+    let mut inst = instance(ModelKind::Basic, &set, 1e-10).expect("init");
+    let locks = inst.get_boolean(vr::SELF_LOCKING).expect("boolean");
+    run(&mut inst, 1e-3, 20, |_| {}).expect("steps");
+    (inst, locks)
+}
+
+/// After [`self_locking_run`] that back-drives: θ̇ = θ̈ t with the acceleration of (5.18) for
+/// k = c = c_x = T0 = F0 = 0, (I − r_m² tan λ ξ m) θ̈ = −r_m ξ R with ξ = ξ(μ_s) at the default
+/// I, m, r_m and R = 50 N, to 1e-8; the threads slip forward (mode 1).
+pub fn assert_back_drives_as_5_18(inst: &Instance, mu_s: f64) {
+    let tl = lead_angle().tan();
+    let w = r(inst, vr::OMEGA);
+    assert_eq!(i(inst, vr::MODE), 1, "the threads slip forward");
+    let x = xi(mu_s, tl);
+    let acc = -0.005 * x * 50.0 / (2e-6 - 0.005f64.powi(2) * tl * x * 5.0);
+    let t = inst.time();
+    assert!(
+        ((w - acc * t) / (acc * t)).abs() < 1e-8,
+        "omega {w} vs {}",
+        acc * t
+    );
 }
 
 #[allow(unused_imports)]
