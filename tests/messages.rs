@@ -119,10 +119,36 @@ fn errors_say_what_to_change() {
     for what in [
         "inertia I",
         "mass m",
-        "lead_angle",
+        "raise the lead",
         "LeadScrewThreadCompliance",
     ] {
         assert!(msg.contains(what), "{what}: {msg}");
+    }
+    assert!(!msg.contains("generalised"), "two coordinates: {msg}");
+    // where a third coordinate's mass enters the effective inertia (docs/physics.md §5.4), the
+    // message names its parameter too
+    // (a light support mass m1 keeps the effective inertia of 5.8 positive: a heavy one here)
+    for (kind, third, extra) in [
+        (ModelKind::SupportCompliance, "m1", P::R(vr::M1, 50.0)),
+        (ModelKind::NutCompliance, "I2", P::R(vr::I2, 1e-5)),
+    ] {
+        let msg = first_error(
+            kind,
+            &[
+                P::R(vr::M, 20.0),
+                P::R(vr::F_LOAD, 100.0),
+                P::R(vr::OMEGA_IN, 5.0),
+                extra,
+            ],
+        );
+        assert!(
+            msg.contains("kinematic constraint instability"),
+            "{kind:?}: {msg}"
+        );
+        assert!(
+            msg.contains(&format!("this model's inertias I, m and {third}")),
+            "{kind:?}: {msg}"
+        );
     }
     // the work limit: raise it or the tolerance
     let mut inst = instance(ModelKind::Basic, &[P::I(vr::MAX_STEPS, 3)], 1e-8).expect("init");

@@ -91,6 +91,9 @@ pub struct ModelData {
     pub n: usize,
     /// Diagonal of M
     pub mass: [f64; NQ],
+    /// The parameters behind the diagonal of M, as a master sets them (I, m, then m1 or I2):
+    /// the messages name them
+    pub mass_names: [&'static str; NQ],
     /// Diagonal of K in f = b(t) − K q − C q̇ (k on θ, k1 on x1, k2 on θ2)
     pub stiffness: [f64; NQ],
     /// Diagonal of C (c on θ, c_x on x, c1 on x1, c2 on θ2)

@@ -12,6 +12,9 @@ pub enum KernelError {
         flank: i8,
         /// Effective inertia I − r_m² tan λ ξ m (generalised), kg m²
         inertia: f64,
+        /// The third coordinate's mass parameter that the generalised effective inertia also
+        /// depends on ("m1", "I2"), or "" for a two-coordinate model
+        third_mass: &'static str,
         /// What was found
         what: &'static str,
     },
@@ -41,10 +44,23 @@ pub enum KernelError {
 impl std::fmt::Display for KernelError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            KernelError::Painleve { t, flank, inertia, what } => write!(
-                f,
-                "kinematic constraint instability at t = {t:.15} s: {what} for the thread normal force (flank sign {flank:+}); effective inertia I - r_m^2 tan(lambda) xi m = {inertia:.6e} kg.m2 for that sign (rigid thread contact needs it > 0). The rigid threads lock up: raise the screw inertia I, lower the mass m or the friction coefficient mu_coulomb, or raise lead_angle (with tan(lead_angle) above the thread friction coefficient, xi < 0 and the instability cannot occur); or use a model with compliant threads (LeadScrewThreadCompliance, LeadScrewThreadSupportCompliance), where the contact force stays bounded"
-            ),
+            KernelError::Painleve {
+                t,
+                flank,
+                inertia,
+                third_mass,
+                what,
+            } => {
+                let generalised = if third_mass.is_empty() {
+                    String::new()
+                } else {
+                    format!(" (generalised to this model's inertias I, m and {third_mass})")
+                };
+                write!(
+                    f,
+                    "kinematic constraint instability at t = {t:.15} s: {what} for the thread normal force (flank sign {flank:+}); effective inertia I - r_m^2 tan(lambda) xi m = {inertia:.6e} kg.m2 for that sign{generalised} (rigid thread contact needs it > 0). The rigid threads lock up: raise the screw inertia I, lower the mass m or the friction coefficient mu_coulomb, or raise the lead (tan(lambda) = |lead| / (2 pi r_m); with tan(lambda) above the thread friction coefficient, xi < 0 and the instability cannot occur); or use a model with compliant threads (LeadScrewThreadCompliance, LeadScrewThreadSupportCompliance), where the contact force stays bounded"
+                )
+            }
             KernelError::LiftOff { t, load, preload } => write!(
                 f,
                 "antibacklash contact lost at t = {t:.15} s: the main nut half lifts off its flank (N1 -> 0) under the load F_load = {load} N against the preload P = k_n delta_n = {preload} N; the model (5.4) holds only while N1 > 0. Raise the preload (the parameter delta_n or k_n) above the load the drive sees, or use LeadScrewBacklash to simulate the nut with play"

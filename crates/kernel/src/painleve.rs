@@ -41,6 +41,11 @@ impl Kernel {
             t,
             flank: mode.flank,
             inertia: self.effective_inertia(t, y, mode, exc),
+            third_mass: if self.md.n > 2 {
+                self.md.mass_names[2]
+            } else {
+                ""
+            },
             what,
         }
     }

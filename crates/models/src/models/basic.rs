@@ -56,6 +56,7 @@ pub(super) fn base(s: &Shared) -> ModelData {
     ModelData {
         n: 2,
         mass: [inertia, mass, 0.0],
+        mass_names: ["I", "m", ""],
         stiffness: [k, 0.0, 0.0],
         damping: [c, c_x, 0.0],
         k_coupling: k,

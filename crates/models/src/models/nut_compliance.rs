@@ -34,6 +34,7 @@ fn data(s: &Shared, v: &Values) -> Result<ModelData, String> {
     let c2 = p("c2", vr::C2, NonNegative)?;
     data.n = 3;
     data.mass[2] = i2;
+    data.mass_names[2] = "I2";
     data.stiffness[2] = k2;
     data.damping[2] = c2;
     data.v_n[2] = -r_m * sl;

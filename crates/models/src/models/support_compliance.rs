@@ -36,6 +36,7 @@ pub(super) fn axial_supports(data: &mut ModelData, s: &Shared, v: &Values) -> Re
     let c1 = p("c1", vr::C1, NonNegative)?;
     data.n = 3;
     data.mass[2] = m1;
+    data.mass_names[2] = "m1";
     data.stiffness[2] = k1;
     data.damping[2] = c1;
     data.v_n[2] = cl;
