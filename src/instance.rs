@@ -248,9 +248,13 @@ impl Instance {
         // step, whichever of fmi2SetReal and fmi2SetRealInputDerivatives comes first: setting
         // the value keeps a derivative set since the last step. Derivatives last one step
         // (`do_step` resets them), so an input without one is held constant.
+        let old = self.values.real[vref as usize];
         self.values.real[vref as usize] = value;
         if phase == Phase::Initialization {
             self.provisional_outputs();
+        }
+        if phase == Phase::Stepping {
+            self.me_input_set(vref, old)?;
         }
         self.me_touch();
         Ok(())

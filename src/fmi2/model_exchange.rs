@@ -136,12 +136,12 @@ unsafe fn get_array(
     arg: &'static str,
     out: *mut fmi2Real,
     n: usize,
-    fill: impl Fn(&Instance, &mut [f64]) -> Result<(), FmuError>,
+    fill: impl FnOnce(&mut Instance, &mut [f64]) -> Result<(), FmuError>,
 ) -> fmi2Status {
     let body = |comp: &mut Component| {
         out_array(out, n, func, arg)?;
         let mut values = vec![0.0; n];
-        fill(&comp.instance, &mut values)?;
+        fill(&mut comp.instance, &mut values)?;
         for (i, v) in values.into_iter().enumerate() {
             // SAFETY: `out` is non-NULL and aligned (checked) and has n > i elements.
             unsafe { out.add(i).write(v) };
@@ -167,7 +167,7 @@ pub unsafe extern "C" fn fmi2GetEventIndicators(
             "eventIndicators[]",
             eventIndicators,
             ni,
-            Instance::me_indicators,
+            |i, out| i.me_indicators(out),
         )
     }
 }
@@ -181,14 +181,9 @@ pub unsafe extern "C" fn fmi2GetContinuousStates(
 ) -> fmi2Status {
     // SAFETY: FMI contract (module doc).
     unsafe {
-        get_array(
-            c,
-            Func::GetContinuousStates,
-            "x[]",
-            x,
-            nx,
-            Instance::me_get_states,
-        )
+        get_array(c, Func::GetContinuousStates, "x[]", x, nx, |i, out| {
+            i.me_get_states(out)
+        })
     }
 }
 
@@ -207,7 +202,7 @@ pub unsafe extern "C" fn fmi2GetDerivatives(
             "derivatives[]",
             derivatives,
             nx,
-            Instance::me_derivatives,
+            |i, out| i.me_derivatives(out),
         )
     }
 }
@@ -227,7 +222,7 @@ pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(
             "x_nominal[]",
             x_nominal,
             nx,
-            Instance::me_nominals,
+            |i, out| i.me_nominals(out),
         )
     }
 }

@@ -5,7 +5,12 @@
 //! kernel's integrator state (p, ṗ, E_dissipated, W_input) and θ_i.
 //!
 //! Inputs act at the instant they are set (no input derivatives: the master integrates); in
-//! drive = angle, θ̇_i of the input power is omega_in.
+//! drive = angle, θ̇_i of the input power is omega_in, and a `theta_in` that leaves the
+//! continuation of its last value by omega_in moves the coupling's motor end at once: its work
+//! is booked into W_input as in a Co-Simulation step (docs/physics.md §8.1). The master's copy of
+//! the states lacks that work until it takes the states again (`fmi2GetContinuousStates`, which
+//! `fmi2NewDiscreteStates` asks for): until then `fmi2SetContinuousStates` adds it to the
+//! W_input the master sets.
 
 use super::{FmuError, Instance};
 use leadscrew_kernel::simulation::Simulation;
@@ -14,16 +19,22 @@ use leadscrew_models::table::drive;
 use leadscrew_models::vr;
 use std::borrow::Cow;
 
-/// What a Model Exchange instance keeps besides a Co-Simulation one.
+/// What a Model Exchange instance keeps besides a Co-Simulation one (the serialized FMU state
+/// carries all of it but `dirty`).
 #[derive(Clone, Debug)]
 pub(crate) struct MeData {
     /// The event indicators at the last accepted integrator step (or the entry into
     /// continuous-time mode): which one crossed first is judged against them
-    reference: [f64; MODE_EVENTS],
+    pub(super) reference: [f64; MODE_EVENTS],
     /// Mode decisions made at the current instant (event mode), against the Zeno limit
-    decisions: u32,
+    pub(super) decisions: u32,
     /// The outputs do not belong to the current time, states and inputs yet
     dirty: bool,
+    /// Input work of angle jumps booked into W_input that the master's copy of the states does
+    /// not have yet (it has them again after `fmi2GetContinuousStates`)
+    pub(super) jump_work: f64,
+    /// (t, θ_i) where the angle drive's θ_i was last set: its continuation is θ_i + ω_in (t' − t)
+    pub(super) anchor: (f64, f64),
 }
 
 impl Default for MeData {
@@ -32,6 +43,8 @@ impl Default for MeData {
             reference: [1.0; MODE_EVENTS],
             decisions: 0,
             dirty: true,
+            jump_work: 0.0,
+            anchor: (0.0, 0.0),
         }
     }
 }
@@ -59,10 +72,15 @@ impl Instance {
     }
 
     /// Makes this instance serve Model Exchange (`on`) or Co-Simulation (a deserialized FMU
-    /// state takes the interface of the instance it is restored into).
+    /// state takes the interface of the instance it is restored into). A Model Exchange state
+    /// keeps what it carries; one of Co-Simulation starts Model Exchange from its current values,
+    /// as `fmi2ExitInitializationMode` does.
     pub fn set_model_exchange(&mut self, on: bool) {
         if on != self.me.is_some() {
             self.me = on.then(MeData::default);
+            if on {
+                self.me_start();
+            }
         }
     }
 
@@ -126,11 +144,54 @@ impl Instance {
     /// absolute frame and the reference indicators.
     pub(super) fn me_start(&mut self) {
         let exc = self.me_excitation();
+        let anchor = (self.time, self.values.real[vr::THETA_IN as usize]);
         if let (Some(sim), Some(me)) = (self.sim.as_mut(), self.me.as_mut()) {
             sim.into_absolute_frame(&exc);
             me.reference = sim.indicators(&exc);
             me.dirty = true;
+            me.jump_work = 0.0;
+            me.anchor = anchor;
         }
+    }
+
+    /// After `fmi2SetReal` of `vref` (its value was `old`) in event or continuous-time mode: in
+    /// the angle drive, a `theta_in` off the continuation of its last value by omega_in is a jump
+    /// of the coupling's motor end, whose work W_input books (docs/physics.md §8.1); omega_in
+    /// starts a new continuation. Refuses (and restores `old`) a jump whose work overflows.
+    pub(super) fn me_input_set(&mut self, vref: u32, old: f64) -> Result<(), FmuError> {
+        if vref != vr::THETA_IN && vref != vr::OMEGA_IN {
+            return Ok(());
+        }
+        let angle = self.values.int[vr::DRIVE as usize] == drive::ANGLE;
+        let t = self.time;
+        let v = &self.values.real;
+        let (Some(sim), Some(me), true) = (self.sim.as_mut(), self.me.as_mut(), angle) else {
+            return Ok(());
+        };
+        let omega = if vref == vr::OMEGA_IN {
+            old
+        } else {
+            v[vr::OMEGA_IN as usize]
+        };
+        let (t_a, theta_a) = me.anchor;
+        let continuation = theta_a + omega * (t - t_a);
+        if vref == vr::OMEGA_IN {
+            me.anchor = (t, continuation);
+            return Ok(());
+        }
+        let after = v[vr::THETA_IN as usize];
+        let w = sim.angle_jump_work(continuation, after);
+        let total = me.jump_work + w;
+        if !(w.is_finite() && total.is_finite() && (sim.work_input() + w).is_finite()) {
+            self.values.real[vref as usize] = old;
+            return Err(FmuError::Error(format!(
+                "fmi2SetReal: variable theta_in = {after:e} rad: the coupling's work of the jump from {continuation:e} rad is not a finite number; set inputs of physical size"
+            )));
+        }
+        sim.book_angle_jump(continuation, after);
+        me.jump_work = total;
+        me.anchor = (t, after);
+        Ok(())
     }
 
     /// The outputs for the current time, states and inputs (before `fmi2Get*`).
@@ -196,6 +257,10 @@ impl Instance {
         let n = sim.state_count();
         let t = self.time;
         sim.set_time_and_states(t, Some(&x[..n]));
+        if let Some(w) = self.me.as_ref().map(|m| m.jump_work).filter(|&w| w != 0.0) {
+            // the master's W_input lacks the work of the angle jumps since it last took them
+            sim.add_input_work(w);
+        }
         self.theta_i = x[n];
         self.me_touch();
         Ok(())
@@ -209,8 +274,8 @@ impl Instance {
             .map_or("?", |d| d.name)
     }
 
-    /// `fmi2GetContinuousStates`.
-    pub fn me_get_states(&self, out: &mut [f64]) -> Result<(), FmuError> {
+    /// `fmi2GetContinuousStates`: the master has the work of every angle jump booked so far.
+    pub fn me_get_states(&mut self, out: &mut [f64]) -> Result<(), FmuError> {
         let what = "fmi2GetContinuousStates";
         Self::me_length(what, "nx", out.len(), self.state_count())?;
         let sim = self.me_sim(what)?;
@@ -220,6 +285,9 @@ impl Instance {
             Some(_) => self.theta_i,
             None => self.values.real[vr::THETA_IN as usize],
         };
+        if let Some(me) = self.me.as_mut() {
+            me.jump_work = 0.0;
+        }
         Ok(())
     }
 
@@ -291,7 +359,8 @@ impl Instance {
     /// `fmi2NewDiscreteStates`: if an event function of the mode has crossed zero, the new mode
     /// (the decision of a Co-Simulation step at an event, with its projection of the
     /// velocities); Painlevé, lift-off, no consistent mode and Zeno are errors with the
-    /// messages of `fmi2DoStep`.
+    /// messages of `fmi2DoStep`. The states have changed also if an angle jump's work is not in
+    /// the master's copy of them yet.
     pub fn me_new_discrete_states(&mut self) -> Result<EventInfo, FmuError> {
         let exc = self.me_excitation();
         let (Some(sim), Some(me)) = (self.sim.as_mut(), self.me.as_mut()) else {
@@ -312,6 +381,7 @@ impl Instance {
             info.new_discrete_states_needed = update.again;
             info.values_of_continuous_states_changed = update.states_changed;
         }
+        info.values_of_continuous_states_changed |= me.jump_work != 0.0;
         me.dirty = true;
         self.refresh_outputs()?;
         Ok(info)

@@ -2,10 +2,13 @@
 //!
 //! Layout: magic `LSFMUST\0`, format version (u32), model identifier (u16 length + UTF-8),
 //! the payload (all variable values, experiment set-up, time, input derivatives, and, after
-//! initialization, the integrator state, the mode, the step-size memory and the counters), and
+//! initialization, the integrator state, the mode, the step-size memory and the counters; for
+//! Model Exchange the reference event indicators, the decisions at the current instant and the
+//! angle drive's jump bookkeeping), and
 //! an FNV-1a 64-bit checksum of everything before it. Deserialization checks all of it before
 //! it builds anything, reads nothing out of bounds, and re-validates the parameters.
 
+use super::model_exchange::MeData;
 use super::Instance;
 use leadscrew_kernel::data::NG;
 use leadscrew_kernel::simulation::{Simulation, SimulationState};
@@ -19,8 +22,10 @@ const MAGIC: &[u8; 8] = b"LSFMUST\0";
 /// variable table gained `max_steps`; 3: the angle offset of the integrator's positions and its
 /// time origin; 4: the integrator's restart hints; 5: the torque drive, with its variables, the
 /// input derivative of tau_motor and the rotor's two integrator states; the end stops' state of
-/// the mode, 20 restart hints, and the variables of the lead, the thread form and the end stops).
-pub const VERSION: u32 = 5;
+/// the mode, 20 restart hints, and the variables of the lead, the thread form and the end stops;
+/// 6: Model Exchange's reference event indicators, decisions at the instant, and the work and
+/// anchor of the angle drive's jumps).
+pub const VERSION: u32 = 6;
 
 /// Largest counter value a state may carry (see `from_bytes`).
 const COUNTER_MAX: u64 = 1 << 62;
@@ -185,6 +190,16 @@ pub fn to_bytes(inst: &Instance) -> Vec<u8> {
         }
         w.f(st.t_origin);
         w.f(st.tau);
+    }
+    w.b(inst.me.is_some());
+    if let Some(me) = &inst.me {
+        for x in me.reference {
+            w.f(x);
+        }
+        w.u64(u64::from(me.decisions));
+        w.f(me.jump_work);
+        w.f(me.anchor.0);
+        w.f(me.anchor.1);
     }
     let sum = fnv1a(&w.0);
     w.u64(sum);
@@ -414,6 +429,26 @@ pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
             sim.set_event_log(true);
         }
         inst.sim = Some(sim);
+    }
+    if r.b()? {
+        let mut me = MeData::default();
+        for x in me.reference.iter_mut() {
+            *x = r.f()?;
+            if x.is_nan() {
+                return Err("reference event indicator is NaN".into());
+            }
+        }
+        let decisions = r.u64()?;
+        // one past the Zeno limit is the most an instance reaches (the next decision fails)
+        if decisions > u64::from(leadscrew_kernel::simulation::ZENO_LIMIT) + 1 {
+            return Err(format!(
+                "{decisions} mode decisions at one instant are beyond the Zeno limit"
+            ));
+        }
+        me.decisions = decisions as u32;
+        me.jump_work = r.finite("input work of the angle jumps")?;
+        me.anchor = (r.finite("anchor time")?, r.finite("anchor angle")?);
+        inst.me = Some(me);
     }
     if r.pos != body.len() {
         return Err(format!(

@@ -11,7 +11,7 @@ pub use model_exchange::{EventUpdate, UNUSED_INDICATOR};
 
 /// Events closer together than this many in one communication step, all at the same instant to
 /// the event tolerance, are a Zeno accumulation: reported, not simulated.
-const ZENO_LIMIT: u32 = 64;
+pub const ZENO_LIMIT: u32 = 64;
 
 /// The longest interval, s, over which `max_steps` per second adds up in one call: the work
 /// of one `fmi2DoStep` is at most this many times `max_steps` integrator steps.

@@ -1,13 +1,15 @@
 //! The FMI 2.0 C ABI as a master sees it, for every test, benchmark and fuzz target that calls
-//! the 34 exported `fmi2*` functions rather than the Rust API.
+//! the 44 exported `fmi2*` functions (34 of Co-Simulation, 10 of Model Exchange) rather than the
+//! Rust API.
 //!
 //! - the C types and constants of `fmi2TypesPlatform.h` / `fmi2FunctionTypes.h` (components,
 //!   value references, statuses, the callback struct and logger types);
-//! - the 34 function signatures, written once (`fmi2_functions!`), from which come both [`Api`],
+//! - the 44 function signatures, written once (`fmi2_functions!`), from which come both [`Api`],
 //!   the function pointers of a library loaded with libloading ([`Api::load`]; plus the
 //!   benchmark's optional extension symbols), and [`linked`], the same functions declared as
 //!   linked from the crate's rlib (what the fuzz target calls, so that libFuzzer sees the
-//!   instrumented code; the target must link `leadscrew_fmu` for them);
+//!   instrumented code; the target must link `leadscrew_fmu` for them), and `fmi2EventInfo`
+//!   ([`EventInfo`]);
 //! - a logger that captures every message of an instance ([`Capture`], [`callbacks`]);
 //! - [`api`], the one library of a test process ([`crate::paths::library`]), and [`Inst`], one
 //!   instance of a loaded library with its log.
@@ -69,7 +71,19 @@ extern "C" {
     pub fn free(p: *mut c_void);
 }
 
-// -------------------------------------------------------------------------- the 34 functions
+/// `fmi2EventInfo` (fmi2FunctionTypes.h), which `fmi2NewDiscreteStates` fills.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EventInfo {
+    pub new_discrete_states_needed: c_int,
+    pub terminate_simulation: c_int,
+    pub nominals_of_continuous_states_changed: c_int,
+    pub values_of_continuous_states_changed: c_int,
+    pub next_event_time_defined: c_int,
+    pub next_event_time: f64,
+}
+
+// -------------------------------------------------------------------------- the 44 functions
 
 /// `field: symbol(argument types) -> result;` for each function: defines [`Api`], its loader
 /// and the module [`linked`].
@@ -91,7 +105,7 @@ macro_rules! fmi2_functions {
         }
 
         impl Api {
-            /// Loads the library at `path` and looks up the 34 functions (an error names the
+            /// Loads the library at `path` and looks up the 44 functions (an error names the
             /// first one missing) and the optional extension symbols.
             pub fn load(path: &Path) -> Result<Api, String> {
                 // SAFETY: loading the project's own library; its initialisers are Rust's and do
@@ -177,6 +191,18 @@ fmi2_functions! {
     get_integer_status: fmi2GetIntegerStatus(Comp, c_int, *mut c_int) -> c_int;
     get_boolean_status: fmi2GetBooleanStatus(Comp, c_int, *mut c_int) -> c_int;
     get_string_status: fmi2GetStringStatus(Comp, c_int, *mut *const c_char) -> c_int;
+    enter_event_mode: fmi2EnterEventMode(Comp) -> c_int;
+    new_discrete_states: fmi2NewDiscreteStates(Comp, *mut EventInfo) -> c_int;
+    enter_continuous_time_mode: fmi2EnterContinuousTimeMode(Comp) -> c_int;
+    completed_integrator_step:
+        fmi2CompletedIntegratorStep(Comp, c_int, *mut c_int, *mut c_int) -> c_int;
+    set_time: fmi2SetTime(Comp, f64) -> c_int;
+    set_continuous_states: fmi2SetContinuousStates(Comp, *const f64, usize) -> c_int;
+    get_event_indicators: fmi2GetEventIndicators(Comp, *mut f64, usize) -> c_int;
+    get_continuous_states: fmi2GetContinuousStates(Comp, *mut f64, usize) -> c_int;
+    get_derivatives: fmi2GetDerivatives(Comp, *mut f64, usize) -> c_int;
+    get_nominals_of_continuous_states:
+        fmi2GetNominalsOfContinuousStates(Comp, *mut f64, usize) -> c_int;
 }
 
 /// The symbol `name` of `lib` as a `T`.
@@ -365,6 +391,26 @@ impl Inst {
         logging_on: bool,
         resources: Option<&CStr>,
     ) -> Result<Inst, String> {
+        Inst::try_instantiate_as(api, kind, name, logging_on, resources, CO_SIMULATION)
+    }
+
+    /// A Model Exchange instance of `kind` of [`api`], named "me", logging off; panics if
+    /// `fmi2Instantiate` fails.
+    pub fn model_exchange(kind: ModelKind) -> Inst {
+        Inst::try_instantiate_as(api(), kind, "me", false, Some(RESOURCES), MODEL_EXCHANGE)
+            .unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// [`Inst::try_instantiate`] for the interface `fmu_type` ([`CO_SIMULATION`] or
+    /// [`MODEL_EXCHANGE`]).
+    pub fn try_instantiate_as(
+        api: &'static Api,
+        kind: ModelKind,
+        name: &str,
+        logging_on: bool,
+        resources: Option<&CStr>,
+        fmu_type: c_int,
+    ) -> Result<Inst, String> {
         let capture = Box::<Capture>::default();
         let cb = callbacks(&capture);
         let name = CString::new(name).map_err(|e| e.to_string())?;
@@ -373,7 +419,7 @@ impl Inst {
         let c = unsafe {
             (api.instantiate)(
                 name.as_ptr(),
-                CO_SIMULATION,
+                fmu_type,
                 guid.as_ptr(),
                 resources.map_or(ptr::null(), CStr::as_ptr),
                 &cb,

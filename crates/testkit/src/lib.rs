@@ -7,6 +7,8 @@
 //!   functions are allowed in which state, and the state after each call), and where this FMU
 //!   departs from them;
 //! - [`calls`]: driving an instance into each reachable state and calling each function there;
+//! - [`me`]: the same for Model Exchange (the standard's table of §3.2.3), and a master that
+//!   integrates a Model Exchange instance with state events;
 //! - [`oracle`]: the closed forms (the Tustin law, ξ, check 1's steady-sliding and breakaway
 //!   torques, the normal force) with the table's default parameters;
 //! - [`fnv`]: FNV-1a, the checksum of a serialized FMU state;
@@ -34,5 +36,6 @@ pub mod calls;
 pub mod ffi;
 pub mod fmi2;
 pub mod fnv;
+pub mod me;
 pub mod oracle;
 pub mod paths;

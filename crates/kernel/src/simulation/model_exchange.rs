@@ -72,6 +72,31 @@ impl Simulation {
         }
     }
 
+    /// Books into W_input the work of the motor side when the coupling's motor end moves at
+    /// once from θ_i = `before` to `after` at the current state (docs/physics.md §8.1, the rule
+    /// of a Co-Simulation step's start): ½ k ((θ_i' − θ)² − (θ_i − θ)²). Returns the work (zero
+    /// in the torque drive, whose θ_i is the rotor's state and never jumps).
+    pub fn book_angle_jump(&mut self, before: f64, after: f64) -> f64 {
+        let w = self.angle_jump_work(before, after);
+        self.add_input_work(w);
+        w
+    }
+
+    /// The work [`Simulation::book_angle_jump`] would book, without booking it.
+    pub fn angle_jump_work(&self, before: f64, after: f64) -> f64 {
+        if self.kernel.md.rotor.is_some() || before.to_bits() == after.to_bits() {
+            return 0.0;
+        }
+        let th = self.y[crate::data::THETA];
+        0.5 * self.kernel.md.k_coupling * ((after - th).powi(2) - (before - th).powi(2))
+    }
+
+    /// Adds `w` to the input work W_input (a state of the integrator).
+    pub fn add_input_work(&mut self, w: f64) {
+        let d = self.kernel.md.d;
+        self.y[2 * d + 1] += w;
+    }
+
     /// ẏ at the current (t, y) in the current mode.
     pub fn derivatives(&self, exc: &Excitation) -> [f64; NY] {
         let mut dy = [0.0; NY];
