@@ -4,7 +4,9 @@
 //!
 //! 1. failed steps; 2. bad pointers and values; 3. bad numbers; 4. FMU-state bytes; 5. many
 //!    instances, threads, memory (RSS, valgrind); 6. a long stick-slip run (energy balance,
-//!    event rate), and the work limit that makes stepFailed reachable.
+//!    event rate), and the work limit that makes stepFailed reachable; 7. Model Exchange
+//!    (`robustness/model_exchange.rs`): its call matrix, arguments and numbers, a master's
+//!    integration against Co-Simulation, angle jumps, serialized states.
 //!
 //! The call-sequence matrix (every function in every reachable state, stepFailed included) is
 //! `tests/fmi_state_machine.rs`'s. stepFailed is reached only through the work limit `max_steps`
@@ -28,6 +30,9 @@ use leadscrew_testkit::fnv::{fnv1a, with_checksum as fix_checksum};
 
 #[path = "robustness/seeds.rs"]
 mod seeds;
+
+#[path = "robustness/model_exchange.rs"]
+mod model_exchange;
 
 // ---------------------------------------------------------------------------- 1. failed steps
 
@@ -937,14 +942,14 @@ fn states_of(kind: ModelKind) -> Vec<(&'static str, Vec<u8>)> {
     out
 }
 
-/// The bytes start with the magic `LSFMUST\0`, the format version (5), the model identifier, and
+/// The bytes start with the magic `LSFMUST\0`, the format version (6), the model identifier, and
 /// end with the FNV-1a checksum of everything before; an intact state deserializes and restores.
 #[test]
 fn serialized_states_carry_magic_version_model_and_checksum() {
     for m in MODELS {
         for (what, bytes) in states_of(m.kind) {
             assert_eq!(&bytes[..8], b"LSFMUST\0", "{} {what}", m.identifier);
-            assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().expect("4")), 5);
+            assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().expect("4")), 6);
             let n = u16::from_le_bytes(bytes[12..14].try_into().expect("2")) as usize;
             assert_eq!(&bytes[14..14 + n], m.identifier.as_bytes());
             let body = bytes.len() - 8;
@@ -1047,7 +1052,7 @@ fn foreign_versioned_and_padded_states_are_rejected() {
     }
     let (kind, bytes) = &all[0];
     let i = Inst::new(*kind);
-    for version in [0u32, 1, 2, 3, 4, 6, 7, u32::MAX] {
+    for version in [0u32, 1, 2, 3, 4, 5, 7, u32::MAX] {
         let mut b = bytes.clone();
         b[8..12].copy_from_slice(&version.to_le_bytes());
         let b = fix_checksum(b);
@@ -1074,8 +1079,8 @@ fn foreign_versioned_and_padded_states_are_rejected() {
 fn offsets(kind: ModelKind, fresh_len: usize) -> (usize, usize, usize) {
     let head = 8 + 4 + 2 + kind.def().identifier.len();
     // fresh: head + 13 NV + (tol, start, has_stop, stop, time, init, 4 der, 4 set, theta_i,
-    // has_sim) + checksum
-    let tail = 8 + 8 + 1 + 8 + 8 + 1 + 32 + 4 + 8 + 1;
+    // has_sim, has_me) + checksum
+    let tail = 8 + 8 + 1 + 8 + 8 + 1 + 32 + 4 + 8 + 1 + 1;
     let nv = (fresh_len - head - tail - 8) / 13;
     let tol = head + 13 * nv;
     let has_stop = tol + 16;
