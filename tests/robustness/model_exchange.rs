@@ -1,4 +1,4 @@
-//! 7. Model Exchange through the C ABI: every one of the 44 functions in every state a Model
+//! Section 7 of the suite, Model Exchange through the C ABI: every one of the 44 functions in every state a Model
 //! Exchange master can reach, against the standard's table of FMI 2.0.5 §3.2.3
 //! (`leadscrew_testkit::me::TABLE`); the array arguments, non-finite states and times, the
 //! functions of the other interface; a master's RK4 integration with state events against the
