@@ -370,74 +370,75 @@ fn model_exchange_master_agrees_with_co_simulation_and_keeps_the_energy_balance(
 
 /// The angle drive with theta_in jumping, for every model: once in event mode (the master
 /// enters it, sets theta_in, and takes the states again as fmi2NewDiscreteStates says), once
-/// in continuous-time mode between two steps (the master does not take the states again). The
-/// coupling's motor end moves at once each time, and W_input counts the work
-/// ½ k ((θ_i' − θ)² − (θ_i − θ)²) (docs/physics.md §8.1): W_input = ΔE_stored + E_dissipated
-/// holds to 1e-7 of W_input, where the jumps' work is most of W_input (without it the balance
-/// would be off by that much). The bound is the balance of docs/physics.md §8.4, 1e-6 of W_input
-/// (measured: 2.6e-7, Basic, of which 2.7e-7 is there before either jump: the master's RK4 and
-/// event location).
+/// in continuous-time mode between two steps (the master does not take the states again),
+/// the second jump onwards or back. The coupling's motor end moves at once each time, and
+/// W_input counts the work ½ k ((θ_i' − θ)² − (θ_i − θ)²) (docs/physics.md §8.1):
+/// W_input = ΔE_stored + E_dissipated holds to 1e-6 of W_input (the bound of docs/physics.md
+/// §8.4), where the jumps' work is a fair part of W_input (without it the balance would be off
+/// by that much). The master is RK4 under step-doubling control at 1e-8 (measured: at most
+/// 5.1e-8 of W_input, Basic; with a fixed step of 1e-5 s instead, that master stepped
+/// over a slip stop of NutCompliance into the far side of the slipping mode and lost 6e-2 of
+/// W_input; the balance then converged with the step, 2.7e-7 at 2.5e-6 s and 2.1e-8 at 1e-6 s).
 #[test]
 fn model_exchange_angle_jumps_are_input_work_for_every_model() {
     for m in MODELS {
-        if m.kind != ModelKind::NutCompliance {
-            angle_jumps(m.kind);
+        for second in [0.008, 0.0] {
+            angle_jumps(m.kind, second);
         }
     }
 }
 
-/// [`model_exchange_angle_jumps_are_input_work_for_every_model`] for the compliant nut mounting
-/// (5.8): the balance is off by 6e-2 of W_input after an event of this run, where the
-/// Co-Simulation of the same model keeps it.
-#[test]
-#[ignore = "the Model Exchange energy balance of NutCompliance breaks at an event of this run (5.9e-2 of W_input)"]
-fn model_exchange_angle_jumps_nut_compliance() {
-    angle_jumps(ModelKind::NutCompliance);
-}
-
-fn angle_jumps(kind: ModelKind) {
+fn angle_jumps(kind: ModelKind, second: f64) {
     let a = api();
-    {
-        let i = Inst::model_exchange(kind);
-        assert_eq!(i.set_integer(vr::DRIVE, drive_kind::ANGLE), OK);
-        i.init(&[(vr::OMEGA_IN, 0.0), (vr::F_LOAD, -50.0)]);
-        let e0 = i.get_real(vr::E_STORED);
-        let mut master = Master::start(&i, kind);
-        let h = 1e-5;
-        master.advance_to(2e-3, h);
-        // in event mode
-        // SAFETY: live instance
-        assert_eq!(unsafe { (a.enter_event_mode)(i.c) }, OK);
-        let w_before = i.get_real(vr::W_INPUT);
-        assert_eq!(i.set_real(vr::THETA_IN, 0.004), OK, "{:?}", i.errors());
-        let booked_1 = i.get_real(vr::W_INPUT) - w_before;
-        let changes = master.state_changes;
-        master.event_iteration();
-        assert!(
-            master.state_changes > changes,
-            "{kind:?}: the states changed"
-        );
-        master.advance_to(6e-3, h);
-        // in continuous-time mode, between steps
-        let w_before = i.get_real(vr::W_INPUT);
-        assert_eq!(i.set_real(vr::THETA_IN, 0.008), OK, "{:?}", i.errors());
-        let booked_2 = i.get_real(vr::W_INPUT) - w_before;
-        master.advance_to(1e-2, h);
-        let (rel, w) = balance(&i, e0);
-        eprintln!(
-            "{kind:?}: jumps booked {booked_1:e} J and {booked_2:e} J, W_input = {w:e} J, balance {rel:e}, {} events",
-            master.events
-        );
-        assert!(booked_1 > 0.0 && booked_2 > 0.0, "{kind:?}");
-        assert!(
-            (booked_1 + booked_2).abs() > 0.1 * w.abs(),
-            "{kind:?}: the jumps are a fair part of W_input"
-        );
-        assert!(
-            rel < 1e-6,
-            "{kind:?}: balance off by {rel:e} of W_input = {w:e}"
-        );
-    }
+    let i = Inst::model_exchange(kind);
+    assert_eq!(i.set_integer(vr::DRIVE, drive_kind::ANGLE), OK);
+    i.init(&[(vr::OMEGA_IN, 0.0), (vr::F_LOAD, -50.0)]);
+    let e0 = i.get_real(vr::E_STORED);
+    let mut master = Master::start(&i, kind);
+    let (h, tol) = (1e-5, 1e-8);
+    master.advance_controlled(2e-3, h, tol);
+    // in event mode
+    // SAFETY: live instance
+    assert_eq!(unsafe { (a.enter_event_mode)(i.c) }, OK);
+    let w_before = i.get_real(vr::W_INPUT);
+    assert_eq!(i.set_real(vr::THETA_IN, 0.004), OK, "{:?}", i.errors());
+    let booked_1 = i.get_real(vr::W_INPUT) - w_before;
+    let changes = master.state_changes;
+    master.event_iteration();
+    assert!(
+        master.state_changes > changes,
+        "{kind:?}: the states changed"
+    );
+    master.advance_controlled(6e-3, h, tol);
+    // in continuous-time mode, between steps
+    let w_before = i.get_real(vr::W_INPUT);
+    assert_eq!(i.set_real(vr::THETA_IN, second), OK, "{:?}", i.errors());
+    let booked_2 = i.get_real(vr::W_INPUT) - w_before;
+    master.advance_controlled(1e-2, h, tol);
+    let (w, e, d) = (
+        i.get_real(vr::W_INPUT),
+        i.get_real(vr::E_STORED),
+        i.get_real(vr::E_DISSIPATED),
+    );
+    // relative to the larger of W_input and the first jump's work (a jump back may return
+    // all of it: the antibacklash nut's preload holds the screw through both jumps)
+    let rel = (w - (e - e0) - d).abs() / w.abs().max(booked_1);
+    eprintln!(
+        "{kind:?}, second jump to {second}: jumps booked {booked_1:e} J and {booked_2:e} J, W_input = {w:e} J, balance {rel:e}, {} events",
+        master.events
+    );
+    assert!(
+        booked_1 > 0.0,
+        "{kind:?}: the first jump winds the coupling up"
+    );
+    assert!(
+        booked_1 + booked_2.abs() > 0.1 * w.abs(),
+        "{kind:?}: the jumps are a fair part of W_input"
+    );
+    assert!(
+        rel < 1e-6,
+        "{kind:?}, second jump to {second}: balance off by {rel:e} of W_input = {w:e}"
+    );
 }
 
 /// The serialized state of a Model Exchange instance carries what Model Exchange keeps (the

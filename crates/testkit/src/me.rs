@@ -453,6 +453,46 @@ impl<'a> Master<'a> {
         }
     }
 
+    /// The FMU's nominal values of the continuous states.
+    pub fn nominals(&self) -> Vec<f64> {
+        let mut n = vec![0.0; self.x.len()];
+        // SAFETY: live instance; n has nx elements.
+        let st = unsafe {
+            (self.i.api.get_nominals_of_continuous_states)(self.i.c, n.as_mut_ptr(), n.len())
+        };
+        self.check("fmi2GetNominalsOfContinuousStates", st);
+        n
+    }
+
+    /// Steps until `t_end` with RK4 under step-doubling error control: a step of h is taken (by
+    /// [`Master::step`], with its event location) only where it agrees with two steps of h/2 to
+    /// `tol` relative to max(|x|, nominal) in every state; otherwise h is halved, and after an
+    /// easy step doubled again up to `h_max`. An error-controlled master does not step over a
+    /// zero crossing into the far side of a mode's domain, where the mode's right-hand side need
+    /// not be smooth (a slipping mode carried past zero velocity, say, docs/physics.md §6.5).
+    pub fn advance_controlled(&mut self, t_end: f64, h_max: f64, tol: f64) {
+        let nominal = self.nominals();
+        let mut h = h_max;
+        while self.t < t_end - 1e-15 {
+            let hs = h.min(t_end - self.t);
+            let full = self.rk4(self.t, &self.x, hs);
+            let half = self.rk4(self.t, &self.x, 0.5 * hs);
+            let two = self.rk4(self.t + 0.5 * hs, &half, 0.5 * hs);
+            let err = (0..full.len())
+                .map(|j| (full[j] - two[j]).abs() / (tol * nominal[j].max(two[j].abs())))
+                .fold(0.0, f64::max);
+            if (err > 1.0 || err.is_nan()) && hs > 1e-12 {
+                h = 0.5 * hs;
+                continue;
+            }
+            self.step(hs);
+            if err < 1.0 / 32.0 {
+                h = (2.0 * h).min(h_max);
+            }
+        }
+        self.derivatives(self.t, &self.x.clone());
+    }
+
     /// Steps of `h` (the last one shorter) until `t_end`.
     pub fn advance_to(&mut self, t_end: f64, h: f64) {
         while self.t < t_end - 1e-15 {
