@@ -16,6 +16,11 @@
 //!   while it logs (reads, sets, steps, resets, frees it). Every status is one of the four a
 //!   synchronous FMU returns, every fmi2Error is logged, and every Real read with fmi2OK is
 //!   finite.
+//! - `me <model> <seed> <n>`: the same on a Model Exchange instance, with the ten Model Exchange
+//!   functions among the calls: times and continuous states set at random or by a forward Euler
+//!   step from the last derivatives (so that the states move and indicators cross), event-mode
+//!   iterations, NULL and wrong-length arrays. Derivatives, event indicators, states and nominals
+//!   read with fmi2OK are finite too.
 //! - `scripted <n>`: a logger that, on every message of a stepping instance, does one fixed
 //!   re-entrant thing (the heap corruption such loggers caused is what these were made for).
 //!
@@ -36,8 +41,9 @@ use std::time::{Duration, Instant};
 use leadscrew_models::table::{Causality, Start, VarDef, VarType};
 use leadscrew_models::{vr, ModelKind};
 use leadscrew_testkit::ffi::{
-    api, as_logger, calloc, free, Api, Callbacks, Comp, FmuState, Inst, Vr, CO_SIMULATION, DISCARD,
-    DO_STEP_STATUS, ERROR, LAST_SUCCESSFUL_TIME, OK, RESOURCES, WARNING,
+    api, as_logger, calloc, free, Api, Callbacks, Comp, EventInfo, FmuState, Inst, Vr,
+    CO_SIMULATION, DISCARD, DO_STEP_STATUS, ERROR, LAST_SUCCESSFUL_TIME, MODEL_EXCHANGE, OK,
+    RESOURCES, WARNING,
 };
 
 /// How long one case may take before it counts as a hang (a case takes well under a second;
@@ -48,18 +54,22 @@ const CASE_TIMEOUT: Duration = Duration::from_secs(120);
 struct Plan {
     params_per_model: u64,
     sequences_per_model: u64,
+    /// Model Exchange call sequences per model
+    me_sequences_per_model: u64,
     calls_per_sequence: u64,
 }
 
 const CI: Plan = Plan {
     params_per_model: 150,
     sequences_per_model: 30,
+    me_sequences_per_model: 20,
     calls_per_sequence: 1000,
 };
 
 const SOAK: Plan = Plan {
     params_per_model: 3000,
     sequences_per_model: 600,
+    me_sequences_per_model: 400,
     calls_per_sequence: 5000,
 };
 
@@ -134,6 +144,9 @@ fn run_plan(plan: &Plan) {
         }
         for seed in 0..plan.sequences_per_model {
             cases.push(format!("calls {m} {seed} {}", plan.calls_per_sequence));
+        }
+        for seed in 0..plan.me_sequences_per_model {
+            cases.push(format!("me {m} {seed} {}", plan.calls_per_sequence));
         }
     }
     for n in 0..SCRIPTED {
@@ -246,7 +259,8 @@ fn hostile_child() {
     let kind = ModelKind::ALL[num(1) as usize % ModelKind::ALL.len()];
     let report = match w.first() {
         Some(&"params") => params_case(kind, num(2)),
-        Some(&"calls") => calls_case(kind, num(2), num(3)),
+        Some(&"calls") => calls_case(kind, num(2), num(3), false),
+        Some(&"me") => calls_case(kind, num(2), num(3), true),
         Some(&"scripted") => scripted_case(num(1)),
         _ => panic!("unknown case {case}"),
     };
@@ -506,6 +520,9 @@ extern "C" fn hostile_logger(
         if status == ERROR {
             e.errors_logged.set(e.errors_logged.get() + 1);
         }
+        if std::env::var_os("HOSTILE_TRACE").is_some() {
+            eprintln!("  logged {status} [{cat}] {msg}");
+        }
         if e.inside.get() || e.freed.get() || e.c.get().is_null() {
             return;
         }
@@ -570,8 +587,14 @@ fn reenter(e: &Env, n: u64) {
     }
 }
 
-/// A new instance of `kind` logging every category into the hostile logger of `env`.
+/// A new Co-Simulation instance of `kind` logging every category into the hostile logger of
+/// `env`.
 fn instantiate(env: &Env, kind: ModelKind, name: &CStr) -> Comp {
+    instantiate_as(env, kind, name, CO_SIMULATION)
+}
+
+/// [`instantiate`] for the interface `fmu_type`.
+fn instantiate_as(env: &Env, kind: ModelKind, name: &CStr, fmu_type: c_int) -> Comp {
     let cb = Callbacks {
         logger: Some(as_logger(hostile_logger)),
         allocate_memory: Some(calloc),
@@ -584,7 +607,7 @@ fn instantiate(env: &Env, kind: ModelKind, name: &CStr) -> Comp {
     let c = unsafe {
         (env.api.instantiate)(
             name.as_ptr(),
-            CO_SIMULATION,
+            fmu_type,
             guid.as_ptr(),
             RESOURCES.as_ptr(),
             &cb,
@@ -666,12 +689,22 @@ fn finish(env: &Env, calls: u64) -> String {
     format!("calls={calls} reentrant={}", env.reentrant.get())
 }
 
-/// A random call sequence (see the module doc).
-fn calls_case(kind: ModelKind, seed: u64, n: u64) -> String {
+/// A random call sequence (see the module doc); `me`: on a Model Exchange instance, with the
+/// Model Exchange functions among the calls.
+fn calls_case(kind: ModelKind, seed: u64, n: u64, me: bool) -> String {
     let env = new_env(None, seed ^ 0x5EED);
     let mut rng = fastrand::Rng::with_seed(seed.wrapping_mul(31) + kind as u64);
     let a = env.api;
-    let mut c = instantiate(&env, kind, c"calls");
+    let fmu_type = if me { MODEL_EXCHANGE } else { CO_SIMULATION };
+    let mut c = instantiate_as(&env, kind, c"calls", fmu_type);
+    let (nx, nz) = leadscrew_testkit::me::counts(kind);
+    // the master's view of the Model Exchange instance: time, states and derivatives last read
+    let (mut t_me, mut x, mut dx) = (0.0f64, vec![0.0f64; nx], vec![0.0f64; nx]);
+    // what a master does next after an event mode is reached (mostly: a hostile call may cut
+    // in): the event iteration, continuous-time mode, then a few integrator steps
+    let mut queue: Vec<u8> = Vec::new();
+    const EVENT_ITERATION: [u8; 2] = [43, 44];
+    const INTEGRATE: [u8; 15] = [40, 37, 35, 37, 39, 45, 35, 37, 39, 45, 35, 37, 39, 45, 42];
     assert!(!c.is_null());
     let vrs: Vec<Vr> = kind.variables().map(|d| d.vr).collect();
     let mut states: Vec<FmuState> = Vec::new();
@@ -692,9 +725,10 @@ fn calls_case(kind: ModelKind, seed: u64, n: u64) -> String {
     };
     for _ in 0..n {
         if env.freed.get() || c.is_null() {
-            c = instantiate(&env, kind, c"calls");
+            c = instantiate_as(&env, kind, c"calls", fmu_type);
             states.clear();
             t = 0.0;
+            t_me = 0.0;
             calls += 1;
         }
         let m = rng.usize(1..4);
@@ -715,7 +749,36 @@ fn calls_case(kind: ModelKind, seed: u64, n: u64) -> String {
         let reals: Vec<f64> = (0..m).map(|_| real(&mut rng)).collect();
         let ints: Vec<c_int> = (0..m).map(|_| rng.i32(-3..6)).collect();
         let before = env.errors_logged.get();
-        let which = rng.u8(0..34);
+        let started = Instant::now();
+        // the Co-Simulation sequences draw as they always did (their seeds name defects found);
+        // a Model Exchange sequence draws its ten functions half of the time, and initializes
+        // and resets often enough to reach continuous-time and event mode between its errors
+        let which = if me && !queue.is_empty() && rng.u8(0..8) != 0 {
+            queue.remove(0)
+        } else if me {
+            match rng.u8(0..20) {
+                0..=9 => rng.u8(34..46),
+                10 => 2,
+                11 => 3,
+                12 => 5,
+                13 => rng.u8(23..34), // the Co-Simulation functions, refused
+                _ => rng.u8(0..23),
+            }
+        } else {
+            rng.u8(0..34)
+        };
+        // a length as the model has it, or now and then a wrong one
+        let len = |n: usize, rng: &mut fastrand::Rng| match rng.u8(0..16) {
+            0 => 0,
+            1 => n + 1,
+            2 => n.saturating_sub(1),
+            _ => n,
+        };
+        let finite_or_violation = |what: &str, st: c_int, v: &[f64]| {
+            if st == OK && v.iter().any(|x| !x.is_finite()) {
+                env.violation(format!("{what} gave {v:?} with fmi2OK"));
+            }
+        };
         // SAFETY: `c` is live (re-instantiated above if the logger freed it); every array has
         // the length given, or is NULL (which the FMU must refuse for a nonzero length).
         let st = unsafe {
@@ -836,12 +899,110 @@ fn calls_case(kind: ModelKind, seed: u64, n: u64) -> String {
                 30 => (a.cancel_step)(c),
                 31 => (a.get_status)(c, rng.i32(-1..5), k.as_mut_ptr()),
                 32 => (a.get_real_status)(c, rng.i32(-1..5), r.as_mut_ptr()),
-                _ => (a.get_integer_status)(c, DO_STEP_STATUS, k.as_mut_ptr()),
+                33 => (a.get_integer_status)(c, DO_STEP_STATUS, k.as_mut_ptr()),
+                34 => {
+                    let at = if rng.u8(0..6) == 0 {
+                        real(&mut rng)
+                    } else {
+                        t_me + log_uniform(&mut rng, -7.0, -3.0)
+                    };
+                    let st = (a.set_time)(c, at);
+                    if st == OK {
+                        t_me = at;
+                    }
+                    st
+                }
+                35 => {
+                    // a forward Euler step from the last derivatives
+                    let h = log_uniform(&mut rng, -7.0, -4.0);
+                    let st = (a.set_time)(c, t_me + h);
+                    if st == OK {
+                        t_me += h;
+                        let y: Vec<f64> = x.iter().zip(&dx).map(|(x, d)| x + h * d).collect();
+                        (a.set_continuous_states)(c, y.as_ptr(), y.len())
+                    } else {
+                        st
+                    }
+                }
+                36 => {
+                    // the last states with some of them replaced by hostile values
+                    let mut y = x.clone();
+                    for _ in 0..rng.usize(1..3) {
+                        let j = rng.usize(..nx);
+                        y[j] = real(&mut rng);
+                    }
+                    let n = len(nx, &mut rng);
+                    y.resize(n, 0.0);
+                    let p = if rng.u8(0..20) == 0 {
+                        ptr::null()
+                    } else {
+                        y.as_ptr()
+                    };
+                    (a.set_continuous_states)(c, p, n)
+                }
+                37 | 38 => {
+                    let mut d = vec![0.0; len(nx, &mut rng)];
+                    let st = (a.get_derivatives)(c, d.as_mut_ptr(), d.len());
+                    finite_or_violation("fmi2GetDerivatives", st, &d);
+                    if st == OK && d.len() == nx {
+                        dx = d;
+                    }
+                    st
+                }
+                39 => {
+                    let mut z = vec![0.0; len(nz, &mut rng)];
+                    let st = (a.get_event_indicators)(c, z.as_mut_ptr(), z.len());
+                    finite_or_violation("fmi2GetEventIndicators", st, &z);
+                    st
+                }
+                40 => {
+                    let mut y = vec![0.0; len(nx, &mut rng)];
+                    let st = (a.get_continuous_states)(c, y.as_mut_ptr(), y.len());
+                    finite_or_violation("fmi2GetContinuousStates", st, &y);
+                    if st == OK && y.len() == nx {
+                        x = y;
+                    }
+                    st
+                }
+                41 => {
+                    let mut y = vec![0.0; len(nx, &mut rng)];
+                    let st = (a.get_nominals_of_continuous_states)(c, y.as_mut_ptr(), y.len());
+                    finite_or_violation("fmi2GetNominalsOfContinuousStates", st, &y);
+                    if st == OK && y.iter().any(|v| *v <= 0.0) {
+                        env.violation(format!("nominals {y:?} not positive"));
+                    }
+                    st
+                }
+                42 => (a.enter_event_mode)(c),
+                43 => {
+                    let mut info = EventInfo::default();
+                    let p = if rng.u8(0..20) == 0 {
+                        ptr::null_mut()
+                    } else {
+                        &mut info as *mut EventInfo
+                    };
+                    (a.new_discrete_states)(c, p)
+                }
+                44 => (a.enter_continuous_time_mode)(c),
+                _ => {
+                    let (mut enter, mut stop) = (0, 0);
+                    (a.completed_integrator_step)(c, 1, &mut enter, &mut stop)
+                }
             }
         };
         calls += 1;
+        if me && st == OK {
+            match which {
+                3 | 42 => queue = EVENT_ITERATION.to_vec(),
+                44 => queue = INTEGRATE.to_vec(),
+                _ => {}
+            }
+        }
         if trace {
-            eprintln!("call {which}: vrs {v:?} reals {reals:?} ints {ints:?} t {t:e} -> {st}");
+            eprintln!(
+                "call {which}: vrs {v:?} reals {reals:?} ints {ints:?} t {t:e} -> {st} ({:.3} s)",
+                started.elapsed().as_secs_f64()
+            );
         }
         check_status(&env, &format!("call {which}"), st);
         if st == ERROR && !env.freed.get() && env.errors_logged.get() == before {
