@@ -279,8 +279,16 @@ impl World {
             )
         };
         take_log();
-        let should = !bad_guid && fmu_type == 1 && !name.is_empty();
+        let should = !bad_guid && !name.is_empty();
         assert_eq!(!c.is_null(), should, "fmi2Instantiate");
+        if !c.is_null() && fmu_type == 0 {
+            // this target follows Co-Simulation's state table; Model Exchange call sequences are
+            // the hostile harness's `me` cases (tests/hostile_harness.rs)
+            // SAFETY: the instance just made.
+            unsafe { fmi2FreeInstance(c) };
+            take_log();
+            return;
+        }
         if !c.is_null() {
             self.slots[k] = Some(Slot {
                 c,
