@@ -890,6 +890,9 @@ fn calls_case(kind: ModelKind, seed: u64, n: u64, me: bool) -> String {
                     } else {
                         t
                     };
+                    if trace {
+                        eprintln!("  fmi2DoStep({at:e}, {h:e}) ...");
+                    }
                     let st = (a.do_step)(c, at, h, 0);
                     if st == OK {
                         t = at + h;

@@ -93,6 +93,39 @@ fn the_work_limit_bounds_a_huge_step() {
     assert!(t > 0.0 && t < 1e300, "last successful time {t}");
 }
 
+/// The work of one huge step is bounded by ten seconds' worth of `max_steps`
+/// (at the default 2e6 per second, 2e7 steps: seconds of computing, where 1000 seconds' worth
+/// kept a hostile master's `fmi2DoStep(0, 1e300)` busy for minutes): with max_steps = 1000 a
+/// step of 1e300 s takes at most 10,000 integrator steps, accepted and rejected, and more than
+/// the 1000 of a one-second step.
+#[test]
+fn a_huge_step_does_at_most_ten_seconds_worth_of_work() {
+    let mut inst = Instance::new(ModelKind::Basic);
+    inst.setup_experiment(None, 0.0, None).expect("setup");
+    inst.set_real(vr::OMEGA_IN, 2.0, Phase::Instantiated)
+        .expect("set");
+    inst.set_integer(vr::MAX_STEPS, 1000, Phase::Instantiated)
+        .expect("set");
+    inst.enter_initialization().expect("enter");
+    inst.exit_initialization().expect("exit");
+    let work = |inst: &Instance| {
+        let s = inst.simulation().expect("a simulation").stats();
+        s.steps + s.rejected
+    };
+    let before = work(&inst);
+    match inst.do_step(0.0, 1e300) {
+        Err(FmuError::Discard(m)) => assert!(m.contains("max_steps"), "{m}"),
+        other => panic!("expected fmi2Discard, got {other:?}"),
+    }
+    let done = work(&inst) - before;
+    // the README's rule: at most 10 × max_steps
+    let bound = 10 * 1000;
+    assert!(
+        done <= bound && done > 1000,
+        "{done} integrator steps, bound {bound}"
+    );
+}
+
 /// Parameters whose numbers overflow: no output is ever returned non-finite with fmi2OK. The
 /// coupling stiffness near the largest double overflows the coupling torque; a preload
 /// k_n δ_n beyond it overflows the normal forces.

@@ -14,8 +14,10 @@ pub use model_exchange::{EventUpdate, UNUSED_INDICATOR};
 pub const ZENO_LIMIT: u32 = 64;
 
 /// The longest interval, s, over which `max_steps` per second adds up in one call: the work
-/// of one `fmi2DoStep` is at most this many times `max_steps` integrator steps.
-const MAX_BUDGET_SPAN: f64 = 1000.0;
+/// of one `fmi2DoStep` is at most this many times `max_steps` integrator steps. At the default
+/// `max_steps` (2e6) that is 2e7 steps, seconds of computing: a step of 1e300 s returns
+/// fmi2Discard in that time instead of keeping the master waiting for half an hour.
+const MAX_BUDGET_SPAN: f64 = 10.0;
 
 /// Absolute error scale of a velocity per unit of its coordinate's scale, 1/s: see
 /// `Simulation::from_state`.
