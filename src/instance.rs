@@ -51,8 +51,12 @@ pub enum Phase {
     Instantiated,
     /// Between `fmi2EnterInitializationMode` and `fmi2ExitInitializationMode`
     Initialization,
-    /// After `fmi2ExitInitializationMode` (step complete)
+    /// After `fmi2ExitInitializationMode` (Co-Simulation: step complete; Model Exchange:
+    /// continuous-time mode, where inputs change continuously)
     Stepping,
+    /// Model Exchange event mode: an input may change discontinuously here (FMI 2.0.5 §3.1: a
+    /// discontinuous change of a continuous-time input is an event)
+    Event,
 }
 
 /// One instance of one model.
@@ -210,7 +214,7 @@ impl Instance {
             Phase::Instantiated | Phase::Initialization => {
                 has_start && d.variability != Variability::Constant
             }
-            Phase::Stepping => {
+            Phase::Stepping | Phase::Event => {
                 d.causality == Causality::Input
                     || (d.causality == Causality::Parameter
                         && d.variability == Variability::Tunable)
@@ -220,7 +224,7 @@ impl Instance {
             Ok(())
         } else {
             let rule = match phase {
-                Phase::Stepping => "after initialization only inputs may be set",
+                Phase::Stepping | Phase::Event => "after initialization only inputs may be set",
                 _ => {
                     "only variables with a start value (initial exact/approx) and inputs may be set"
                 }
@@ -253,8 +257,8 @@ impl Instance {
         if phase == Phase::Initialization {
             self.provisional_outputs();
         }
-        if phase == Phase::Stepping {
-            self.me_input_set(vref, old)?;
+        if matches!(phase, Phase::Stepping | Phase::Event) {
+            self.me_input_set(vref, old, phase == Phase::Event)?;
         }
         self.me_touch();
         Ok(())

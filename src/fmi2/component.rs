@@ -363,9 +363,8 @@ impl Component {
         match self.state {
             State::Instantiated => Some(Phase::Instantiated),
             State::InitializationMode => Some(Phase::Initialization),
-            State::StepComplete | State::EventMode | State::ContinuousTimeMode => {
-                Some(Phase::Stepping)
-            }
+            State::StepComplete | State::ContinuousTimeMode => Some(Phase::Stepping),
+            State::EventMode => Some(Phase::Event),
             _ => None,
         }
     }

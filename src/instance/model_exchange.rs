@@ -154,11 +154,21 @@ impl Instance {
         }
     }
 
-    /// After `fmi2SetReal` of `vref` (its value was `old`) in event or continuous-time mode: in
-    /// the angle drive, a `theta_in` off the continuation of its last value by omega_in is a jump
-    /// of the coupling's motor end, whose work W_input books (docs/physics.md §8.1); omega_in
-    /// starts a new continuation. Refuses (and restores `old`) a jump whose work overflows.
-    pub(super) fn me_input_set(&mut self, vref: u32, old: f64) -> Result<(), FmuError> {
+    /// After `fmi2SetReal` of `vref` (its value was `old`) in event mode (`event`) or
+    /// continuous-time mode: in the angle drive, a `theta_in` set in event mode off the
+    /// continuation of its last value by omega_in is a jump of the coupling's motor end, whose
+    /// work W_input books (docs/physics.md §8.1, §6.5); omega_in starts a new continuation. In
+    /// continuous-time mode the inputs are continuous functions of time (a discontinuous change
+    /// is an event, FMI 2.0.5 §3.1): a master sets them at every evaluation of its integrator,
+    /// at trial states and times, and their work is the integral of τ ω_in in W_input, so a set
+    /// there only moves the anchor of the continuation. Refuses (and restores `old`) a jump whose
+    /// work overflows.
+    pub(super) fn me_input_set(
+        &mut self,
+        vref: u32,
+        old: f64,
+        event: bool,
+    ) -> Result<(), FmuError> {
         if vref != vr::THETA_IN && vref != vr::OMEGA_IN {
             return Ok(());
         }
@@ -180,6 +190,10 @@ impl Instance {
             return Ok(());
         }
         let after = v[vr::THETA_IN as usize];
+        if !event {
+            me.anchor = (t, after);
+            return Ok(());
+        }
         let w = sim.angle_jump_work(continuation, after);
         let total = me.jump_work + w;
         if !(w.is_finite() && total.is_finite() && (sim.work_input() + w).is_finite()) {

@@ -368,10 +368,10 @@ fn model_exchange_master_agrees_with_co_simulation_and_keeps_the_energy_balance(
     assert!(coarse / fine > 100.0, "fourth order: {coarse:e} / {fine:e}");
 }
 
-/// The angle drive with theta_in jumping, for every model: once in event mode (the master
-/// enters it, sets theta_in, and takes the states again as fmi2NewDiscreteStates says), once
-/// in continuous-time mode between two steps (the master does not take the states again),
-/// the second jump onwards or back. The coupling's motor end moves at once each time, and
+/// The angle drive with theta_in jumping, for every model, twice in event mode (the master
+/// enters it, sets theta_in, and takes the states again as fmi2NewDiscreteStates says; a
+/// discontinuous change of a continuous-time input is an event, FMI 2.0.5 §3.1), the second
+/// jump onwards or back; a value set in continuous-time mode is not booked. The coupling's motor end moves at once each time, and
 /// W_input counts the work ½ k ((θ_i' − θ)² − (θ_i − θ)²) (docs/physics.md §8.1):
 /// W_input = ΔE_stored + E_dissipated holds to 1e-6 of W_input (the bound of docs/physics.md
 /// §8.4), where the jumps' work is a fair part of W_input (without it the balance would be off
@@ -410,10 +410,20 @@ fn angle_jumps(kind: ModelKind, second: f64) {
         "{kind:?}: the states changed"
     );
     master.advance_controlled(6e-3, h, tol);
-    // in continuous-time mode, between steps
+    // a jump set in continuous-time mode is a continuous input's new value: not booked
     let w_before = i.get_real(vr::W_INPUT);
+    assert_eq!(i.set_real(vr::THETA_IN, 0.004), OK);
+    assert_eq!(
+        i.get_real(vr::W_INPUT),
+        w_before,
+        "{kind:?}: continuous-time mode books nothing"
+    );
+    // the second jump in event mode again, onwards or back
+    // SAFETY: live instance
+    assert_eq!(unsafe { (a.enter_event_mode)(i.c) }, OK);
     assert_eq!(i.set_real(vr::THETA_IN, second), OK, "{:?}", i.errors());
     let booked_2 = i.get_real(vr::W_INPUT) - w_before;
+    master.event_iteration();
     master.advance_controlled(1e-2, h, tol);
     let (w, e, d) = (
         i.get_real(vr::W_INPUT),
@@ -439,6 +449,44 @@ fn angle_jumps(kind: ModelKind, second: f64) {
         rel < 1e-6,
         "{kind:?}, second jump to {second}: balance off by {rel:e} of W_input = {w:e}"
     );
+}
+
+/// A master that sets the angle drive's inputs at every evaluation of its integrator (at trial
+/// times and states, as an ODE solver does): θ_i(t) = A (1 − cos w t), ω_in = A w sin w t is a
+/// continuous input, no jump is booked, and its work is the integral of τ ω_in in W_input:
+/// W_input = ΔE_stored + E_dissipated to 1e-6 of W_input (docs/physics.md §8.4), for every
+/// model, through the events the oscillation causes.
+#[test]
+fn model_exchange_continuous_inputs_set_at_every_evaluation_keep_the_balance() {
+    fn input(t: f64) -> Vec<f64> {
+        let (a, w) = (0.01, 800.0);
+        vec![a * (1.0 - (w * t).cos()), a * w * (w * t).sin()]
+    }
+    for m in MODELS {
+        let kind = m.kind;
+        let i = Inst::model_exchange(kind);
+        assert_eq!(i.set_integer(vr::DRIVE, drive_kind::ANGLE), OK);
+        i.init(&[(vr::OMEGA_IN, 0.0), (vr::F_LOAD, -50.0)]);
+        let e0 = i.get_real(vr::E_STORED);
+        let mut master = Master::start(&i, kind);
+        master.inputs = Some((vec![vr::THETA_IN, vr::OMEGA_IN], input));
+        master.advance_controlled(2e-2, 1e-5, 1e-8);
+        let (w, e, d) = (
+            i.get_real(vr::W_INPUT),
+            i.get_real(vr::E_STORED),
+            i.get_real(vr::E_DISSIPATED),
+        );
+        let rel = (w - (e - e0) - d).abs() / w.abs();
+        eprintln!(
+            "{kind:?}: W_input = {w:e} J, balance {rel:e}, {} events",
+            master.events
+        );
+        assert!(w > 0.0, "{kind:?}: the input does work");
+        assert!(
+            rel < 1e-6,
+            "{kind:?}: balance off by {rel:e} of W_input = {w:e}"
+        );
+    }
 }
 
 /// The serialized state of a Model Exchange instance carries what Model Exchange keeps (the

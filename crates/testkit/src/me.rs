@@ -291,6 +291,9 @@ pub struct Master<'a> {
     pub events: usize,
     /// fmi2NewDiscreteStates calls that reported changed continuous states
     pub state_changes: usize,
+    /// Continuous inputs the master sets at every evaluation, as a function of time: value
+    /// references and their values at t
+    pub inputs: Option<(Vec<u32>, fn(f64) -> Vec<f64>)>,
 }
 
 /// How closely the master locates an event in time (s).
@@ -308,6 +311,7 @@ impl<'a> Master<'a> {
             nz,
             events: 0,
             state_changes: 0,
+            inputs: None,
         };
         m.event_iteration();
         m.read_states();
@@ -324,6 +328,7 @@ impl<'a> Master<'a> {
             nz: counts(kind).1,
             events: 0,
             state_changes: 0,
+            inputs: None,
         }
     }
 
@@ -369,6 +374,13 @@ impl<'a> Master<'a> {
         // SAFETY: live instance; arrays of nx elements.
         unsafe {
             self.check("fmi2SetTime", (a.set_time)(self.i.c, t));
+            if let Some((vrs, u)) = &self.inputs {
+                let values = u(t);
+                self.check(
+                    "fmi2SetReal",
+                    (a.set_real)(self.i.c, vrs.as_ptr(), vrs.len(), values.as_ptr()),
+                );
+            }
             self.check(
                 "fmi2SetContinuousStates",
                 (a.set_continuous_states)(self.i.c, x.as_ptr(), x.len()),

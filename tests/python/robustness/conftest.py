@@ -1,4 +1,4 @@
-"""Fixtures of the robustness tests (issue 4): the packaged library loaded with ctypes, and the
+"""Fixtures of the robustness tests: the packaged library loaded with ctypes, and the
 packaged modelDescription.xml of every FMU read with fmpy (so that the variables come from what
 a master sees, not from the Rust table)."""
 

@@ -1,4 +1,4 @@
-"""Robustness of the packaged FMUs (issue 4) from Python: the C ABI through ctypes (call
+"""Robustness of the packaged FMUs from Python: the C ABI through ctypes (call
 sequences generated from the state table of src/fmi2/states.rs, bad pointers, bad numbers for
 every Real parameter and input named in the packaged modelDescription.xml, damaged FMU states,
 a freed component), and fmpy's FMU2Slave as an ordinary master (a run with an FMU-state round
@@ -122,7 +122,7 @@ def test_state_table_parsed():
 
 @pytest.mark.parametrize("state", MATRIX)
 def test_call_matrix(lib, models, state):
-    """Issue 4.1: every function in `state`: forbidden ones return fmi2Error and log
+    """The state machine: every function in `state`: forbidden ones return fmi2Error and log
     "<fn>: Illegal call sequence (state <state>)"; allowed ones never log that. After any error,
     fmi2Reset brings the instance back (it initializes and steps)."""
     guid = guid_of(models, BACKLASH)
@@ -177,7 +177,7 @@ def test_step_failed_is_unreachable(lib, models):
 
 
 def test_null_component(lib):
-    """Issue 4.2: NULL for the component of every function: fmi2Error, no crash."""
+    """Bad arguments: NULL for the component of every function: fmi2Error, no crash."""
     for name in TABLE:
         if name in NO_INSTANCE:
             continue
@@ -188,7 +188,7 @@ def test_null_component(lib):
 
 
 def test_null_arrays_with_counts(lib, models):
-    """Issue 4.2: NULL vr[] or value[] with nvr > 0: fmi2Error naming the argument."""
+    """Bad arguments: NULL vr[] or value[] with nvr > 0: fmi2Error naming the argument."""
     guid = guid_of(models, BACKLASH)
     for name, args in [
         ("fmi2GetReal", lambda c: (c, None, 1, reals(0.0))),
@@ -206,7 +206,7 @@ def test_null_arrays_with_counts(lib, models):
 
 
 def test_unknown_and_wrong_type_vrs(lib, models):
-    """Issue 4.2: unknown value references and wrong types, for every model."""
+    """Bad arguments: unknown value references and wrong types, for every model."""
     for ident, guid, md in models:
         i = Instance(lib, guid)
         assert lib.fmi2EnterInitializationMode(i.c) == OK
@@ -221,7 +221,7 @@ def test_unknown_and_wrong_type_vrs(lib, models):
 
 
 def test_names_uris_and_null_logger(lib, models):
-    """Issue 4.2: odd resource URIs and NULL are accepted (no resources are needed); '%' in the
+    """Bad arguments: odd resource URIs and NULL are accepted (no resources are needed); '%' in the
     instance name reaches the logger verbatim and every message is escaped; a NULL logger works."""
     guid = guid_of(models, BACKLASH)
     for uri in [None, b"file:/", b"file:///", b"file:///a%20b/c%25d", b"file:///no/slash", b""]:
@@ -244,7 +244,7 @@ def test_names_uris_and_null_logger(lib, models):
 
 
 def test_non_finite_values_for_every_real_parameter_and_input(lib, models):
-    """Issue 4.3: NaN/±Inf for every Real parameter and input of every model (as the packaged
+    """Bad numbers: NaN/±Inf for every Real parameter and input of every model (as the packaged
     modelDescription.xml lists them): fmi2Error with a log naming the variable."""
     count = 0
     for ident, guid, md in models:
@@ -261,7 +261,7 @@ def test_non_finite_values_for_every_real_parameter_and_input(lib, models):
 
 
 def test_tolerances_and_steps(lib, models):
-    """Issue 4.3: tolerance 0/negative refused; 1e-20 and 1 clamped with a warning saying so;
+    """Bad numbers: tolerance 0/negative refused; 1e-20 and 1 clamped with a warning saying so;
     step sizes 0/negative, a wrong communication point and steps past stopTime refused."""
     guid = guid_of(models, BACKLASH)
     for tol, want, why in [(0.0, ERROR, "must be finite and > 0"),
@@ -283,7 +283,7 @@ def test_tolerances_and_steps(lib, models):
 
 
 def test_damaged_states_are_rejected(lib, models):
-    """Issue 4.4: header layout; every truncation; a bit flip at every byte; another model's
+    """The serialized state: header layout (format 6); every truncation; a bit flip at every byte; another model's
     state; another version (checksum fixed): all fmi2Error."""
     blobs = {}
     for ident, guid, _ in models:
@@ -293,7 +293,7 @@ def test_damaged_states_are_rejected(lib, models):
             assert lib.fmi2DoStep(i.c, k * 1e-3, 1e-3, 0) == OK
         data = i.serialize(i.snapshot())
         blobs[ident] = data
-        assert data[:8] == b"LSFMUST\0" and struct.unpack("<I", data[8:12]) == (5,)
+        assert data[:8] == b"LSFMUST\0" and struct.unpack("<I", data[8:12]) == (6,)
         (n,) = struct.unpack("<H", data[12:14])
         assert data[14:14 + n] == ident.encode()
         assert i.deserialize(data) == OK
