@@ -31,14 +31,18 @@ def build(dest=None, fmus=None):
 
 
 
-def run_libcosim(ssp, t_end=0.6):
-    """Runs the archive with libcosim (libcosimpy), its step size from the archive's
-    FixedStepAlgorithm annotation; returns the controller's, motor's and screw's outputs at every
-    step, as arrays by name (`t` the time of each sample)."""
+def run_libcosim(ssp, t_end=0.6, step=1e-3):
+    """Runs the archive with libcosim (libcosimpy) in fixed steps of `step` (the archive's
+    FixedStepAlgorithm annotation says 1 ms); returns the controller's, motor's and screw's
+    outputs after every step, as arrays by name (`t` the time of each sample: step, 2 step, ...).
+
+    libcosim ends the process when an FMU's initialization fails: call this in a child process
+    where that matters."""
+    import numpy as np
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimObserver import CosimObserver
 
-    ex = CosimExecution.from_ssp_file(str(ssp))
+    ex = CosimExecution.from_ssp_file(str(ssp), step_size=int(round(step * 1e9)))
     if ex is None:
         raise RuntimeError(f"libcosim could not load {ssp}")
     obs = CosimObserver.create_last_value()
@@ -55,20 +59,18 @@ def run_libcosim(ssp, t_end=0.6):
     }
     out = {f"{s}_{n}": [] for s, names in read.items() for n in names}
     out["t"] = []
-    ex.start()
-    step = 1e-3
+    out["mode"] = []
     n = int(round(t_end / step))
-    for k in range(n + 1):
+    for k in range(1, n + 1):
+        # one step at a time (CosimExecution.start would run on its own until stopped)
+        if not ex.step():
+            raise RuntimeError(f"libcosim: step {k} of {ssp} failed")
         for s, names in read.items():
             values = obs.last_real_values(index[s], [refs[s][nm] for nm in names])
             for nm, v in zip(names, values):
                 out[f"{s}_{nm}"].append(v)
-        out["t"].append(k * step)
-        if k < n:
-            ex.step()
-    ex.stop()
-    import numpy as np
-
+        out["mode"].append(obs.last_integer_values(index["screw"], [refs["screw"]["mode"]])[0])
+        out["t"].append(ex.status().current_time * 1e-9)
     return {k: np.array(v) for k, v in out.items()}
 
 

@@ -54,25 +54,44 @@ FAST = 70.0  # rad/s: steady sliding
 T_END = 0.6  # s
 T_MOVE = 1.2  # s, duration of the move (past T_END: the ramp goes on to the end)
 ARRANGEMENTS = ("angle", "torque")
+MASTERS = ("sequential", "jacobi")
 FMU_NAMES = ("LeadScrewBasic", "DCMotor", "DCMotorElectrical", "ServoController")
 
 
 def simulate(omega_set, h=1e-3, t_end=T_END, t_move=T_MOVE, fmus=None, arrangement="torque",
-             screw=SCREW, load=F_LOAD, motor=MOTOR, input_derivatives=False):
+             master="sequential", screw=SCREW, load=F_LOAD, motor=MOTOR, input_derivatives=False,
+             feedthrough=True, ns_grid=False):
     """Runs the coupled system; returns a dict of arrays sampled at the communication points:
     `t`, `motor_omega`, `motor_theta`, `current`, `tau_coupling`, `x`, `x_ref`, `theta_ref`,
     `voltage`, `mode`, `events`, `W_motor` (the motor side's W_shaft) and `W_screw` (the work the
-    lead screw receives through the motor port: W_input less the load's work)."""
+    lead screw receives through the motor port: W_input less the load's work).
+
+    master = "sequential": the FMU that owns the rotor steps first with the other side's output
+    at t_k held, and the other FMU then steps over the same interval with the rotor's mean speed
+    over it, (theta(t_k + h) - theta(t_k)) / h. master = "jacobi": all FMUs step from the outputs
+    at t_k, the rotor speed handed over is the instantaneous one at t_k. feedthrough=False reads
+    the controller's voltage before its inputs of t_k are set (the voltage at t_k from the
+    measurement of t_k - h) at every communication point after the first, as a master does that
+    resolves the connections once at the initialization and afterwards transfers the outputs of
+    all FMUs after their steps (libcosim's fixed-step algorithm). ns_grid=True steps on
+    libcosim's time grid: t_k = k h in integer nanoseconds, converted to seconds, and the step
+    size the difference of two such times (which differs from h in the last bits)."""
     if arrangement not in ARRANGEMENTS:
         raise ValueError(f"arrangement {arrangement!r}: one of {ARRANGEMENTS}")
+    if master not in MASTERS:
+        raise ValueError(f"master {master!r}: one of {MASTERS}")
     torque = arrangement == "torque"
+    sequential = master == "sequential"
     paths = fmus or ensure_fmus(FMU_NAMES)
     u_screw = Unpacked(paths["LeadScrewBasic"])
     u_motor = Unpacked(paths["DCMotorElectrical" if torque else "DCMotor"])
     u_ctrl = Unpacked(paths["ServoController"])
     electric = {k: motor[k] for k in ("R", "L", "k_t")}
     if torque:
-        s_start = {"drive": 3, "J_motor": motor["J"], "c_motor": motor["b"], **screw, "F_load": load}
+        # the rotor starts at rest, as the motor's does in the angle arrangement (in torque
+        # drive the start value of omega_in is the rotor's initial speed, docs/physics.md §3.9)
+        s_start = {"drive": 3, "J_motor": motor["J"], "c_motor": motor["b"], "omega_in": 0.0,
+                   **screw, "F_load": load}
         m_start = electric
     else:
         s_start = {"drive": 1, **screw, "F_load": load}
@@ -85,6 +104,7 @@ def simulate(omega_set, h=1e-3, t_end=T_END, t_move=T_MOVE, fmus=None, arrangeme
             start_values={"omega_set": omega_set, "theta_move": omega_set * t_move},
         )
         n = int(round(t_end / h))
+        h_ns = int(round(h * 1e9))
         names_s = ["tau_coupling", "x", "theta_motor", "omega_motor", "W_input"]
         names_m = ["current", "W_shaft"] + (["torque"] if torque else ["theta", "omega"])
         vr_s, vr_m = scr.refs(names_s), mot.refs(names_m)
@@ -105,26 +125,54 @@ def simulate(omega_set, h=1e-3, t_end=T_END, t_move=T_MOVE, fmus=None, arrangeme
             m_out = mot.slave.getReal(vr_m)
             # the rotor's angle and speed: the screw's (torque) or the motor's (angle)
             rotor = s_out[2:4] if torque else m_out[2:4]
+            lagged = not feedthrough and k > 0
+            if lagged:
+                c_out = ctl.slave.getReal(vr_c_out)
             ctl.slave.setReal(vr_c_in, rotor)
-            c_out = ctl.slave.getReal(vr_c_out)
+            if not lagged:
+                c_out = ctl.slave.getReal(vr_c_out)
             rec_s[k], rec_m[k], rec_c[k] = s_out, m_out, c_out
             rec_i[k] = scr.slave.getInteger(vr_mode)
             if k == n:
                 break
-            if torque:
-                mot.slave.setReal(vr_m_in, [c_out[0], s_out[3]])
-                scr.slave.setReal(vr_s_in, [m_out[2]])
-                if input_derivatives and k > 0:
-                    # the torque extrapolated linearly from the last two communication points
-                    scr.slave.setRealInputDerivatives(vr_s_in, [1], [(m_out[2] - rec_m[k - 1, 2]) / h])
+            if ns_grid:
+                # libcosim's grid: integer nanoseconds, each converted to seconds
+                t, dt = k * h_ns / 1e9, (k + 1) * h_ns / 1e9 - k * h_ns / 1e9
             else:
+                t, dt = k * h, h
+            if torque and sequential:
+                # the rotor's FMU first, with the motor torque of t_k held; then the armature
+                # circuit over the same interval with the rotor's mean speed over it, so that
+                # its back-EMF integral is k_t times the angle the rotor turned
+                scr.slave.setReal(vr_s_in, [m_out[2]])
+                scr.slave.doStep(t, dt)
+                theta_next = scr.slave.getReal(vr_s[2:3])[0]
+                mot.slave.setReal(vr_m_in, [c_out[0], (theta_next - s_out[2]) / h])
+                mot.slave.doStep(t, dt)
+            elif sequential:
+                # the rotor's FMU (the motor) first, with the coupling torque of t_k held; then
+                # the lead screw with the rotor's angle at t_k and its mean speed over the step
+                # (theta_i then moves on the chord of the rotor's angle)
                 mot.slave.setReal(vr_m_in, [c_out[0], s_out[0]])
-                scr.slave.setReal(vr_s_in, rotor)
-                if input_derivatives:
-                    scr.slave.setRealInputDerivatives(vr_s_in[:1], [1], rotor[1:2])
-            t = k * h
-            for fmu in (ctl, mot, scr):
-                fmu.slave.doStep(t, h)
+                mot.slave.doStep(t, dt)
+                theta_next = mot.slave.getReal(vr_m[2:3])[0]
+                scr.slave.setReal(vr_s_in, [rotor[0], (theta_next - rotor[0]) / h])
+                scr.slave.doStep(t, dt)
+            else:
+                if torque:
+                    mot.slave.setReal(vr_m_in, [c_out[0], s_out[3]])
+                    scr.slave.setReal(vr_s_in, [m_out[2]])
+                    if input_derivatives and k > 0:
+                        # the torque extrapolated linearly from the last two communication points
+                        scr.slave.setRealInputDerivatives(vr_s_in, [1], [(m_out[2] - rec_m[k - 1, 2]) / h])
+                else:
+                    mot.slave.setReal(vr_m_in, [c_out[0], s_out[0]])
+                    scr.slave.setReal(vr_s_in, rotor)
+                    if input_derivatives:
+                        scr.slave.setRealInputDerivatives(vr_s_in[:1], [1], rotor[1:2])
+                for fmu in (mot, scr):
+                    fmu.slave.doStep(t, dt)
+            ctl.slave.doStep(t, dt)
         for fmu in (ctl, mot, scr):
             fmu.free()
     finally:
@@ -208,9 +256,10 @@ def plot(runs, path):
 
 
 def mismatch_table(fmus, steps=(1e-3, 5e-4, 2.5e-4), omega_set=SLOW):
-    """The power mismatch of both arrangements at each step: {(arrangement, h): run}."""
-    return {(a, h): simulate(omega_set, h=h, fmus=fmus, arrangement=a)
-            for a in ARRANGEMENTS for h in steps}
+    """The power mismatch of both arrangements under both masters at each step:
+    {(arrangement, master, h): run}."""
+    return {(a, m, h): simulate(omega_set, h=h, fmus=fmus, arrangement=a, master=m)
+            for a in ARRANGEMENTS for m in MASTERS for h in steps}
 
 
 def main(argv=None):
@@ -222,22 +271,19 @@ def main(argv=None):
     runs = mismatch_table(fmus)
     print(f"{len(runs)} runs of {T_END} s: {time.perf_counter() - t0:.1f} s")
     print(f"set-point {SLOW:g} rad/s, k = 100 N m/rad, R = {F_LOAD:g} N, {T_END} s")
-    print("| arrangement | h | rms power mismatch | rms power | mismatch / power "
+    print("| arrangement | master | h | rms power mismatch | rms power | mismatch / power "
           "| ratio to the step twice as long | motor speed range | sticks |")
-    print("|---|---|---|---|---|---|---|---|")
-    for a in ARRANGEMENTS:
-        prev = None
-        for (arr, h), r in runs.items():
-            if arr != a:
-                continue
-            e_rms, p_rms, _, _ = power_check(r)
-            ratio = "" if prev is None else f"{prev / e_rms:.2f}"
-            w = r["motor_omega"]
-            print(f"| {a} | {1e3 * h:g} ms | {1e3 * e_rms:.2f} mW | {1e3 * p_rms:.1f} mW "
-                  f"| {100 * e_rms / p_rms:.1f} % | {ratio} | {w.min():.2f} to {w.max():.2f} rad/s "
-                  f"| {sticks_during_move(r, t_to=T_END)} |")
-            prev = e_rms
-    r = runs[("torque", 1e-3)]
+    print("|---|---|---|---|---|---|---|---|---|")
+    prev = {}
+    for (a, m, h), r in runs.items():
+        e_rms, p_rms, _, _ = power_check(r)
+        ratio = f"{prev[(a, m)] / e_rms:.2f}" if (a, m) in prev else ""
+        w = r["motor_omega"]
+        print(f"| {a} | {m} | {1e3 * h:g} ms | {1e3 * e_rms:.2f} mW | {1e3 * p_rms:.1f} mW "
+              f"| {100 * e_rms / p_rms:.1f} % | {ratio} | {w.min():.2f} to {w.max():.2f} rad/s "
+              f"| {sticks_during_move(r, t_to=T_END)} |")
+        prev[(a, m)] = e_rms
+    r = runs[("torque", "sequential", 1e-3)]
     sel = r["t"] > 0.3
     e = 1e6 * (r["x_ref"] - r["x"])[sel]
     print(f"torque, 1 ms, after 0.3 s: stuck at {100 * np.mean(r['mode'][sel] == 0):.0f} % of the "
@@ -245,7 +291,7 @@ def main(argv=None):
           f"{r['tau_coupling'][sel].min():.4f} .. {r['tau_coupling'][sel].max():.4f} N m")
     if not args.no_plot:
         (HERE / "img").mkdir(exist_ok=True)
-        plot([runs[("angle", 1e-3)], runs[("torque", 1e-3)]], HERE / "img" / "servo_axis.png")
+        plot([runs[("angle", "jacobi", 1e-3)], runs[("torque", "sequential", 1e-3)]], HERE / "img" / "servo_axis.png")
         print(f"wrote {HERE / 'img' / 'servo_axis.png'}")
 
 

@@ -71,41 +71,70 @@ def test_electrical_motor_step_is_exact(fmus):
     assert a[2] == pytest.approx(k_t * 40.0 * i_inf * (1.0 - l / r), rel=1e-9)
 
 
+# (arrangement, master, h) of the runs below
+CASES = [("torque", "sequential", h) for h in (1e-3, 5e-4, 2.5e-4)] + [
+    ("torque", "jacobi", 1e-3), ("angle", "jacobi", 1e-3), ("angle", "sequential", 1e-3)]
+
+
 @pytest.fixture(scope="module")
 def runs(fmus):
-    """Both arrangements at 1 and 0.5 ms, the set-point 1 rad/s, 0.6 s."""
-    return {(a, h): S.simulate(S.SLOW, h=h, fmus=fmus, arrangement=a)
-            for a in S.ARRANGEMENTS for h in (1e-3, 5e-4)}
+    """The set-point 1 rad/s, 0.6 s: the example's master (sequential) in torque drive at 1, 0.5
+    and 0.25 ms, and for contrast the Jacobi master and the angle arrangement at 1 ms."""
+    return {(a, m, h): S.simulate(S.SLOW, h=h, fmus=fmus, arrangement=a, master=m)
+            for a, m, h in CASES}
 
 
-def test_torque_drive_exchange_beats_the_angle_drive(runs):
-    """The rotor inside the lead screw FMU (torque drive), k = 100: the power mismatch through the
-    motor port is under a quarter of the angle arrangement's at 1 ms, falls with the step, and
-    the motor speed swings less."""
-    e1, p1, _, w1 = S.power_check(runs[("torque", 1e-3)])
-    e2, p2, _, w2 = S.power_check(runs[("torque", 5e-4)])
-    ea, pa, _, _ = S.power_check(runs[("angle", 1e-3)])
-    assert e1 / p1 < 0.25 * ea / pa, (e1 / p1, ea / pa)
-    assert e2 / p2 < e1 / p1, (e1 / p1, e2 / p2)
-    assert w1 == pytest.approx(w2, rel=0.05)  # same physics at both steps
-    w = runs[("torque", 1e-3)]["motor_omega"]
-    wa = runs[("angle", 1e-3)]["motor_omega"]
+def mismatch(run):
+    e_rms, p_rms, _, _ = S.power_check(run)
+    return e_rms, p_rms
+
+
+def test_torque_drive_exchange_is_first_order_and_under_5_percent(runs):
+    """The rotor inside the lead screw FMU (torque drive), k = 100, the armature circuit given the
+    rotor's mean speed over the step: the work the motor side gives and the work the lead screw
+    takes through the port differ, rms over the steps, by less than 5 % of the rms power at
+    1 ms, and a first-order exchange halves that difference with the step (factor 2 per halving,
+    within 15 %)."""
+    e = {h: mismatch(runs[("torque", "sequential", h)]) for h in (1e-3, 5e-4, 2.5e-4)}
+    assert e[1e-3][0] < 0.05 * e[1e-3][1], e[1e-3]
+    for coarse, fine in ((1e-3, 5e-4), (5e-4, 2.5e-4)):
+        assert e[coarse][0] / e[fine][0] == pytest.approx(2.0, rel=0.15), (coarse, e)
+    # the energy through the port at the end agrees to the same order between the two sides
+    _, _, d_end, w_end = S.power_check(runs[("torque", "sequential", 2.5e-4)])
+    assert abs(d_end) < 0.01 * abs(w_end), (d_end, w_end)
+
+
+def test_instantaneous_rotor_speed_aliases(runs):
+    """The Jacobi master hands the armature circuit the rotor speed of t_k, held over the step,
+    while the rotor rings on the coupling at sqrt(k/J_m) = 1414 rad/s (omega h = 1.4 at 1 ms)
+    inside the lead screw FMU: its back-EMF work misses the work the rotor takes, several times
+    the mismatch of the mean speed; the angle arrangement, with that mode across the exchange,
+    is worse still."""
+    seq, p_seq = mismatch(runs[("torque", "sequential", 1e-3)])
+    jac, p_jac = mismatch(runs[("torque", "jacobi", 1e-3)])
+    ang, p_ang = mismatch(runs[("angle", "jacobi", 1e-3)])
+    assert jac / p_jac > 3.0 * seq / p_seq, (jac / p_jac, seq / p_seq)
+    assert ang / p_ang > 2.0 * jac / p_jac, (ang / p_ang, jac / p_jac)
+    w = runs[("torque", "sequential", 1e-3)]["motor_omega"]
+    wa = runs[("angle", "jacobi", 1e-3)]["motor_omega"]
     assert w.max() - w.min() < wa.max() - wa.min()
 
 
 def test_angle_drive_exchange_rings_at_k_100(runs):
     """For contrast, the rotor in the motor FMU and the stiff coupling in the lead screw FMU: the
-    mode sqrt(k/J) h = 1.4 at 1 ms is not resolved by the exchange; the mismatch is of the order
-    of the power itself and the motor speed rings far around its set-point."""
-    e1, p1, _, _ = S.power_check(runs[("angle", 1e-3)])
-    assert e1 > 0.5 * p1, (e1, p1)
-    w = runs[("angle", 1e-3)]["motor_omega"]
+    mode sqrt(k/J) h = 1.4 at 1 ms is not resolved by the exchange, whichever master; the
+    mismatch is of the order of the power itself and the motor speed rings far around its
+    set-point."""
+    for m in ("jacobi", "sequential"):
+        e1, p1 = mismatch(runs[("angle", m, 1e-3)])
+        assert e1 > 0.5 * p1, (m, e1, p1)
+    w = runs[("angle", "jacobi", 1e-3)]["motor_omega"]
     assert w.max() - w.min() > 5.0, (w.min(), w.max())
 
 
 def test_low_set_point_sticks_and_slips(runs):
     """At 1 rad/s (below the stability boundary at the default c) the nut sticks and slips."""
-    r = runs[("torque", 1e-3)]
+    r = runs[("torque", "sequential", 1e-3)]
     assert S.sticks_during_move(r, t_from=0.1, t_to=S.T_END) >= 3
     sel = r["t"] > 0.3
     assert 0.2 < np.mean(r["mode"][sel] == 0) < 0.99
