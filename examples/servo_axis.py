@@ -1,17 +1,20 @@
 """Servo axis: DC motor + PID position controller (pythonfmu FMUs) + basic lead screw (Rust FMU).
 
-    venv/bin/python examples/servo_axis.py [--no-plot]
+    venv/bin/python examples/servo_axis.py [--no-plot] [--set-points]
 
-Couples the FMUs through fmpy's FMU2Slave in a fixed-step Jacobi loop (all FMUs step from the
-same outputs over the same communication step h), in two arrangements, both on the book's
-coupling k = 100 N m/rad:
+Couples the FMUs through fmpy's FMU2Slave in a fixed-step loop over the communication step h, in
+two arrangements, both on the book's coupling k = 100 N m/rad, and with two masters: sequential
+(the example's: the FMU that owns the rotor steps first, the other one then steps over the same
+interval with the rotor's mean speed over it) or Jacobi (all FMUs step from the outputs at t_k,
+as libcosim's fixed-step algorithm does).
 
 torque (the arrangement of the example): the lead screw FMU in torque drive owns the motor's rotor
 (J_motor = the motor's J, c_motor = its b); the motor FMU is only the armature circuit.
 
     controller:        theta_m, omega_m = theta_motor, omega_motor of the screw -> voltage
-    motor (electric):  voltage, omega = omega_motor                   -> current, torque, W_shaft
     lead screw:        tau_motor = torque (drive = torque), F_load    -> theta_motor, omega_motor, ...
+    motor (electric):  voltage, omega = the rotor's mean speed over the step (sequential)
+                       or omega_motor at t_k (Jacobi)                 -> current, torque, W_shaft
 
 angle (for contrast): the motor FMU holds the rotor, the lead screw FMU follows its angle.
 
@@ -21,13 +24,16 @@ angle (for contrast): the motor FMU holds the rotor, the lead screw FMU follows 
 
 In the angle arrangement the rotor (one side of the exchange) and the stiff coupling (the other)
 make a mode at sqrt(k/J) = 1414 rad/s that an explicit exchange every h cannot resolve; in the
-torque arrangement that mode is inside the lead screw FMU, and what is exchanged (the motor
-torque and the rotor speed) changes at the electrical and mechanical time scales of the motor.
-Every FMU integrates exactly within its step (the motors by the matrix exponential or the
-exponential of the current, the lead screw with located events), so what is left is the
-coupling error: the power check compares the work the motor side delivers (its W_shaft, with
-its inputs held over the step) with the work the lead screw receives through the same port
-(tau_coupling d theta_i/dt, resp. tau_motor d theta_i/dt, exact inside the step), step by step.
+torque arrangement that mode is inside the lead screw FMU, and the rotor rings on the coupling
+there (omega h = 1.4 at 1 ms). The armature circuit's back-EMF integral over a step is k_t times
+the angle the rotor turned in it: the sequential master hands it the rotor's mean speed over the
+step, (theta(t_k + h) - theta(t_k)) / h, which carries that angle exactly, while the speed at t_k
+(the Jacobi master's) aliases the ringing. Every FMU integrates exactly within its step (the
+motors by the matrix exponential or the exponential of the current, the lead screw with located
+events), so what is left is the coupling error: the power check compares the work the motor
+side delivers (its W_shaft, with its inputs held over the step) with the work the lead screw
+receives through the same port (tau_coupling d theta_i/dt, resp. tau_motor d theta_i/dt, exact
+inside the step), step by step.
 """
 
 import argparse
@@ -184,6 +190,7 @@ def simulate(omega_set, h=1e-3, t_end=T_END, t_move=T_MOVE, fmus=None, arrangeme
         "h": h,
         "load": load,
         "arrangement": arrangement,
+        "master": master,
         "tau_coupling": rec_s[:, 0],
         "x": x,
         "motor_theta": rec_s[:, 2] if torque else rec_m[:, 2],
@@ -235,7 +242,8 @@ def plot(runs, path):
         ax[0, j].plot(t, r["motor_omega"], lw=0.8)
         ax[0, j].set_ylabel("motor speed [rad/s]")
         ax[0, j].set_title(
-            f"{r['arrangement']} drive: power mismatch {100 * e_rms / p_rms:.0f} % of rms power",
+            f"{r['arrangement']} drive, {r['master']} master:\n"
+            f"power mismatch {100 * e_rms / p_rms:.1f} % of the rms power",
             fontsize=10,
         )
         ax[1, j].plot(t, r["tau_coupling"], lw=0.8, color="C1")
@@ -247,7 +255,7 @@ def plot(runs, path):
             a.grid(alpha=0.3)
     fig.suptitle(
         f"Servo axis (DC motor + PID + basic lead screw, k = 100 N m/rad, R = {F_LOAD:g} N, "
-        f"set-point {SLOW:g} rad/s), FMU2Slave loop, h = {1e3 * runs[0]['h']:g} ms",
+        f"set-point {SLOW:g} rad/s), FMU2Slave loops, h = {1e3 * runs[0]['h']:g} ms",
         fontsize=10,
     )
     fig.tight_layout()
@@ -262,9 +270,25 @@ def mismatch_table(fmus, steps=(1e-3, 5e-4, 2.5e-4), omega_set=SLOW):
             for a in ARRANGEMENTS for m in MASTERS for h in steps}
 
 
+SET_POINTS = (1.0, 5.0, 8.0, 10.0, 12.0, 15.0, 20.0, 30.0, 40.0, 50.0, 70.0)  # rad/s
+
+
+def set_point_sweep(fmus, speeds=SET_POINTS, h=1e-3, t_from=0.3):
+    """Sticking at each set-point (the example's arrangement and master): {speed: (number of
+    sticks after t_from, fraction of the samples after t_from that are stuck)}."""
+    out = {}
+    for w in speeds:
+        r = simulate(w, h=h, fmus=fmus)
+        sel = r["t"] > t_from
+        out[w] = (sticks_during_move(r, t_from=t_from, t_to=T_END), float(np.mean(r["mode"][sel] == 0)))
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--no-plot", action="store_true")
+    ap.add_argument("--set-points", action="store_true",
+                    help=f"also: sticking after 0.3 s at the set-points {SET_POINTS} rad/s")
     args = ap.parse_args(argv)
     fmus = ensure_fmus(FMU_NAMES)
     t0 = time.perf_counter()
@@ -289,6 +313,11 @@ def main(argv=None):
     print(f"torque, 1 ms, after 0.3 s: stuck at {100 * np.mean(r['mode'][sel] == 0):.0f} % of the "
           f"points, position error {e.min():.1f} .. {e.max():.1f} µm, tau_coupling "
           f"{r['tau_coupling'][sel].min():.4f} .. {r['tau_coupling'][sel].max():.4f} N m")
+    if args.set_points:
+        print("| set-point | sticks in 0.3-0.6 s | stuck after 0.3 s |")
+        print("|---|---|---|")
+        for w, (n, frac) in set_point_sweep(fmus).items():
+            print(f"| {w:g} rad/s | {n} | {100 * frac:.1f} % |")
     if not args.no_plot:
         (HERE / "img").mkdir(exist_ok=True)
         plot([runs[("angle", "jacobi", 1e-3)], runs[("torque", "sequential", 1e-3)]], HERE / "img" / "servo_axis.png")

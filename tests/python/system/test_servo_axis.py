@@ -138,3 +138,25 @@ def test_low_set_point_sticks_and_slips(runs):
     assert S.sticks_during_move(r, t_from=0.1, t_to=S.T_END) >= 3
     sel = r["t"] > 0.3
     assert 0.2 < np.mean(r["mode"][sel] == 0) < 0.99
+
+
+def test_set_points_against_the_stability_boundaries(fmus):
+    """The servo axis runs on k = 100, the stability map on k = 1: the linear boundary c_crit(omega)
+    does not depend on k, the breakaway estimate does (examples/stability.md). At the default c,
+    1 rad/s is below both (at k = 100) and the axis sticks and slips; 20 and 70 rad/s are above
+    both and the axis slides once the move is under way."""
+    import stability_map as M
+    from fmus import Unpacked
+
+    u = Unpacked(fmus["LeadScrewBasic"])
+    try:
+        p = M.parameters(u, {**M.PARAMS, "k": 100.0})
+    finally:
+        u.cleanup()
+    c = p["c"]
+    assert M.c_critical(p, S.SLOW) > c and M.restick_linear(p, S.SLOW)
+    for w in (20.0, S.FAST):
+        assert M.c_critical(p, w) < c and not M.restick_linear(p, w), w
+    sweep = S.set_point_sweep(fmus, speeds=(S.SLOW, 20.0, S.FAST))
+    assert sweep[S.SLOW][0] >= 3, sweep
+    assert sweep[20.0] == (0, 0.0) and sweep[S.FAST] == (0, 0.0), sweep
