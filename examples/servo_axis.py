@@ -153,7 +153,7 @@ def simulate(omega_set, h=1e-3, t_end=T_END, t_move=T_MOVE, fmus=None, arrangeme
                 scr.slave.setReal(vr_s_in, [m_out[2]])
                 scr.slave.doStep(t, dt)
                 theta_next = scr.slave.getReal(vr_s[2:3])[0]
-                mot.slave.setReal(vr_m_in, [c_out[0], (theta_next - s_out[2]) / h])
+                mot.slave.setReal(vr_m_in, [c_out[0], (theta_next - s_out[2]) / dt])
                 mot.slave.doStep(t, dt)
             elif sequential:
                 # the rotor's FMU (the motor) first, with the coupling torque of t_k held; then
@@ -162,7 +162,7 @@ def simulate(omega_set, h=1e-3, t_end=T_END, t_move=T_MOVE, fmus=None, arrangeme
                 mot.slave.setReal(vr_m_in, [c_out[0], s_out[0]])
                 mot.slave.doStep(t, dt)
                 theta_next = mot.slave.getReal(vr_m[2:3])[0]
-                scr.slave.setReal(vr_s_in, [rotor[0], (theta_next - rotor[0]) / h])
+                scr.slave.setReal(vr_s_in, [rotor[0], (theta_next - rotor[0]) / dt])
                 scr.slave.doStep(t, dt)
             else:
                 if torque:

@@ -4,8 +4,10 @@
     L di/dt = V - R i - k_t omega            (k_e = k_t in SI units)
     torque = k_t i
 
-Inputs: the voltage V and the rotor speed omega (from the lead screw FMU's `omega_motor`), both
-held over a communication step; outputs: the current, the electromagnetic torque k_t i (for the
+Inputs: the voltage V and the rotor speed omega, both held over a communication step (the servo
+example's sequential master sets omega to the rotor's mean speed over the step, the lead screw
+FMU's change of `theta_motor` over h, which makes the back-EMF integral k_t times the angle the
+rotor turned; its Jacobi master and the SSP archive connect `omega_motor` at the step's start); outputs: the current, the electromagnetic torque k_t i (for the
 lead screw FMU's `tau_motor`) and W_shaft, the work of that torque on the rotor as this side sees
 it, the integral of k_t i omega. With the inputs held the current relaxes exponentially towards
 (V - k_t omega)/R with the time constant L/R, so the step and the integral are exact:
