@@ -54,8 +54,9 @@ def test_co_simulation_converges_to_the_one_ode_result(runs):
     """With the controller sampled at the same h, the co-simulation loop differs from the one-ODE
     run only by its exchange error, which vanishes with h: the nut position and the motor angle
     approach the one-ODE ones at every halving of the step, at least as fast as first order
-    asks, 1.5x per halving (measured: x 4.9x and 6.7x, theta_m 6.0x and 23x), and at 0.25 ms the
-    nut is within 5 % of the move's position error range (measured 0.6 %). Both start from rest."""
+    asks, 1.5x per halving (measured with the sequential master: x 16x and 2.0x, theta_m 40x and
+    3.9x), and at 0.25 ms the nut is within 5 % of the move's position error range. Both start
+    from rest."""
     dx, dth = [], []
     for h in STEPS:
         me, cs = runs[h]
