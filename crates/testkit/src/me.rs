@@ -293,8 +293,11 @@ pub struct Master<'a> {
     pub state_changes: usize,
     /// Continuous inputs the master sets at every evaluation, as a function of time: value
     /// references and their values at t
-    pub inputs: Option<(Vec<u32>, fn(f64) -> Vec<f64>)>,
+    pub inputs: Option<(Vec<u32>, InputFn)>,
 }
+
+/// Values of continuous inputs at a time.
+pub type InputFn = fn(f64) -> Vec<f64>;
 
 /// How closely the master locates an event in time (s).
 pub const EVENT_TIME_TOL: f64 = 1e-13;
