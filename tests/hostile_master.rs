@@ -73,22 +73,33 @@ fn steps_below_the_time_resolution_are_errors() {
     assert!(m.contains("overflows"), "{m}");
 }
 
-/// `fmi2DoStep(0, 1e300)` with max_steps = 1 returns (fmi2Discard at fmi2LastSuccessfulTime,
-/// after at most 1000 integrator steps) instead of running for ever.
-#[test]
-fn the_work_limit_bounds_a_huge_step() {
+/// The basic model at ω_in = 2 rad/s with the work limit `max_steps`, initialized.
+fn basic_with_work_limit(max_steps: i32) -> Instance {
     let mut inst = Instance::new(ModelKind::Basic);
     inst.setup_experiment(None, 0.0, None).expect("setup");
     inst.set_real(vr::OMEGA_IN, 2.0, Phase::Instantiated)
         .expect("set");
-    inst.set_integer(vr::MAX_STEPS, 1, Phase::Instantiated)
+    inst.set_integer(vr::MAX_STEPS, max_steps, Phase::Instantiated)
         .expect("set");
     inst.enter_initialization().expect("enter");
     inst.exit_initialization().expect("exit");
+    inst
+}
+
+/// `fmi2DoStep(0, 1e300)` ends in fmi2Discard naming the work limit.
+fn huge_step_discards(inst: &mut Instance) {
     match inst.do_step(0.0, 1e300) {
         Err(FmuError::Discard(m)) => assert!(m.contains("max_steps"), "{m}"),
         other => panic!("expected fmi2Discard, got {other:?}"),
     }
+}
+
+/// `fmi2DoStep(0, 1e300)` with max_steps = 1 returns (fmi2Discard at fmi2LastSuccessfulTime,
+/// after at most 10 integrator steps) instead of running for ever.
+#[test]
+fn the_work_limit_bounds_a_huge_step() {
+    let mut inst = basic_with_work_limit(1);
+    huge_step_discards(&mut inst);
     let t = inst.time();
     assert!(t > 0.0 && t < 1e300, "last successful time {t}");
 }
@@ -100,23 +111,13 @@ fn the_work_limit_bounds_a_huge_step() {
 /// the 1000 of a one-second step.
 #[test]
 fn a_huge_step_does_at_most_ten_seconds_worth_of_work() {
-    let mut inst = Instance::new(ModelKind::Basic);
-    inst.setup_experiment(None, 0.0, None).expect("setup");
-    inst.set_real(vr::OMEGA_IN, 2.0, Phase::Instantiated)
-        .expect("set");
-    inst.set_integer(vr::MAX_STEPS, 1000, Phase::Instantiated)
-        .expect("set");
-    inst.enter_initialization().expect("enter");
-    inst.exit_initialization().expect("exit");
+    let mut inst = basic_with_work_limit(1000);
     let work = |inst: &Instance| {
         let s = inst.simulation().expect("a simulation").stats();
         s.steps + s.rejected
     };
     let before = work(&inst);
-    match inst.do_step(0.0, 1e300) {
-        Err(FmuError::Discard(m)) => assert!(m.contains("max_steps"), "{m}"),
-        other => panic!("expected fmi2Discard, got {other:?}"),
-    }
+    huge_step_discards(&mut inst);
     let done = work(&inst) - before;
     // the README's rule: at most 10 × max_steps
     let bound = 10 * 1000;
