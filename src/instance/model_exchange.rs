@@ -5,9 +5,10 @@
 //! kernel's integrator state (p, ṗ, E_dissipated, W_input) and θ_i.
 //!
 //! Inputs act at the instant they are set (no input derivatives: the master integrates); in
-//! drive = angle, θ̇_i of the input power is omega_in, and a `theta_in` that leaves the
-//! continuation of its last value by omega_in moves the coupling's motor end at once: its work
-//! is booked into W_input as in a Co-Simulation step (docs/physics.md §8.1). The master's copy of
+//! drive = angle, θ̇_i of the input power is omega_in, and a `theta_in` set in event mode that
+//! leaves the continuation of its last value by omega_in moves the coupling's motor end at once:
+//! its work is booked into W_input as in a Co-Simulation step (docs/physics.md §8.1, §6.5). In
+//! continuous-time mode the inputs are continuous and nothing is booked. The master's copy of
 //! the states lacks that work until it takes the states again (`fmi2GetContinuousStates`, which
 //! `fmi2NewDiscreteStates` asks for): until then `fmi2SetContinuousStates` adds it to the
 //! W_input the master sets.
