@@ -76,11 +76,19 @@ const SOAK: Plan = Plan {
 /// The most calls a logger makes back into its instance in one case.
 const REENTRANT_BUDGET: u64 = 2000;
 
-/// Cases the soak found defects with, run every time: each read a non-finite output with
-/// fmi2OK (an output = inf after absurd but finite settings). The seeds name call sequences
-/// over the variable list of the models: a new variable changes them, and these are to be found
-/// again (run the soak with the check in `Instance::get_real` disabled).
-const REGRESSIONS: [&str; 3] = ["calls 2 269 5000", "calls 3 97 5000", "calls 4 16 5000"];
+/// Cases the soak found defects with, run every time. The `calls` ones each read a non-finite
+/// output with fmi2OK (an output = inf after absurd but finite settings); the `me` ones read an
+/// infinite event indicator with fmi2OK after huge states. The seeds name call sequences over
+/// the variable list of the models: a new variable changes them, and these are to be found
+/// again (run the soak with the checks in `Instance::get_real` and `Instance::me_indicators`
+/// disabled).
+const REGRESSIONS: [&str; 5] = [
+    "calls 2 269 5000",
+    "calls 3 97 5000",
+    "calls 4 16 5000",
+    "me 0 245 5000",
+    "me 6 272 5000",
+];
 
 /// The scripted re-entrant loggers (`scripted <n>`, n < this).
 const SCRIPTED: u64 = 8;

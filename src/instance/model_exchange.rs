@@ -346,9 +346,11 @@ impl Instance {
         let exc = self.me_excitation();
         let sim = self.me_sim(what)?;
         out.copy_from_slice(&sim.indicators(&exc));
-        if let Some(i) = out.iter().position(|v| v.is_nan()) {
+        // an infinite indicator would leave a master's root finder no bracket to bisect
+        if let Some(i) = out.iter().position(|v| !v.is_finite()) {
             return Err(FmuError::Error(format!(
-                "{what}: event indicator {i} is NaN at t = {:e} s: the model's numbers overflowed",
+                "{what}: event indicator {i} = {} at t = {:e} s is not finite: the model's numbers overflowed; check the magnitudes of the parameters, inputs and states",
+                out[i],
                 self.time
             )));
         }

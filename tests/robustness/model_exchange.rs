@@ -285,6 +285,65 @@ fn model_exchange_non_finite_times_and_states_are_refused() {
     }
 }
 
+/// Huge but finite states (a master's integrator gone astray) make the event functions and
+/// derivatives overflow: fmi2GetEventIndicators and fmi2GetDerivatives answer fmi2Error saying
+/// which value is not finite, never fmi2OK with an infinite indicator (which leaves a root
+/// finder no bracket) or derivative. Every model, each state in turn and all of them at once at
+/// ±1e300; some of these must overflow (else the test would show nothing).
+#[test]
+fn model_exchange_overflowing_states_give_errors_not_infinite_indicators() {
+    let a = api();
+    let mut refused = 0;
+    for m in MODELS {
+        let kind = m.kind;
+        let (_, nx, nz) = continuous(kind);
+        for j in 0..=nx {
+            for big in [1e300, -1e300] {
+                let (i, _, _) = continuous(kind);
+                let mut x = vec![0.0; nx];
+                let mut z = vec![0.0; nz];
+                let mut dx = vec![0.0; nx];
+                // SAFETY: live instance; arrays of nx and nz elements
+                unsafe {
+                    assert_eq!((a.get_continuous_states)(i.c, x.as_mut_ptr(), nx), OK);
+                    if j < nx {
+                        x[j] = big;
+                    } else {
+                        x.iter_mut().for_each(|v| *v = big);
+                    }
+                    assert_eq!((a.set_continuous_states)(i.c, x.as_ptr(), nx), OK);
+                    match (a.get_event_indicators)(i.c, z.as_mut_ptr(), nz) {
+                        OK => assert!(
+                            z.iter().all(|v| v.is_finite()),
+                            "{kind:?} x[{j}] = {big}: {z:?}"
+                        ),
+                        ERROR => {
+                            refused += 1;
+                            assert!(i.has_error("is not finite"), "{kind:?}: {:?}", i.errors());
+                        }
+                        st => panic!("{kind:?}: status {st}"),
+                    }
+                    let (i, _, _) = continuous(kind);
+                    assert_eq!((a.set_continuous_states)(i.c, x.as_ptr(), nx), OK);
+                    match (a.get_derivatives)(i.c, dx.as_mut_ptr(), nx) {
+                        OK => assert!(
+                            dx.iter().all(|v| v.is_finite()),
+                            "{kind:?} x[{j}] = {big}: {dx:?}"
+                        ),
+                        ERROR => {
+                            refused += 1;
+                            assert!(i.has_error("is not finite"), "{kind:?}: {:?}", i.errors());
+                        }
+                        st => panic!("{kind:?}: status {st}"),
+                    }
+                }
+            }
+        }
+    }
+    assert!(refused > 0, "no state at ±1e300 overflowed anything");
+    eprintln!("{refused} of the reads refused");
+}
+
 /// The screw angle θ of a Co-Simulation run of `kind` at the times `at` (steps of 1e-4 s,
 /// relative tolerance 1e-12), with the inputs `reals`.
 fn co_simulation_theta(kind: ModelKind, reals: &[(Vr, f64)], at: &[f64]) -> Vec<f64> {
