@@ -112,9 +112,11 @@ class ServoODE:
     def get_z(self, p, nz):
         self.m.getEventIndicators(self._cast(p, self._dp), nz)
 
-    def event_iteration(self):
-        """Event mode: the FMU decides the mode until it needs no further iteration."""
-        self.m.enterEventMode()
+    def event_iteration(self, enter=True):
+        """Event mode (entered here unless `enter` is false, as after initialization): the FMU
+        decides the mode until it needs no further iteration, then continuous-time mode."""
+        if enter:
+            self.m.enterEventMode()
         needed, terminate = True, False
         while needed and not terminate:
             needed, terminate, *_ = self.m.newDiscreteStates()
@@ -159,10 +161,8 @@ def simulate_me(omega_set=SLOW, h=1e-3, t_end=T_END, t_move=T_MOVE, rtol=1e-9, f
         m.enterInitializationMode()
         m.exitInitializationMode()
         ode = ServoODE(m, md, motor)
-        needed = True
-        while needed:
-            needed, terminate, *_ = m.newDiscreteStates()
-        m.enterContinuousTimeMode()
+        # fmi2ExitInitializationMode left the FMU in event mode
+        ode.event_iteration(enter=False)
 
         ctl = FMU2Slave(guid=u_ctrl.md.guid, unzipDirectory=u_ctrl.unzipdir,
                         modelIdentifier=u_ctrl.md.coSimulation.modelIdentifier,

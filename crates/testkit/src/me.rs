@@ -431,6 +431,12 @@ impl<'a> Master<'a> {
     /// handled in event mode), else the whole step.
     pub fn step(&mut self, h: f64) {
         let y = self.rk4(self.t, &self.x, h);
+        self.finish_step(h, y);
+    }
+
+    /// [`Master::step`] from its RK4 result `y` of the whole step, with the instance set at
+    /// (t + h, y).
+    fn finish_step(&mut self, h: f64, y: Vec<f64>) {
         let (t_end, y) = if self.crossed() {
             let (mut lo, mut hi) = (0.0, h);
             let mut y_hi = y;
@@ -479,8 +485,8 @@ impl<'a> Master<'a> {
         n
     }
 
-    /// Steps until `t_end` with RK4 under step-doubling error control: a step of h is taken (by
-    /// [`Master::step`], with its event location) only where it agrees with two steps of h/2 to
+    /// Steps until `t_end` with RK4 under step-doubling error control: a step of h is taken (with
+    /// the event location of [`Master::step`]) only where it agrees with two steps of h/2 to
     /// `tol` relative to max(|x|, nominal) in every state; otherwise h is halved, and after an
     /// easy step doubled again up to `h_max`. An error-controlled master does not step over a
     /// zero crossing into the far side of a mode's domain, where the mode's right-hand side need
@@ -500,7 +506,9 @@ impl<'a> Master<'a> {
                 h = 0.5 * hs;
                 continue;
             }
-            self.step(hs);
+            // the step of h from `full` (the instance is at `two` now: set it back)
+            self.derivatives(self.t + hs, &full);
+            self.finish_step(hs, full);
             if err < 1.0 / 32.0 {
                 h = (2.0 * h).min(h_max);
             }

@@ -17,17 +17,16 @@ def test_pythonfmu_fmus_are_valid_fmi2_cosimulation(fmus):
         assert md.fmiVersion == "2.0" and md.coSimulation is not None, name
 
 
-def test_motor_step_is_exact(fmus):
-    """Constant inputs: 1000 steps of 1 ms give the state of one step of 1 s (the matrix
-    exponential is exact), and the no-load speed V k_t / (k_t^2 + R b)."""
+def fine_and_coarse(path, inputs, names):
+    """The outputs `names` of the FMU at `path` after 1 s with constant `inputs`: in 1000 steps
+    of 1 ms, and in one step of 1 s."""
     from fmus import Unpacked
 
-    u = Unpacked(fmus["DCMotor"])
-    names = ["theta", "omega", "current", "W_shaft"]
+    u = Unpacked(path)
     try:
         fine, coarse = u.instance("fine"), u.instance("coarse")
         for m in (fine, coarse):
-            m.set({"voltage": 10.0, "tau_load": 0.02})
+            m.set(inputs)
         for k in range(1000):
             fine.slave.doStep(k * 1e-3, 1e-3)
         coarse.slave.doStep(0.0, 1.0)
@@ -36,6 +35,14 @@ def test_motor_step_is_exact(fmus):
         coarse.free()
     finally:
         u.cleanup()
+    return a, b
+
+
+def test_motor_step_is_exact(fmus):
+    """Constant inputs: 1000 steps of 1 ms give the state of one step of 1 s (the matrix
+    exponential is exact), and the no-load speed V k_t / (k_t^2 + R b)."""
+    a, b = fine_and_coarse(fmus["DCMotor"], {"voltage": 10.0, "tau_load": 0.02},
+                           ["theta", "omega", "current", "W_shaft"])
     assert a == pytest.approx(b, rel=1e-9)
     r, k_t, bv = 2.0, 0.05, 1e-5
     omega = (10.0 * k_t - 0.02 * r) / (k_t**2 + r * bv)
@@ -46,22 +53,8 @@ def test_motor_step_is_exact(fmus):
 def test_electrical_motor_step_is_exact(fmus):
     """The armature circuit alone, constant inputs: 1000 steps of 1 ms give the state of one step
     of 1 s, the current settles at (V - k_t omega)/R and W_shaft is k_t omega times the charge."""
-    from fmus import Unpacked
-
-    u = Unpacked(fmus["DCMotorElectrical"])
-    names = ["current", "torque", "W_shaft"]
-    try:
-        fine, coarse = u.instance("fine"), u.instance("coarse")
-        for m in (fine, coarse):
-            m.set({"voltage": 10.0, "omega": 40.0})
-        for k in range(1000):
-            fine.slave.doStep(k * 1e-3, 1e-3)
-        coarse.slave.doStep(0.0, 1.0)
-        a, b = fine.get(names), coarse.get(names)
-        fine.free()
-        coarse.free()
-    finally:
-        u.cleanup()
+    a, b = fine_and_coarse(fmus["DCMotorElectrical"], {"voltage": 10.0, "omega": 40.0},
+                           ["current", "torque", "W_shaft"])
     assert a == pytest.approx(b, rel=1e-9)
     r, l, k_t = 2.0, 1e-3, 0.05
     i_inf = (10.0 - k_t * 40.0) / r
