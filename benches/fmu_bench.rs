@@ -15,9 +15,10 @@
 //! cross-checked against scipy at 1e-13 (the reference uncertainty printed).
 //!
 //! What it loads: the library built with the cargo feature `bench-counters` (exported counters
-//! and a counting global allocator), `cargo build --release --lib --features bench-counters
-//! --target-dir target/bench`, which the benchmark runs first (skip with `--no-build`; its own
-//! target folder, so that the other feature set does not rebuild `target/release`'s library).
+//! and a counting global allocator), `cargo build --profile fmu-bench --lib --features
+//! bench-counters --target-dir target/bench` (the shipped library's optimisation, with its
+//! symbols), which the benchmark runs first (skip with `--no-build`; its own target folder, so
+//! that the other feature set does not rebuild the FMU crate of `target/`).
 //! The models, their GUIDs and value references are the variable table's
 //! (`leadscrew_models::table`). `--packaged` loads instead the shared library inside the
 //! packaged `target/fmu/LeadScrewBasic.fmu` (unzipped to a temporary folder; the benchmark runs
@@ -743,7 +744,8 @@ fn real_main() -> Result<(), String> {
         let td = bench_target.to_string_lossy().into_owned();
         cargo(&[
             "build",
-            "--release",
+            "--profile",
+            "fmu-bench",
             "--lib",
             "-p",
             "leadscrew-fmu",
@@ -766,7 +768,7 @@ fn real_main() -> Result<(), String> {
         p
     } else {
         bench_target
-            .join("release")
+            .join("fmu-bench")
             .join(leadscrew_testkit::paths::library_file_name())
     };
     // one library for the whole run (instances hold it as `&'static`)
