@@ -414,19 +414,6 @@ impl Instance {
 
     /// `fmi2ExitInitializationMode`: validates the parameters and computes the initial outputs.
     pub fn exit_initialization(&mut self) -> Result<(), FmuError> {
-        if self.is_model_exchange() && self.values.int[vr::DRIVE as usize] == drive::TORQUE {
-            // the Model Exchange state vector has no rotor (docs/physics.md §6.5)
-            return Err(FmuError::Error(
-                "fmi2ExitInitializationMode: parameter drive = 3 (torque): Model Exchange supports drive = 1 (angle) and 2 (speed); integrate the motor's rotor in the master's model and drive the FMU by its angle or speed, or use Co-Simulation".into(),
-            ));
-        }
-        if self.is_model_exchange() && defs::hand(&self.values) < 0.0 {
-            // the continuous states are the kernel's, which is right-handed (§11.1)
-            return Err(FmuError::Error(format!(
-                "fmi2ExitInitializationMode: parameter lead = {} m: Model Exchange supports right-hand threads (lead > 0); mirror the axial variables in the master's model, or use Co-Simulation",
-                self.values.real[vr::LEAD as usize]
-            )));
-        }
         self.theta_i = self.values.real[vr::THETA_IN as usize];
         let mut sim = self
             .start_simulation()

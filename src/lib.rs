@@ -1,5 +1,5 @@
 //! leadscrew-fmu: the lead screw drive models of Vahid-Araghi and Golnaraghi (*Friction-Induced
-//! Vibration in Lead Screw Drives*, Ch. 5) as FMI 2.0 Co-Simulation FMUs.
+//! Vibration in Lead Screw Drives*, Ch. 5) as FMI 2.0 FMUs (Co-Simulation and Model Exchange).
 //!
 //! This crate is the FMU itself: the exported C ABI and the FMI state machine (`fmi2`, the only
 //! `unsafe` code of the workspace) and one simulation instance in safe Rust ([`instance`]:

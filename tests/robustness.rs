@@ -942,14 +942,14 @@ fn states_of(kind: ModelKind) -> Vec<(&'static str, Vec<u8>)> {
     out
 }
 
-/// The bytes start with the magic `LSFMUST\0`, the format version (6), the model identifier, and
+/// The bytes start with the magic `LSFMUST\0`, the format version (7), the model identifier, and
 /// end with the FNV-1a checksum of everything before; an intact state deserializes and restores.
 #[test]
 fn serialized_states_carry_magic_version_model_and_checksum() {
     for m in MODELS {
         for (what, bytes) in states_of(m.kind) {
             assert_eq!(&bytes[..8], b"LSFMUST\0", "{} {what}", m.identifier);
-            assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().expect("4")), 6);
+            assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().expect("4")), 7);
             let n = u16::from_le_bytes(bytes[12..14].try_into().expect("2")) as usize;
             assert_eq!(&bytes[14..14 + n], m.identifier.as_bytes());
             let body = bytes.len() - 8;
@@ -1052,7 +1052,7 @@ fn foreign_versioned_and_padded_states_are_rejected() {
     }
     let (kind, bytes) = &all[0];
     let i = Inst::new(*kind);
-    for version in [0u32, 1, 2, 3, 4, 5, 7, u32::MAX] {
+    for version in [0u32, 1, 2, 3, 4, 5, 6, 8, u32::MAX] {
         let mut b = bytes.clone();
         b[8..12].copy_from_slice(&version.to_le_bytes());
         let b = fix_checksum(b);

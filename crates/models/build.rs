@@ -58,6 +58,9 @@ struct Variable {
     unit: Option<String>,
     description: String,
     selector: Option<String>,
+    /// Outputs: the inputs the output depends on at an instant (Model Exchange), by name
+    #[serde(default)]
+    depends: Vec<String>,
     models: Models,
 }
 
@@ -200,7 +203,27 @@ fn main() {
                 v.name
             ));
         }
+        if !v.depends.is_empty() && v.causality != "output" {
+            fail(format!(
+                "variable {}: only outputs declare the inputs they depend on",
+                v.name
+            ));
+        }
         masks.push(mask);
+    }
+    for v in &table.variable {
+        for d in &v.depends {
+            let input = table
+                .variable
+                .iter()
+                .any(|u| u.name == *d && u.causality == "input");
+            if !input {
+                fail(format!(
+                    "variable {}: depends on {d}, which is not an input",
+                    v.name
+                ));
+            }
+        }
     }
     let mut vrs = BTreeMap::new();
     for (name, (vr, _)) in &by_name {
@@ -351,10 +374,15 @@ fn main() {
             s @ ("constant" | "fixed" | "tunable" | "discrete" | "continuous") => camel(s),
             s => fail(format!("variable {}: variability = {s}", v.name)),
         };
+        let depends: Vec<String> = v
+            .depends
+            .iter()
+            .filter_map(|d| by_name.get(d.as_str()).map(|(vr, _)| vr.to_string()))
+            .collect();
         let _ = writeln!(
             out,
-            "    VarDef {{ name: {:?}, vr: {}, ty: VarType::{ty}, causality: Causality::{causality}, variability: Variability::{variability}, initial: {initial}, start: {start}, min: {min}, max: {max}, unit: {:?}, description: {description:?}, selector: {:?}, models: {mask:#x} }},",
-            v.name, v.vr, v.unit, v.selector
+            "    VarDef {{ name: {:?}, vr: {}, ty: VarType::{ty}, causality: Causality::{causality}, variability: Variability::{variability}, initial: {initial}, start: {start}, min: {min}, max: {max}, unit: {:?}, description: {description:?}, selector: {:?}, depends: &[{}], models: {mask:#x} }},",
+            v.name, v.vr, v.unit, v.selector, depends.join(", ")
         );
     }
     out.push_str("];\n\n");
@@ -381,7 +409,7 @@ fn main() {
                 };
                 let _ = write!(
                     fingerprint,
-                    "{}:{}:{}:{}:{}:{:?}:{start}:{}:{}:{:?}:{:?};",
+                    "{}:{}:{}:{}:{}:{:?}:{start}:{}:{}:{:?}:{:?}:{:?};",
                     v.name,
                     v.vr,
                     v.ty,
@@ -391,7 +419,8 @@ fn main() {
                     bound(&v.min),
                     bound(&v.max),
                     v.unit,
-                    v.selector
+                    v.selector,
+                    v.depends
                 );
             }
         }

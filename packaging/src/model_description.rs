@@ -55,7 +55,8 @@ pub const CO_SIMULATION_FLAGS: &[(&str, &str)] = &[
 
 /// The attributes of `<ModelExchange>` besides `modelIdentifier`, in the order written.
 pub const MODEL_EXCHANGE_FLAGS: &[(&str, &str)] = &[
-    // every event is a state event: fmi2CompletedIntegratorStep only stores the indicators
+    // every event is a state event; fmi2CompletedIntegratorStep stores the indicators and asks
+    // for event mode where the master's step left the mode's domain
     ("needsExecutionTool", "false"),
     ("completedIntegratorStepNotNeeded", "false"),
     ("canBeInstantiatedOnlyOncePerProcess", "false"),
@@ -325,6 +326,24 @@ pub fn output_indices(kind: ModelKind) -> Vec<usize> {
         .collect()
 }
 
+/// The knowns that output `v` depends on in Event and Continuous-Time Mode (FMI 2.0, 2.2.8):
+/// every continuous state (the state indices of the model) and the inputs the table declares for
+/// it (`depends`), as 1-based indices, ascending. One declaration serves both interfaces: in
+/// Model Exchange an output is a function of the states and of those inputs at the same instant;
+/// in Co-Simulation the outputs change only in fmi2DoStep, so the inputs it lists are a
+/// dependency a master may assume without one being there (it orders its calls, or iterates a
+/// loop once more), never one it misses.
+pub fn output_dependencies(kind: ModelKind, v: &VarDef) -> Vec<usize> {
+    let vars = model_variables(kind);
+    let mut deps: BTreeSet<usize> = state_indices(kind).into_iter().map(|(s, _)| s).collect();
+    for vr in v.depends {
+        if let Some(i) = vars.iter().position(|u| u.vr == *vr) {
+            deps.insert(i + 1);
+        }
+    }
+    deps.into_iter().collect()
+}
+
 /// The knowns of Initialization Mode (FMI 2.0, 2.2.8: the inputs and the variables with initial
 /// `exact`) that the initial unknowns depend on, as 1-based indices, ascending: every known but
 /// the work limit `max_steps`, which the initial outputs do not read. (`omega_in` is the initial
@@ -545,10 +564,17 @@ pub fn render(kind: ModelKind) -> String {
     let outputs = output_indices(kind);
     if !outputs.is_empty() {
         x.push_str("    <Outputs>\n");
-        // No output has direct feedthrough: the outputs change only in fmi2DoStep (setting an
-        // input between steps leaves them as they are), so each depends on no input.
+        let vars = model_variables(kind);
         for i in outputs {
-            let _ = writeln!(x, "      <Unknown index=\"{i}\" dependencies=\"\"/>");
+            let deps: Vec<String> = output_dependencies(kind, vars[i - 1])
+                .iter()
+                .map(usize::to_string)
+                .collect();
+            let _ = writeln!(
+                x,
+                "      <Unknown index=\"{i}\" dependencies=\"{}\"/>",
+                deps.join(" ")
+            );
         }
         x.push_str("    </Outputs>\n");
     }

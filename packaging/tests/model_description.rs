@@ -760,8 +760,8 @@ fn check_model(m: &ModelDef) {
     assert_eq!(outputs, expected_outputs, "{id}: ModelStructure/Outputs");
     // Derivatives: the states of docs/physics.md §6.5 by name — the coordinates that have a
     // start value (x only where the threads are compliant), their velocities, the two energies
-    // and θ_i — each with its derivative, in the order of the state vector (positions,
-    // velocities, energies, θ_i).
+    // and the motor side's θ_i, θ̇_i — each with its derivative, in the order of the state
+    // vector (positions, velocities, energies, θ_i, θ̇_i).
     let derivative_of: BTreeMap<&str, &str> = BTreeMap::from([
         ("theta", "omega"),
         ("x", "v"),
@@ -774,12 +774,13 @@ fn check_model(m: &ModelDef) {
         ("E_dissipated", "P_dissipated"),
         ("W_input", "P_input"),
         ("theta_i", "omega_i"),
+        ("omega_i", "alpha_i"),
     ]);
     let index_of = |name: &str| table.iter().position(|v| v.name == name).map(|i| i + 1);
     let is_state = |name: &str| {
         table.iter().any(|v| {
             v.name == name
-                && (matches!(name, "E_dissipated" | "W_input" | "theta_i")
+                && (matches!(name, "E_dissipated" | "W_input" | "theta_i" | "omega_i")
                     || initial_in_force(v) == Some(Initial::Exact))
         })
     };
@@ -787,7 +788,7 @@ fn check_model(m: &ModelDef) {
     for group in [
         &["theta", "x", "x1", "theta2"][..],
         &["omega", "v", "v1", "omega2"][..],
-        &["E_dissipated", "W_input", "theta_i"][..],
+        &["E_dissipated", "W_input", "theta_i", "omega_i"][..],
     ] {
         expected_states.extend(group.iter().copied().filter(|n| is_state(n)));
     }
@@ -815,6 +816,29 @@ fn check_model(m: &ModelDef) {
         .filter(|sv| sv.children[0].attr("derivative").is_some())
         .count();
     assert_eq!(declared, derivatives.len(), "{id}: derivative attributes");
+    // Outputs: each depends on every continuous state and on the inputs the table declares for
+    // it (Model Exchange: the knowns of Continuous-Time Mode), listed ascending
+    let state_index: BTreeSet<usize> = expected_states.iter().filter_map(|s| index_of(s)).collect();
+    for u in ms.child("Outputs").map_or(&[][..], |o| &o.children[..]) {
+        let k: usize = u.attr("index").and_then(|i| i.parse().ok()).expect("index");
+        let v = table[k - 1];
+        let mut want = state_index.clone();
+        for d in v.depends {
+            let name = table
+                .iter()
+                .find(|w| w.vr == *d)
+                .map(|w| w.name)
+                .expect("input");
+            want.insert(index_of(name).expect("input index"));
+        }
+        let want: Vec<String> = want.iter().map(usize::to_string).collect();
+        assert_eq!(
+            u.attr("dependencies"),
+            Some(want.join(" ").as_str()),
+            "{id}: the dependencies of output {}",
+            v.name
+        );
+    }
     let of_states: BTreeSet<usize> = expected_states
         .iter()
         .flat_map(|s| [index_of(s), index_of(derivative_of[s])])
@@ -852,20 +876,6 @@ fn check_model(m: &ModelDef) {
             u.attr_names(),
             BTreeSet::from(["index", "dependencies"]),
             "{id}: attributes of <Unknown>"
-        );
-    }
-    // Outputs: no direct feedthrough (they change only in fmi2DoStep; tests/model_structure.rs
-    // checks that behaviour), so every output depends on no input.
-    for u in ms
-        .child("Outputs")
-        .into_iter()
-        .flat_map(|o| o.children.iter())
-    {
-        assert_eq!(
-            u.attr("dependencies"),
-            Some(""),
-            "{id}: Outputs/Unknown {:?}",
-            u.attr("index")
         );
     }
     // InitialUnknowns: the dependencies are knowns of Initialization Mode (FMI 2.0, 2.2.8:

@@ -57,6 +57,7 @@ pub unsafe extern "C" fn fmi2NewDiscreteStates(
 #[no_mangle]
 pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: fmi2Component) -> fmi2Status {
     let body = |comp: &mut Component| {
+        // (a state outside the mode's domain here is the master's next step's event)
         comp.instance.me_accept();
         comp.state = State::ContinuousTimeMode;
         Ok(Report::Ok)
@@ -65,8 +66,10 @@ pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: fmi2Component) -> fmi2St
     unsafe { with_component(c, Func::EnterContinuousTimeMode, format_args!(""), body) }
 }
 
-/// `fmi2CompletedIntegratorStep`: never asks for event mode (every event of the model is a state
-/// event) nor to stop.
+/// `fmi2CompletedIntegratorStep`: asks for event mode where the master's step has left the
+/// current mode's domain (an event indicator at or below zero, which a master that compares the
+/// indicators only between steps may not have looked at, or a stuck group moved off its rest,
+/// which no indicator shows); never asks to stop.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
     c: fmi2Component,
@@ -78,10 +81,10 @@ pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
     let body = |comp: &mut Component| {
         out_array(enterEventMode, 1, func, "enterEventMode")?;
         out_array(terminateSimulation, 1, func, "terminateSimulation")?;
-        comp.instance.me_accept();
+        let event = comp.instance.me_accept();
         // SAFETY: both non-NULL and aligned (checked); FMI contract: they point to fmi2Booleans.
         unsafe {
-            enterEventMode.write(fmi2False);
+            enterEventMode.write(event.into());
             terminateSimulation.write(fmi2False);
         }
         Ok(Report::Ok)

@@ -2,7 +2,11 @@
 //! continuous states, and reads derivatives and event indicators of the current mode; in event
 //! mode, `fmi2NewDiscreteStates` decides the new mode with the kernel's decision of a
 //! Co-Simulation step. The state vector is [`leadscrew_models::model_exchange::states`]: the
-//! kernel's integrator state (p, ṗ, E_dissipated, W_input) and θ_i.
+//! kernel's integrator state (p, ṗ, E_dissipated, W_input) and the motor side, θ_i and θ̇_i: the
+//! rotor's angle and speed in torque drive (the kernel's states there, docs/physics.md §3.9); in
+//! the angle and speed drives θ_i integrates omega_in and θ̇_i follows omega_in. A left-hand
+//! thread negates the axial states (x, ẋ, x1, ẋ1) and their derivatives at this boundary, as
+//! its axial outputs (§11.1): the kernel's states are right-handed.
 //!
 //! Inputs act at the instant they are set (no input derivatives: the master integrates); in
 //! drive = angle, θ̇_i of the input power is omega_in, and a `theta_in` set in event mode that
@@ -14,19 +18,21 @@
 //! W_input the master sets.
 
 use super::{FmuError, Instance};
-use leadscrew_kernel::simulation::Simulation;
+use leadscrew_kernel::simulation::{Indicators, Simulation};
 use leadscrew_kernel::{Excitation, MODE_EVENTS};
+use leadscrew_models::model_exchange::{axial, states};
 use leadscrew_models::table::drive;
-use leadscrew_models::vr;
+use leadscrew_models::{defs, vr};
 use std::borrow::Cow;
 
 /// What a Model Exchange instance keeps besides a Co-Simulation one (the serialized FMU state
 /// carries all of it but `dirty`).
 #[derive(Clone, Debug)]
 pub(crate) struct MeData {
-    /// The event indicators at the last accepted integrator step (or the entry into
-    /// continuous-time mode): which one crossed first is judged against them
-    pub(super) reference: [f64; MODE_EVENTS],
+    /// The zero-free offsets of the current mode's indicators and the indicators at the last
+    /// accepted integrator step (or the entry into continuous-time mode), against which a
+    /// crossing is judged
+    pub(super) ind: Indicators,
     /// Mode decisions made at the current instant (event mode), against the Zeno limit
     pub(super) decisions: u32,
     /// The outputs do not belong to the current time, states and inputs yet
@@ -41,7 +47,7 @@ pub(crate) struct MeData {
 impl Default for MeData {
     fn default() -> MeData {
         MeData {
-            reference: [1.0; MODE_EVENTS],
+            ind: Indicators::default(),
             decisions: 0,
             dirty: true,
             jump_work: 0.0,
@@ -87,7 +93,7 @@ impl Instance {
 
     /// Number of continuous states.
     pub fn state_count(&self) -> usize {
-        leadscrew_models::model_exchange::states(self.kind).len()
+        states(self.kind).len()
     }
 
     /// Number of event indicators.
@@ -95,8 +101,22 @@ impl Instance {
         MODE_EVENTS
     }
 
+    /// Whether the motor side is the rotor of the torque drive (the kernel's two last states).
+    fn torque_drive(&self) -> bool {
+        self.values.int[vr::DRIVE as usize] == drive::TORQUE
+    }
+
+    /// The factor of each continuous state at the model's boundary: −1 for an axial state of a
+    /// left-hand thread, else 1 (docs/physics.md §11.1).
+    fn mirror(&self) -> impl Iterator<Item = f64> + '_ {
+        let hand = defs::hand(&self.values);
+        states(self.kind)
+            .into_iter()
+            .map(move |s| if axial(&s) { hand } else { 1.0 })
+    }
+
     /// The excitation at the current instant: θ_i (drive = speed: the state; angle: theta_in)
-    /// with θ̇_i = omega_in, and the load.
+    /// with θ̇_i = omega_in, the load (as the right-handed kernel sees it) and the motor torque.
     pub(super) fn me_excitation(&self) -> Excitation {
         let v = &self.values.real;
         let speed = self.values.int[vr::DRIVE as usize] == drive::SPEED;
@@ -108,24 +128,24 @@ impl Instance {
         Excitation {
             t0: self.time,
             theta: [th, v[vr::OMEGA_IN as usize], 0.0],
-            load: [v[vr::F_LOAD as usize], 0.0],
+            load: [defs::hand(&self.values) * v[vr::F_LOAD as usize], 0.0],
             torque: [v[vr::TAU_MOTOR as usize], 0.0],
         }
     }
 
-    /// The simulation the Model Exchange functions answer from: the running one, or in
-    /// initialization mode one started from the current values.
-    fn me_sim(&self, what: &str) -> Result<Cow<'_, Simulation>, FmuError> {
-        match &self.sim {
-            Some(sim) => Ok(Cow::Borrowed(sim)),
-            None => {
+    /// The simulation the Model Exchange functions answer from, with its indicators: the
+    /// running one, or in initialization mode one started from the current values.
+    fn me_sim(&self, what: &str) -> Result<(Cow<'_, Simulation>, Indicators), FmuError> {
+        match (&self.sim, &self.me) {
+            (Some(sim), Some(me)) => Ok((Cow::Borrowed(sim), me.ind)),
+            _ => {
                 let mut probe = Instance::clone(self);
                 probe.theta_i = self.values.real[vr::THETA_IN as usize];
                 let mut sim = probe
                     .start_simulation()
                     .map_err(|e| FmuError::Error(format!("{what}: {e}")))?;
-                sim.into_absolute_frame(&probe.me_excitation());
-                Ok(Cow::Owned(sim))
+                let ind = sim.into_absolute_frame(&probe.me_excitation());
+                Ok((Cow::Owned(sim), ind))
             }
         }
     }
@@ -142,13 +162,12 @@ impl Instance {
     }
 
     /// After `fmi2ExitInitializationMode` of a Model Exchange instance: the simulation in the
-    /// absolute frame and the reference indicators.
+    /// absolute frame and its zero-free indicators.
     pub(super) fn me_start(&mut self) {
         let exc = self.me_excitation();
         let anchor = (self.time, self.values.real[vr::THETA_IN as usize]);
         if let (Some(sim), Some(me)) = (self.sim.as_mut(), self.me.as_mut()) {
-            sim.into_absolute_frame(&exc);
-            me.reference = sim.indicators(&exc);
+            me.ind = sim.into_absolute_frame(&exc);
             me.dirty = true;
             me.jump_work = 0.0;
             me.anchor = anchor;
@@ -253,7 +272,9 @@ impl Instance {
         Ok(())
     }
 
-    /// `fmi2SetContinuousStates`.
+    /// `fmi2SetContinuousStates`: the kernel's states (the axial ones mirrored for a left hand),
+    /// and the motor side: the rotor's in torque drive; θ_i of the speed drive otherwise (θ̇_i
+    /// follows omega_in there and is not read).
     pub fn me_set_states(&mut self, x: &[f64]) -> Result<(), FmuError> {
         let what = "fmi2SetContinuousStates";
         Self::me_length(what, "nx", x.len(), self.state_count())?;
@@ -264,95 +285,130 @@ impl Instance {
                 x[i]
             )));
         }
+        let mirrored: Vec<f64> = x.iter().zip(self.mirror()).map(|(v, m)| v * m).collect();
+        let torque = self.torque_drive();
         let Some(sim) = self.sim.as_mut() else {
             return Err(FmuError::Error(format!(
                 "{what}: the instance is not initialized"
             )));
         };
+        // the kernel's states: p, ṗ and the energies, and the rotor in torque drive
         let n = sim.state_count();
         let t = self.time;
-        sim.set_time_and_states(t, Some(&x[..n]));
+        sim.set_time_and_states(t, Some(&mirrored[..n]));
         if let Some(w) = self.me.as_ref().map(|m| m.jump_work).filter(|&w| w != 0.0) {
             // the master's W_input lacks the work of the angle jumps since it last took them
             sim.add_input_work(w);
         }
-        self.theta_i = x[n];
+        let motor = mirrored.len() - 2;
+        self.theta_i = if torque {
+            sim.states()[motor]
+        } else {
+            mirrored[motor]
+        };
         self.me_touch();
         Ok(())
     }
 
     /// The name of continuous state `i`.
     fn state_name(&self, i: usize) -> &'static str {
-        leadscrew_models::model_exchange::states(self.kind)
+        states(self.kind)
             .get(i)
             .and_then(|s| self.kind.variable(s.state))
             .map_or("?", |d| d.name)
+    }
+
+    /// The motor side's two states (θ_i, θ̇_i) where the kernel does not hold them (the angle
+    /// and speed drives): θ_i integrated from omega_in, θ̇_i = omega_in.
+    fn prescribed_motor(&self) -> [f64; 2] {
+        let th = if self.sim.is_some() {
+            self.theta_i
+        } else {
+            self.values.real[vr::THETA_IN as usize]
+        };
+        [th, self.values.real[vr::OMEGA_IN as usize]]
     }
 
     /// `fmi2GetContinuousStates`: the master has the work of every angle jump booked so far.
     pub fn me_get_states(&mut self, out: &mut [f64]) -> Result<(), FmuError> {
         let what = "fmi2GetContinuousStates";
         Self::me_length(what, "nx", out.len(), self.state_count())?;
-        let sim = self.me_sim(what)?;
+        let motor = self.prescribed_motor();
+        let (sim, _) = self.me_sim(what)?;
         let x = sim.states();
         out[..x.len()].copy_from_slice(x);
-        out[x.len()] = match &self.sim {
-            Some(_) => self.theta_i,
-            None => self.values.real[vr::THETA_IN as usize],
-        };
+        if x.len() + 2 == out.len() {
+            out[x.len()..].copy_from_slice(&motor);
+        }
+        for (v, m) in out.iter_mut().zip(self.mirror()) {
+            *v *= m;
+        }
         if let Some(me) = self.me.as_mut() {
             me.jump_work = 0.0;
         }
         Ok(())
     }
 
-    /// `fmi2GetNominalsOfContinuousStates`: the kernel's absolute error scales; θ_i has the
-    /// scale of θ.
+    /// `fmi2GetNominalsOfContinuousStates`: the kernel's absolute error scales; the prescribed
+    /// motor side has the scales of θ and θ̇.
     pub fn me_nominals(&self, out: &mut [f64]) -> Result<(), FmuError> {
         let what = "fmi2GetNominalsOfContinuousStates";
         Self::me_length(what, "nx", out.len(), self.state_count())?;
-        let sim = self.me_sim(what)?;
+        let (sim, _) = self.me_sim(what)?;
         let s = sim.nominals();
         out[..s.len()].copy_from_slice(s);
-        out[s.len()] = s[0];
-        Ok(())
-    }
-
-    /// `fmi2GetDerivatives`.
-    pub fn me_derivatives(&self, out: &mut [f64]) -> Result<(), FmuError> {
-        let what = "fmi2GetDerivatives";
-        Self::me_length(what, "nx", out.len(), self.state_count())?;
-        let exc = self.me_excitation();
-        let sim = self.me_sim(what)?;
-        let dy = sim.derivatives(&exc);
-        let n = sim.state_count();
-        out[..n].copy_from_slice(&dy[..n]);
-        out[n] = exc.theta[1];
-        if let Some(i) = out.iter().position(|v| !v.is_finite()) {
-            return Err(FmuError::Error(format!(
-                "{what}: the derivative of {} = {} at t = {:e} s is not finite: the model's numbers overflowed; check the magnitudes of the parameters, inputs and states",
-                self.state_name(i),
-                out[i],
-                self.time
-            )));
+        if s.len() + 2 == out.len() {
+            let d = sim.model().d;
+            out[s.len()] = s[0];
+            out[s.len() + 1] = s[d];
         }
         Ok(())
     }
 
-    /// `fmi2GetEventIndicators`: the event functions of the current mode, then constants.
+    /// A value the model cannot represent at this state (its numbers overflowed): fmi2Discard,
+    /// so that a master whose trial state went far out can retry with a smaller step.
+    fn unrepresentable(what: &str, name: &str, value: f64, t: f64) -> FmuError {
+        FmuError::Discard(format!(
+            "{what}: {name} = {value} at t = {t:e} s cannot be represented: the state the master set is so far out that the model's numbers overflow; take a smaller step (or check the magnitudes of the parameters, inputs and states)"
+        ))
+    }
+
+    /// `fmi2GetDerivatives`: the kernel's ẏ (mirrored for a left hand), and the motor side's:
+    /// the rotor's in torque drive, (omega_in, 0) otherwise.
+    pub fn me_derivatives(&self, out: &mut [f64]) -> Result<(), FmuError> {
+        let what = "fmi2GetDerivatives";
+        Self::me_length(what, "nx", out.len(), self.state_count())?;
+        let exc = self.me_excitation();
+        let (sim, _) = self.me_sim(what)?;
+        let dy = sim.derivatives(&exc);
+        let n = sim.state_count();
+        out[..n].copy_from_slice(&dy[..n]);
+        if n + 2 == out.len() {
+            out[n] = exc.theta[1];
+            out[n + 1] = 0.0;
+        }
+        for (v, m) in out.iter_mut().zip(self.mirror()) {
+            *v *= m;
+        }
+        if let Some(i) = out.iter().position(|v| !v.is_finite()) {
+            let name = format!("the derivative of {}", self.state_name(i));
+            return Err(Self::unrepresentable(what, &name, out[i], self.time));
+        }
+        Ok(())
+    }
+
+    /// `fmi2GetEventIndicators`: the event functions of the current mode, zero-free, then
+    /// constants.
     pub fn me_indicators(&self, out: &mut [f64]) -> Result<(), FmuError> {
         let what = "fmi2GetEventIndicators";
         Self::me_length(what, "ni", out.len(), MODE_EVENTS)?;
         let exc = self.me_excitation();
-        let sim = self.me_sim(what)?;
-        out.copy_from_slice(&sim.indicators(&exc));
+        let (sim, ind) = self.me_sim(what)?;
+        out.copy_from_slice(&sim.indicators(&exc, &ind));
         // an infinite indicator would leave a master's root finder no bracket to bisect
         if let Some(i) = out.iter().position(|v| !v.is_finite()) {
-            return Err(FmuError::Error(format!(
-                "{what}: event indicator {i} = {} at t = {:e} s is not finite: the model's numbers overflowed; check the magnitudes of the parameters, inputs and states",
-                out[i],
-                self.time
-            )));
+            let name = format!("event indicator {i}");
+            return Err(Self::unrepresentable(what, &name, out[i], self.time));
         }
         Ok(())
     }
@@ -365,36 +421,46 @@ impl Instance {
     }
 
     /// `fmi2EnterContinuousTimeMode` and `fmi2CompletedIntegratorStep`: the indicators at this
-    /// state become the reference of the next crossing.
-    pub fn me_accept(&mut self) {
+    /// state become the reference of the next crossing. Returns whether the state has left the
+    /// current mode's domain (an indicator at or below zero, or a stuck group off its rest), in
+    /// which case the master is to enter event mode.
+    pub fn me_accept(&mut self) -> bool {
         let exc = self.me_excitation();
-        if let (Some(sim), Some(me)) = (self.sim.as_ref(), self.me.as_mut()) {
-            me.reference = sim.indicators(&exc);
-        }
+        let rtol = self.tolerance;
+        let (Some(sim), Some(me)) = (self.sim.as_ref(), self.me.as_mut()) else {
+            return false;
+        };
+        me.ind.reference = sim.indicators(&exc, &me.ind);
+        sim.left_domain(&exc, &me.ind, &sim.rest_velocities(rtol))
     }
 
-    /// `fmi2NewDiscreteStates`: if an event function of the mode has crossed zero, the new mode
-    /// (the decision of a Co-Simulation step at an event, with its projection of the
-    /// velocities); Painlevé, lift-off, no consistent mode and Zeno are errors with the
-    /// messages of `fmi2DoStep`. The states have changed also if an angle jump's work is not in
-    /// the master's copy of them yet.
+    /// `fmi2NewDiscreteStates`: if an event indicator of the mode has crossed zero, or a stuck
+    /// group has left its rest, the new mode (the decision of a Co-Simulation step at an event,
+    /// with its projection of the velocities) with zero-free indicators; Painlevé, lift-off, no
+    /// consistent mode and Zeno are errors with the messages of `fmi2DoStep`. Called again with
+    /// nothing changed, it changes nothing. The states have changed also if an angle jump's
+    /// work is not in the master's copy of them yet.
     pub fn me_new_discrete_states(&mut self) -> Result<EventInfo, FmuError> {
         let exc = self.me_excitation();
+        let rtol = self.tolerance;
         let (Some(sim), Some(me)) = (self.sim.as_mut(), self.me.as_mut()) else {
             return Err(FmuError::Error(
                 "fmi2NewDiscreteStates: the instance is not initialized".into(),
             ));
         };
         let mut info = EventInfo::default();
-        if let Some(kind) = sim.crossed(&exc, &me.reference) {
+        let rest = sim.rest_velocities(rtol);
+        let event = sim
+            .crossed(&exc, &me.ind)
+            .or_else(|| sim.left_stuck_set(&rest));
+        if let Some(kind) = event {
             me.decisions += 1;
-            let result = sim.decide_event(kind, &exc, me.decisions);
+            let result = sim.decide_event(kind, &exc, me.decisions, rtol, &mut me.ind);
             if let Some(log) = sim.drain_log() {
                 self.log.extend(log);
             }
             let update =
                 result.map_err(|e| FmuError::Error(format!("fmi2NewDiscreteStates: {e}")))?;
-            me.reference = sim.indicators(&exc);
             info.new_discrete_states_needed = update.again;
             info.values_of_continuous_states_changed = update.states_changed;
         }
@@ -404,8 +470,10 @@ impl Instance {
         Ok(info)
     }
 
-    /// The value of a variable that is computed when it is read: the state derivatives and θ_i
-    /// of Model Exchange (also readable in Co-Simulation, at the communication point).
+    /// The value of a variable that is computed when it is read: the state derivatives and the
+    /// motor side's states of Model Exchange (also readable in Co-Simulation, at the
+    /// communication point). The axial accelerations of a left-hand thread are the kernel's
+    /// negated (docs/physics.md §11.1).
     pub(super) fn derived_value(&self, vref: u32) -> Option<f64> {
         let derivative = |i: usize| -> Option<f64> {
             let sim = self.sim.as_ref()?;
@@ -423,17 +491,23 @@ impl Instance {
             // the third coordinate's index among p
             Some(md.d + if md.d < md.n { 1 } else { 2 })
         };
+        let rotor = || self.sim.as_ref().and_then(|s| s.kernel().rotor_index());
+        let torque = self.torque_drive() && self.sim.is_some();
+        let hand = defs::hand(&self.values);
         match vref {
-            vr::THETA_I => Some(if self.sim.is_some() {
-                self.theta_i
-            } else {
-                self.values.real[vr::THETA_IN as usize]
-            }),
-            vr::OMEGA_I => Some(self.values.real[vr::OMEGA_IN as usize]),
+            // torque drive: the rotor's angle and speed (the outputs theta_motor, omega_motor)
+            vr::THETA_I if torque => Some(self.values.real[vr::THETA_MOTOR as usize]),
+            vr::OMEGA_I if torque => Some(self.values.real[vr::OMEGA_MOTOR as usize]),
+            vr::ALPHA_I => Some(rotor().and_then(|r| derivative(r + 1)).unwrap_or(0.0)),
+            vr::THETA_I | vr::OMEGA_I => {
+                let [th, om] = self.prescribed_motor();
+                Some(if vref == vr::THETA_I { th } else { om })
+            }
             // (before initialization: nothing moves yet)
             vr::ALPHA => Some(sim_d().and_then(derivative).unwrap_or(0.0)),
-            vr::A => Some(sim_d().and_then(|d| derivative(d + 1)).unwrap_or(0.0)),
-            vr::A1 | vr::ALPHA2 => Some(third().and_then(derivative).unwrap_or(0.0)),
+            vr::A => Some(hand * sim_d().and_then(|d| derivative(d + 1)).unwrap_or(0.0)),
+            vr::A1 => Some(hand * third().and_then(derivative).unwrap_or(0.0)),
+            vr::ALPHA2 => Some(third().and_then(derivative).unwrap_or(0.0)),
             vr::P_DISSIPATED => Some(sim_d().and_then(|d| derivative(2 * d)).unwrap_or(0.0)),
             vr::P_INPUT => Some(sim_d().and_then(|d| derivative(2 * d + 1)).unwrap_or(0.0)),
             _ => None,

@@ -3,8 +3,8 @@
 //! Layout: magic `LSFMUST\0`, format version (u32), model identifier (u16 length + UTF-8),
 //! the payload (all variable values, experiment set-up, time, input derivatives, and, after
 //! initialization, the integrator state, the mode, the step-size memory and the counters; for
-//! Model Exchange the reference event indicators, the decisions at the current instant and the
-//! angle drive's jump bookkeeping), and
+//! Model Exchange the offsets of the zero-free event indicators, the reference event indicators,
+//! the decisions at the current instant and the angle drive's jump bookkeeping), and
 //! an FNV-1a 64-bit checksum of everything before it. Deserialization checks all of it before
 //! it builds anything, reads nothing out of bounds, and re-validates the parameters.
 
@@ -24,8 +24,8 @@ const MAGIC: &[u8; 8] = b"LSFMUST\0";
 /// input derivative of tau_motor and the rotor's two integrator states; the end stops' state of
 /// the mode, 20 restart hints, and the variables of the lead, the thread form and the end stops;
 /// 6: Model Exchange's reference event indicators, decisions at the instant, and the work and
-/// anchor of the angle drive's jumps).
-pub const VERSION: u32 = 6;
+/// anchor of the angle drive's jumps; 7: the offsets of Model Exchange's zero-free indicators).
+pub const VERSION: u32 = 7;
 
 /// Largest counter value a state may carry (see `from_bytes`).
 const COUNTER_MAX: u64 = 1 << 62;
@@ -193,7 +193,10 @@ pub fn to_bytes(inst: &Instance) -> Vec<u8> {
     }
     w.b(inst.me.is_some());
     if let Some(me) = &inst.me {
-        for x in me.reference {
+        for x in me.ind.offset {
+            w.f(x);
+        }
+        for x in me.ind.reference {
             w.f(x);
         }
         w.u64(u64::from(me.decisions));
@@ -432,7 +435,10 @@ pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
     }
     if r.b()? {
         let mut me = MeData::default();
-        for x in me.reference.iter_mut() {
+        for x in me.ind.offset.iter_mut() {
+            *x = r.finite("offset of a zero-free event indicator")?;
+        }
+        for x in me.ind.reference.iter_mut() {
             *x = r.f()?;
             if x.is_nan() {
                 return Err("reference event indicator is NaN".into());

@@ -286,9 +286,10 @@ fn model_exchange_non_finite_times_and_states_are_refused() {
 }
 
 /// Huge but finite states (a master's integrator gone astray) make the event functions and
-/// derivatives overflow: fmi2GetEventIndicators and fmi2GetDerivatives answer fmi2Error saying
-/// which value is not finite, never fmi2OK with an infinite indicator (which leaves a root
-/// finder no bracket) or derivative. Every model, each state in turn and all of them at once at
+/// derivatives overflow: fmi2GetEventIndicators and fmi2GetDerivatives answer fmi2Discard
+/// (FMI 2.0.5 §2.1.3: a master may retry with a smaller step) saying which value cannot be
+/// represented, never fmi2OK with an infinite indicator (which leaves a root finder no
+/// bracket) or derivative, and never fmi2Error for a state that is finite. Every model, each state in turn and all of them at once at
 /// ±1e300; some of these must overflow (else the test would show nothing).
 #[test]
 fn model_exchange_overflowing_states_give_errors_not_infinite_indicators() {
@@ -317,9 +318,13 @@ fn model_exchange_overflowing_states_give_errors_not_infinite_indicators() {
                             z.iter().all(|v| v.is_finite()),
                             "{kind:?} x[{j}] = {big}: {z:?}"
                         ),
-                        ERROR => {
+                        DISCARD => {
                             refused += 1;
-                            assert!(i.has_error("is not finite"), "{kind:?}: {:?}", i.errors());
+                            assert!(
+                                i.has_error("cannot be represented"),
+                                "{kind:?}: {:?}",
+                                i.errors()
+                            );
                         }
                         st => panic!("{kind:?}: status {st}"),
                     }
@@ -330,9 +335,13 @@ fn model_exchange_overflowing_states_give_errors_not_infinite_indicators() {
                             dx.iter().all(|v| v.is_finite()),
                             "{kind:?} x[{j}] = {big}: {dx:?}"
                         ),
-                        ERROR => {
+                        DISCARD => {
                             refused += 1;
-                            assert!(i.has_error("is not finite"), "{kind:?}: {:?}", i.errors());
+                            assert!(
+                                i.has_error("cannot be represented"),
+                                "{kind:?}: {:?}",
+                                i.errors()
+                            );
                         }
                         st => panic!("{kind:?}: status {st}"),
                     }
@@ -601,4 +610,278 @@ fn model_exchange_serialized_states_continue_bit_identically_through_events() {
         reference,
         "the restored run continues bit-identically"
     );
+}
+
+/// The stick-slip scenario of every model for a Model Exchange master: the given drive (the
+/// torque drive's motor gives 0.1 N m) and lead; an instance in event mode after
+/// fmi2ExitInitializationMode.
+fn scenario(kind: ModelKind, drive: i32, lead: f64) -> Inst {
+    let i = Inst::model_exchange(kind);
+    let mut reals = vec![
+        (vr::OMEGA_IN, 2.0),
+        (vr::F_LOAD, -50.0),
+        (vr::LEAD, lead),
+        (vr::TAU_MOTOR, 0.1),
+    ];
+    if kind == ModelKind::Antibacklash {
+        reals.push((vr::DELTA_N, 1e-2));
+    }
+    assert_eq!(i.set_integer(vr::DRIVE, drive), OK);
+    i.init(&reals);
+    i
+}
+
+/// Every event of every model, drive and hand, located by the RK4 master: after the event
+/// iteration every indicator of the new mode is above zero (none sits at zero for a master that
+/// goes on without re-initialising, or compares signs only between steps, docs/physics.md
+/// §6.5), and fmi2NewDiscreteStates called once more changes nothing (no new mode, no event
+/// counted, the same states and indicators: a master that iterates several FMUs to a fixed
+/// point calls it again). The kinetic energy a decision removes never comes back: E_stored does
+/// not rise and E_dissipated does not fall over an event iteration.
+#[test]
+fn model_exchange_indicators_are_zero_free_and_the_event_iteration_idempotent() {
+    for m in MODELS {
+        for drive in [drive_kind::SPEED, drive_kind::TORQUE] {
+            for lead in [0.002, -0.002] {
+                let i = scenario(m.kind, drive, lead);
+                let mut master = Master::start(&i, m.kind);
+                master.strict = true;
+                master.advance_controlled(0.02, 1e-5, 1e-8);
+                let (rise, fall) = master.worst_event_energy;
+                let scale = 1e-12 * (1.0 + i.get_real(vr::W_INPUT).abs());
+                assert!(
+                    rise <= scale && fall <= scale,
+                    "{:?} drive {drive} lead {lead}: E_stored rose by {rise:e} or E_dissipated fell by {fall:e} J at an event",
+                    m.kind
+                );
+                // (the antibacklash nut holds against the torque drive's 0.1 N m)
+                let holds = m.kind == ModelKind::Antibacklash && drive == drive_kind::TORQUE;
+                assert!(holds || master.events > 0, "{:?}: no event", m.kind);
+            }
+        }
+    }
+}
+
+/// A master that handles every event late (fixed-step RK4 at 1e-5 s without locating the
+/// crossings, signs compared between steps) hands the decision states past a slip stop: the
+/// projection of the velocities is the inelastic impulse in the metric of the kinetic energy
+/// (docs/physics.md §7.10), so an event never raises the kinetic energy and the energy it
+/// removes is booked as dissipated. (With the Euclidean projection, ThreadCompliance's kinetic
+/// energy rose from 1.1e-5 to 7.9e-3 J at one event, booked as negative dissipation.)
+#[test]
+fn model_exchange_late_events_never_raise_the_kinetic_energy() {
+    for m in MODELS {
+        for drive in [drive_kind::SPEED, drive_kind::TORQUE] {
+            let i = scenario(m.kind, drive, 0.002);
+            let mut master = Master::start(&i, m.kind);
+            master.strict = true;
+            master.advance_rk4_unlocated(0.05, 1e-5);
+            let (rise, fall) = master.worst_event_energy;
+            let scale = 1e-12 * (1.0 + i.get_real(vr::W_INPUT).abs());
+            assert!(
+                rise <= scale && fall <= scale,
+                "{:?} drive {drive}: E_stored rose by {rise:e} or E_dissipated fell by {fall:e} J at an event",
+                m.kind
+            );
+            let holds = m.kind == ModelKind::Antibacklash && drive == drive_kind::TORQUE;
+            assert!(holds || master.events > 0, "{:?}: no event", m.kind);
+        }
+    }
+}
+
+/// The output of the screw supports' friction group: `mode_support` where the model has it
+/// (the supports form a group of their own), else `mode` (one group with the threads).
+fn supports_mode(kind: ModelKind) -> Vr {
+    if kind.variable(vr::MODE_SUPPORT).is_some() {
+        vr::MODE_SUPPORT
+    } else {
+        vr::MODE
+    }
+}
+
+/// The index of the screw's velocity θ̇ among the continuous states.
+fn omega_index(kind: ModelKind) -> usize {
+    leadscrew_models::model_exchange::states(kind)
+        .iter()
+        .position(|s| s.state == vr::OMEGA)
+        .expect("omega is a state")
+}
+
+/// A stuck mode whose states a master moves (here: θ̇ = 3 rad/s set at rest) keeps its declared
+/// derivatives, dθ/dt = θ̇; fmi2CompletedIntegratorStep asks for event mode (the state left the
+/// stuck set and no indicator needs to show it), and after the event iteration the state is
+/// inside its new mode's domain: every indicator above zero, and fmi2CompletedIntegratorStep
+/// asks for nothing. In the basic drive and the antibacklash nut, where θ̇ is the one group's
+/// velocity, that group slips forward at the speed it has. Every model.
+#[test]
+fn model_exchange_a_moved_stuck_state_keeps_its_derivatives_and_is_decided_again() {
+    let a = api();
+    for m in MODELS {
+        let i = Inst::model_exchange(m.kind);
+        let mut reals = vec![(vr::OMEGA_IN, 2.0), (vr::F_LOAD, -50.0)];
+        if m.kind == ModelKind::Antibacklash {
+            reals.push((vr::DELTA_N, 1e-2));
+        }
+        i.init(&reals);
+        let (nx, nz) = me::counts(m.kind);
+        let k = omega_index(m.kind);
+        let theta = leadscrew_models::model_exchange::states(m.kind)
+            .iter()
+            .position(|s| s.state == vr::THETA)
+            .expect("theta");
+        let mut x = vec![0.0; nx];
+        let mut dx = vec![0.0; nx];
+        let mut z = vec![0.0; nz];
+        let (mut enter, mut stop) = (0, 0);
+        let mut info = EventInfo::default();
+        // SAFETY: live instance; arrays of nx and nz elements, valid pointers.
+        unsafe {
+            assert_eq!((a.enter_continuous_time_mode)(i.c), OK, "{:?}", i.errors());
+            assert_eq!(
+                i.get_integer(supports_mode(m.kind)),
+                0,
+                "{:?} starts stuck",
+                m.kind
+            );
+            assert_eq!((a.get_continuous_states)(i.c, x.as_mut_ptr(), nx), OK);
+            x[k] = 3.0;
+            assert_eq!((a.set_continuous_states)(i.c, x.as_ptr(), nx), OK);
+            assert_eq!((a.get_derivatives)(i.c, dx.as_mut_ptr(), nx), OK);
+            assert_eq!(dx[theta], 3.0, "{:?}: dθ/dt is the state θ̇", m.kind);
+            assert_eq!(
+                (a.completed_integrator_step)(i.c, 1, &mut enter, &mut stop),
+                OK
+            );
+            assert_eq!((enter, stop), (1, 0), "{:?}: event mode asked for", m.kind);
+            assert_eq!((a.enter_event_mode)(i.c), OK);
+            for _ in 0..10 {
+                assert_eq!(
+                    (a.new_discrete_states)(i.c, &mut info),
+                    OK,
+                    "{:?}",
+                    i.errors()
+                );
+                if info.new_discrete_states_needed == 0 {
+                    break;
+                }
+            }
+            assert_eq!(info.new_discrete_states_needed, 0);
+            assert_eq!((a.enter_continuous_time_mode)(i.c), OK);
+            assert_eq!((a.get_event_indicators)(i.c, z.as_mut_ptr(), nz), OK);
+            assert!(z.iter().all(|&v| v > 0.0), "{:?}: {z:?}", m.kind);
+            assert_eq!(
+                (a.completed_integrator_step)(i.c, 1, &mut enter, &mut stop),
+                OK
+            );
+            assert_eq!(enter, 0, "{:?}: inside the new mode's domain", m.kind);
+        }
+        if matches!(m.kind, ModelKind::Basic | ModelKind::Antibacklash) {
+            assert_eq!(i.get_integer(vr::MODE), 1, "{:?}: slipping forward", m.kind);
+            assert_eq!(
+                i.get_real(vr::OMEGA),
+                3.0,
+                "{:?}: at the speed it has",
+                m.kind
+            );
+        }
+    }
+}
+
+/// Far past a slip stop (θ̇ against the mode's slip direction by thousands of Stribeck
+/// velocities, where e^x of the Tustin law would overflow at 709 v0) the mode's derivatives and
+/// indicators are finite with fmi2OK (docs/physics.md §2.4): ω = -1e4 rad/s in the forward
+/// slipping mode of every model, with v_stribeck = 1 mm/s (the issue of fmpy's CVODE at
+/// 200 rad/s).
+#[test]
+fn model_exchange_derivatives_are_finite_far_past_a_slip_stop() {
+    let a = api();
+    for m in MODELS {
+        let i = Inst::model_exchange(m.kind);
+        let mut reals = vec![
+            (vr::OMEGA, 2.0),
+            (vr::OMEGA_IN, 2.0),
+            (vr::V_STRIBECK, 1e-3),
+        ];
+        if m.kind == ModelKind::Antibacklash {
+            reals.push((vr::DELTA_N, 1e-2));
+        }
+        i.init(&reals);
+        let (nx, nz) = me::counts(m.kind);
+        let mut x = vec![0.0; nx];
+        let mut dx = vec![0.0; nx];
+        let mut z = vec![0.0; nz];
+        // SAFETY: live instance; arrays of nx and nz elements.
+        unsafe {
+            assert_eq!((a.enter_continuous_time_mode)(i.c), OK, "{:?}", i.errors());
+            assert_eq!(i.get_integer(vr::MODE), 1, "{:?} slips forward", m.kind);
+            assert_eq!((a.get_continuous_states)(i.c, x.as_mut_ptr(), nx), OK);
+            x[omega_index(m.kind)] = -1e4;
+            assert_eq!((a.set_continuous_states)(i.c, x.as_ptr(), nx), OK);
+            assert_eq!(
+                (a.get_derivatives)(i.c, dx.as_mut_ptr(), nx),
+                OK,
+                "{:?}: {:?}",
+                m.kind,
+                i.errors()
+            );
+            assert_eq!((a.get_event_indicators)(i.c, z.as_mut_ptr(), nz), OK);
+        }
+        assert!(
+            dx.iter().chain(&z).all(|v| v.is_finite()),
+            "{:?}: {dx:?} {z:?}",
+            m.kind
+        );
+        assert!(
+            z.iter().any(|&v| v < 0.0),
+            "{:?}: the slip stop has crossed",
+            m.kind
+        );
+    }
+}
+
+/// A master whose integration has blown up (forward Euler beyond its stability limit: θ at
+/// 1e14 rad, velocities at 1e30, energies at 1e60, as OMSimulator's Euler left
+/// ThreadSupportCompliance) hands the FMU finite states that have lost their digits. The models
+/// with compliant threads, which have a consistent mode at every state the drive can reach,
+/// still decide one there (docs/physics.md §7.3, §7.11): fmi2NewDiscreteStates answers fmi2OK
+/// with every indicator finite. The rigid models may find the kinematic constraint instability.
+#[test]
+fn model_exchange_compliant_models_decide_a_mode_at_blown_up_states() {
+    let a = api();
+    let mut rng = fastrand::Rng::with_seed(7);
+    for m in MODELS {
+        let kind = m.kind;
+        let compliant = kind.variable(vr::K_C).is_some();
+        if !compliant {
+            continue;
+        }
+        let (nx, nz) = me::counts(kind);
+        for trial in 0..200 {
+            let (i, _, _) = continuous(kind);
+            let mut x = vec![0.0; nx];
+            let mut z = vec![0.0; nz];
+            let mut info = EventInfo::default();
+            for (j, v) in x.iter_mut().enumerate() {
+                let scale = [1e14, 1e25, 1e30][j % 3];
+                *v = (rng.f64() - 0.5) * scale * 10f64.powi(rng.i32(-6..=0));
+            }
+            // SAFETY: live instance; arrays of nx and nz elements, valid pointers.
+            unsafe {
+                assert_eq!((a.set_continuous_states)(i.c, x.as_ptr(), nx), OK);
+                assert_eq!((a.enter_event_mode)(i.c), OK);
+                for _ in 0..20 {
+                    let st = (a.new_discrete_states)(i.c, &mut info);
+                    assert_eq!(st, OK, "{kind:?} trial {trial}: {x:?}: {:?}", i.errors());
+                    if info.new_discrete_states_needed == 0 {
+                        break;
+                    }
+                }
+                match (a.get_event_indicators)(i.c, z.as_mut_ptr(), nz) {
+                    OK => assert!(z.iter().all(|v| v.is_finite()), "{kind:?}: {z:?}"),
+                    DISCARD => assert!(i.has_error("cannot be represented")),
+                    st => panic!("{kind:?}: status {st}"),
+                }
+            }
+        }
+    }
 }

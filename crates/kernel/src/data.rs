@@ -29,16 +29,32 @@ pub struct Tustin {
     pub v0: f64,
 }
 
+/// How far beyond the mode's domain, in Stribeck velocities, the Tustin law keeps its
+/// exponential (docs/physics.md §2.4): past it, e^x continues along its tangent.
+pub const STRIBECK_CONTINUATION: f64 = 10.0;
+
 impl Tustin {
     /// μ at sliding speed `speed` = s · v_s, with s the sign held by the mode (so that the law
     /// extends smoothly a little beyond the mode's domain, docs/physics.md §2.4, §5.1).
+    ///
+    /// Beyond the domain (`speed` < 0) the exponential of the Stribeck term grows; past
+    /// [`STRIBECK_CONTINUATION`] Stribeck velocities it continues along its tangent there
+    /// (C¹), so that μ stays finite for every finite speed: a Model Exchange master may hand
+    /// the mode a state far past its slip stop (a fixed step over it), where e^x would
+    /// overflow at 709 v0.
     #[inline]
     pub fn mu(&self, speed: f64) -> f64 {
         let x = -speed / self.v0;
         // Past 54 ln 2 ≈ 37.43 Stribeck velocities, e^x < 2^-54 is below half an ulp of 1, so
         // e^x − 1 rounds to exactly −1: skipping exp changes no bit of μ and saves its cost at
         // every stage of fast sliding.
-        let stribeck = if x < -37.5 { -1.0 } else { x.exp() - 1.0 };
+        let stribeck = if x < -37.5 {
+            -1.0
+        } else if x > STRIBECK_CONTINUATION {
+            STRIBECK_CONTINUATION.exp() * (1.0 + (x - STRIBECK_CONTINUATION)) - 1.0
+        } else {
+            x.exp() - 1.0
+        };
         self.mu_rest + self.mu_drop * stribeck + self.mu_visc * speed
     }
 }

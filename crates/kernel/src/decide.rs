@@ -9,7 +9,8 @@ use crate::{sgn, EventKind, Excitation, Kernel, KernelError, Mode, System, NY};
 
 impl Kernel {
     /// Decides the mode at an accepted state: at the start, or after `fired` crossed zero.
-    /// Velocities of stuck groups are projected to exactly zero in `y`.
+    /// Velocities of stuck groups are projected to exactly zero in `y`. `reading` says how the
+    /// state was reached (§7.3).
     pub fn decide(
         &self,
         t: f64,
@@ -17,11 +18,12 @@ impl Kernel {
         prev: Option<&Mode>,
         fired: Option<EventKind>,
         exc: &Excitation,
+        reading: &Reading,
     ) -> Result<Mode, KernelError> {
-        let first = self.decide_with(t, y, prev, fired, exc, None)?;
+        let first = self.decide_with(t, y, prev, fired, exc, reading, None)?;
         if prev.is_none() {
             if let Some(contact) = self.unloaded_start(t, y, &first, exc) {
-                return self.decide_with(t, y, prev, fired, exc, Some(contact));
+                return self.decide_with(t, y, prev, fired, exc, reading, Some(contact));
             }
         }
         Ok(first)
@@ -63,6 +65,15 @@ impl Kernel {
     }
 
     /// One decision; `contact` overrides the contact sub-mode (side, flank).
+    ///
+    /// A state a master reported (Model Exchange) may lie a step past several switches. It is
+    /// read as it is first (a slipping group whose velocity has passed zero slips the way it
+    /// moves now); where nothing is consistent so, such a group is read as one at zero (it
+    /// overshot its slip stop, and the consistency of §7.4 is that of a group at rest); and
+    /// where nothing is consistent then, the decision is taken again where the groups at zero
+    /// are at rest exactly (their velocities projected as at a stick, §7.10, its energy
+    /// booked), the state a located crossing would have given.
+    #[allow(clippy::too_many_arguments)]
     fn decide_with(
         &self,
         t: f64,
@@ -70,63 +81,204 @@ impl Kernel {
         prev: Option<&Mode>,
         fired: Option<EventKind>,
         exc: &Excitation,
+        reading: &Reading,
         contact: Option<(i8, i8)>,
     ) -> Result<Mode, KernelError> {
-        let dec = Decision::new(self, t, y, prev, fired, exc);
-        let (side, flank) = contact.unwrap_or_else(|| dec.contact());
-        let mode = dec.choose(side, flank)?;
-        let at_zero = dec.at_zero;
+        let choose = |y: &[f64; NY], reading: &Reading, overshoot: bool| {
+            self.choose_at(t, y, prev, fired, exc, reading, overshoot, contact)
+        };
+        let (mode, at_zero) = match choose(y, reading, false) {
+            Ok(decided) => decided,
+            Err((e, _)) if reading.located => return Err(e),
+            Err((e, _)) => match choose(y, reading, true) {
+                Ok(decided) => decided,
+                Err((_, at_zero)) => {
+                    let mut held = prev.copied().unwrap_or(Mode {
+                        slip: [1; NG],
+                        flank: 0,
+                        side: 0,
+                        implied: 0,
+                        stop: 0,
+                    });
+                    for g in 0..self.md.ng {
+                        if at_zero[g] {
+                            held.slip[g] = 0;
+                        }
+                    }
+                    held.implied = 0;
+                    let mut at_rest = *y;
+                    self.project_velocities(&mut at_rest, &held, &at_zero);
+                    let decided = match choose(&at_rest, reading, false) {
+                        Ok(decided) => decided,
+                        // Compliant threads have a consistent mode at every state the drive
+                        // can reach (§7.11); a master's state where none is found has lost
+                        // its digits (an unstable integration at 1e30 rad/s): the groups at
+                        // zero stay at rest and the others slip the way they move, and the
+                        // indicators of that mode take it on from there.
+                        Err((KernelError::NoMode { .. }, _)) => {
+                            Decision::new(self, t, &at_rest, prev, fired, exc, reading, false)
+                                .at_rest(contact)
+                        }
+                        Err(_) => return Err(e),
+                    };
+                    *y = at_rest;
+                    decided
+                }
+            },
+        };
         self.project_velocities(y, &mode, &at_zero);
         Ok(mode)
     }
 
+    /// The choice of [`Kernel::decide_with`] at `y`, without the projection: the mode and the
+    /// groups that were at zero, or the error with those groups. `overshoot`: a slipping group
+    /// whose velocity has passed zero against its slip is at zero (see `decide_with`).
+    #[allow(clippy::too_many_arguments)]
+    fn choose_at(
+        &self,
+        t: f64,
+        y: &[f64; NY],
+        prev: Option<&Mode>,
+        fired: Option<EventKind>,
+        exc: &Excitation,
+        reading: &Reading,
+        overshoot: bool,
+        contact: Option<(i8, i8)>,
+    ) -> Result<(Mode, [bool; NG]), (KernelError, [bool; NG])> {
+        let mut dec = Decision::new(self, t, y, prev, fired, exc, reading, overshoot);
+        let (side, flank) = contact.unwrap_or_else(|| dec.contact());
+        // A breakaway function that crossed zero under a contact or end-stop sub-mode that the
+        // state no longer has says nothing: it was the stick's test with the other flank's
+        // friction direction (a master's step that went over a flank change and a breakaway
+        // at once). The group then has the full choice again.
+        if let (Some(p), false) = (prev, reading.located) {
+            let contact_changed = !self.is_rigid() && (p.side, p.flank) != (side, flank);
+            if contact_changed || p.stop != dec.stop {
+                dec.forced = None;
+            }
+        }
+        let decided = match dec.choose(side, flank) {
+            // A crossing reported by a master (Model Exchange) may lie a step past several
+            // switches: the breakaway it names was the test of the previous mode, whose other
+            // groups may have changed since. Where no consistent mode slips that way, the group
+            // has its full choice.
+            Err(_) if !reading.located && dec.forced.is_some() => {
+                dec.forced = None;
+                dec.choose(side, flank)
+            }
+            decided => decided,
+        };
+        decided
+            .map(|m| (m, dec.at_zero))
+            .map_err(|e| (e, dec.at_zero))
+    }
+
     /// The projection of §7.10: the velocities of the groups that stick, or slip from rest
     /// against the sign of their residual velocity, are set to exactly zero (they are zero to
-    /// the root finder's accuracy already), and all of them when the stuck groups hold every
-    /// degree of freedom. The kinetic energy the projection changes is booked in E_dissipated
-    /// (§8): at two stops a nanosecond apart, one group's residual times another group's fast
-    /// slip changed the kinetic energy by 1e-7 of the input work, unbooked, at every tolerance.
+    /// the root finder's accuracy already, or a Model Exchange master's step overshot the
+    /// stop), and all of them when the stuck groups hold every degree of freedom. The
+    /// projection is orthogonal in the metric of the kinetic energy ½ ṗᵀ M̂ ṗ: the velocity
+    /// change is the inelastic impulse of the held groups, which never raises the kinetic
+    /// energy; the energy it removes is booked in E_dissipated (§8), so that W_input =
+    /// ΔE_stored + E_dissipated holds through every decision. A slipping group that the
+    /// impulse would push back through zero (one that has just broken away, whose velocity is
+    /// still of the size of the residuals) is held at zero too, and the projection is taken
+    /// again from the original velocities: it slips on from rest, as its mode says.
     fn project_velocities(&self, y: &mut [f64; NY], mode: &Mode, at_zero: &[bool; NG]) {
+        let md = &self.md;
+        let d = md.d;
+        let mut pd0 = [0.0; ND];
+        pd0[..d].copy_from_slice(&y[d..2 * d]);
+        let before = self.kinetic_energy(&pd0[..d]);
+        // Stuck groups that hold every degree of freedom: the drive is at rest, exactly.
+        if self.stuck_rank(mode).0 == d {
+            y[d..2 * d].fill(0.0);
+            y[2 * d] += before;
+            return;
+        }
+        // the held groups, as the stuck groups of a mode (for their rank)
+        let mut held = Mode {
+            slip: [1; NG],
+            ..*mode
+        };
+        let mut any = false;
+        for g in 0..md.ng {
+            let u = md.group_velocity(g, &pd0[..d]);
+            let stuck = mode.slip[g] == 0 && mode.implied & (1 << g) == 0;
+            if stuck || (at_zero[g] && sgn(mode.slip[g]) * u < 0.0) {
+                held.slip[g] = 0;
+                any |= u != 0.0;
+            }
+        }
+        if !any {
+            return;
+        }
+        let mut pd = pd0;
+        for _ in 0..md.ng {
+            if !self.impulse(&held, &pd0, &mut pd) {
+                return; // dependent constraints: leave the velocities (nothing to remove)
+            }
+            // slipping groups the impulse pushed through zero are held at zero too
+            let (rank, _) = self.stuck_rank(&held);
+            let mut grew = false;
+            for g in 0..md.ng {
+                if held.slip[g] == 0 || mode.slip[g] == 0 {
+                    continue;
+                }
+                if sgn(mode.slip[g]) * md.group_velocity(g, &pd[..d]) < 0.0 {
+                    let mut with_g = held;
+                    with_g.slip[g] = 0;
+                    if self.stuck_rank(&with_g).0 > rank {
+                        held = with_g;
+                        grew = true;
+                    }
+                }
+            }
+            if !grew {
+                break;
+            }
+        }
+        y[d..2 * d].copy_from_slice(&pd[..d]);
+        y[2 * d] += before - self.kinetic_energy(&pd[..d]);
+    }
+
+    /// The velocities `pd0` after the inelastic impulse of the groups stuck in `held`, into `pd`:
+    /// ṗ' = ṗ − M̂⁻¹ Gᵀ λ with (G M̂⁻¹ Gᵀ) λ = G ṗ, G the rows ĝ_G of those groups, so that
+    /// G ṗ' = 0 and ṗ' is the point of that subspace nearest to ṗ in the kinetic-energy metric.
+    /// False (and `pd` unchanged) when the rows are dependent.
+    fn impulse(&self, held: &Mode, pd0: &[f64; ND], pd: &mut [f64; ND]) -> bool {
         let md = &self.md;
         let d = md.d;
         let mut rows = [[0.0; ND]; NG];
         let mut nr = 0;
         for g in 0..md.ng {
-            let u = md.group_velocity(g, &y[d..2 * d]);
-            let zero = (mode.slip[g] == 0 && mode.implied & (1 << g) == 0)
-                || (at_zero[g] && sgn(mode.slip[g]) * u < 0.0);
-            if zero && u != 0.0 {
+            if held.slip[g] == 0 {
                 rows[nr] = md.group_dir[g];
                 nr += 1;
             }
         }
-        let all = self.stuck_rank(mode).0 == d;
-        if nr == 0 && !all {
-            return;
-        }
-        let before = self.kinetic_energy(&y[d..2 * d]);
-        if nr > 0 {
-            let mut sys = System::new(nr);
-            for a in 0..nr {
-                for b in 0..nr {
-                    sys.a[a][b] = (0..d).map(|k| rows[a][k] * rows[b][k]).sum();
-                }
-                sys.b[a] = (0..d).map(|k| rows[a][k] * y[d + k]).sum();
-            }
-            if sys.solve() != 0.0 {
-                for k in 0..d {
-                    let corr: f64 = (0..nr).map(|a| rows[a][k] * sys.b[a]).sum();
-                    y[d + k] -= corr;
-                }
+        // M̂⁻¹ ĝ of each row
+        let mut minv_rows = [[0.0; ND]; NG];
+        for a in 0..nr {
+            for k in 0..d {
+                minv_rows[a][k] = (0..d).map(|j| md.mhat_inv[k][j] * rows[a][j]).sum();
             }
         }
-        // Stuck groups that hold every degree of freedom: the drive is at rest, exactly.
-        if all {
-            for v in &mut y[d..2 * d] {
-                *v = 0.0;
+        let mut sys = System::new(nr);
+        for a in 0..nr {
+            for b in 0..nr {
+                sys.a[a][b] = (0..d).map(|k| rows[a][k] * minv_rows[b][k]).sum();
             }
+            sys.b[a] = (0..d).map(|k| rows[a][k] * pd0[k]).sum();
         }
-        y[2 * d] += before - self.kinetic_energy(&y[d..2 * d]);
+        if sys.solve() == 0.0 {
+            return false;
+        }
+        for k in 0..d {
+            let corr: f64 = (0..nr).map(|a| minv_rows[a][k] * sys.b[a]).sum();
+            pd[k] = pd0[k] - corr;
+        }
+        true
     }
 
     /// ½ ṗᵀ M̂ ṗ, the kinetic energy of the reduced velocities ṗ.
@@ -137,6 +289,40 @@ impl Kernel {
         md.expand(&[0.0; ND][..md.d], pd, &mut q, &mut qd);
         0.5 * (0..md.n).map(|i| md.mass[i] * qd[i] * qd[i]).sum::<f64>()
     }
+}
+
+/// How a decision reads the state it is given (§7.3).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reading {
+    /// The velocity resolution of each friction group: a group stuck in the previous mode whose
+    /// velocity is within ±`rest` is at rest (its velocity is the round-off of the stick's
+    /// constraint, or a master's drift); beyond it the group moves, and slips that way.
+    pub rest: [f64; NG],
+    /// The event that fired was located to the event tolerance by the kernel's own integrator
+    /// (Co-Simulation): the state is just past that one crossing, and a group whose breakaway
+    /// fired must slip in its direction. Otherwise (Model Exchange) the state is the master's
+    /// and may lie past several crossings at once.
+    pub located: bool,
+    /// 0, or [`Reading::SLIDING`] where the same group's slip has stopped again and again at
+    /// one instant: its net force hovers at its capacity (a slip from rest would accelerate
+    /// at a few 1e-12 of the breakaway functions' spread, and the forces that stiff threads
+    /// vary reverse it within the event tolerance). The stick test then holds to that
+    /// fraction of the spread: Filippov's sliding solution, the group at rest. At 0 the
+    /// threshold is exact to round-off.
+    pub sliding: f64,
+}
+
+impl Reading {
+    /// A decision with no previous mode (the start): nothing to resolve.
+    pub const START: Reading = Reading {
+        rest: [0.0; NG],
+        located: true,
+        sliding: 0.0,
+    };
+
+    /// The equality of the stick test at a sliding instant, relative to the spread of the
+    /// breakaway functions (see [`Reading::sliding`]).
+    pub const SLIDING: f64 = 1e-9;
 }
 
 /// One decision at an accepted state: what it starts from and which groups have a choice.
@@ -157,13 +343,20 @@ struct Decision<'a> {
     forced: Option<(usize, i8)>,
     /// ε_N of §7.4: below it, |N| counts as zero
     tiny_n: f64,
+    /// The stick test's equality, relative to the spread of the breakaway functions
+    /// (`Reading::sliding`)
+    sliding: f64,
     /// The end stops' state of every candidate (§11.5)
     stop: i8,
 }
 
 impl<'a> Decision<'a> {
-    /// The groups at zero velocity (§7.3): those that were stuck, whose SlipStop just fired, or
-    /// whose velocity is exactly zero, closed under the span of their directions.
+    /// The groups at zero velocity (§7.3): those that were stuck (and whose velocity is still
+    /// within ±`rest` of the reading), whose SlipStop just fired, or whose velocity is exactly
+    /// zero, closed under the span of their directions; and, with `overshoot`, those whose
+    /// velocity has passed zero against their slip (a master's step over a slip stop beside
+    /// the crossing it reports).
+    #[allow(clippy::too_many_arguments)]
     fn new(
         kernel: &'a Kernel,
         t: f64,
@@ -171,15 +364,19 @@ impl<'a> Decision<'a> {
         prev: Option<&'a Mode>,
         fired: Option<EventKind>,
         exc: &'a Excitation,
+        reading: &Reading,
+        overshoot: bool,
     ) -> Decision<'a> {
+        let rest = &reading.rest;
         let md = &kernel.md;
         let d = md.d;
         let mut at_zero = [false; NG];
         let mut fixed = [0i8; NG];
         for g in 0..md.ng {
             let u = md.group_velocity(g, &y[d..2 * d]);
-            let was_stuck = prev.is_some_and(|p| p.slip[g] == 0);
-            let stopped = matches!(fired, Some(EventKind::SlipStop(h)) if h == g);
+            let was_stuck = prev.is_some_and(|p| p.slip[g] == 0) && u.abs() <= rest[g];
+            let stopped = matches!(fired, Some(EventKind::SlipStop(h)) if h == g)
+                || (overshoot && prev.is_some_and(|p| sgn(p.slip[g]) * u < 0.0));
             if was_stuck || stopped || u == 0.0 {
                 at_zero[g] = true;
             } else {
@@ -206,7 +403,10 @@ impl<'a> Decision<'a> {
             let (rank, _) = kernel.stuck_rank(&zero_set);
             let mut grew = false;
             for g in 0..md.ng {
-                if !at_zero[g] && rank > 0 {
+                // (a master's state can have a group at zero only by its slip's sign while
+                // another moves clearly: that one is not tied to zero)
+                let moving = !reading.located && md.group_velocity(g, &y[d..2 * d]).abs() > rest[g];
+                if !at_zero[g] && rank > 0 && !moving {
                     let mut with_g = zero_set;
                     with_g.slip[g] = 0;
                     if kernel.stuck_rank(&with_g).0 == rank {
@@ -245,8 +445,29 @@ impl<'a> Decision<'a> {
             fixed,
             forced,
             tiny_n,
+            sliding: reading.sliding,
             stop,
         }
+    }
+
+    /// The mode with the groups at zero stuck and the others slipping the way they move, the
+    /// contact sub-mode of `contact` or of the geometry, with the groups at zero: the last resort
+    /// of a compliant model's decision at a master's state (see `Kernel::decide_with`).
+    fn at_rest(&self, contact: Option<(i8, i8)>) -> (Mode, [bool; NG]) {
+        let k = self.kernel;
+        let (side, flank) = contact.unwrap_or_else(|| self.contact());
+        let mut m = Mode {
+            slip: self.fixed,
+            flank,
+            side,
+            implied: 0,
+            stop: self.stop,
+        };
+        let (rank, nstuck) = k.stuck_rank(&m);
+        if rank < nstuck {
+            m.implied = 1 << k.md.group_of[k.md.thread];
+        }
+        (m, self.at_zero)
     }
 
     /// The contact sub-mode (side, flank) of the compliant laws (§7.2): it follows from the
@@ -434,9 +655,12 @@ impl<'a> Decision<'a> {
                 }
             }
             if mode.slip[g] == 0 {
+                // The stick holds at equality (§7.5); at a sliding instant (`Reading::sliding`)
+                // equality is to a fraction of the breakaway functions' spread.
                 let up = k.breakaway(t, y, mode, g, 1, exc);
                 let um = k.breakaway(t, y, mode, g, -1, exc);
-                if up > 0.0 || um < 0.0 {
+                let equal = self.sliding * (up.abs() + um.abs());
+                if up > equal || um < -equal {
                     return None;
                 }
             }

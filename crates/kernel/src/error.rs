@@ -34,7 +34,8 @@ pub enum KernelError {
         /// Group
         group: usize,
     },
-    /// No consistent mode at all (should not happen for valid parameters).
+    /// No consistent mode at all: compliant threads only (a rigid pair reports Painlevé or
+    /// lift-off), where it should not happen for a state on a trajectory of the drive.
     NoMode {
         /// Time
         t: f64,
@@ -70,7 +71,7 @@ impl std::fmt::Display for KernelError {
                 "ambiguous friction mode at t = {t:.15} s: friction group {group} could break away in both directions (the rigid drive has no unique motion there): raise the screw inertia I or lower the friction coefficients, or use a model with compliant threads"
             ),
             KernelError::NoMode { t } => {
-                write!(f, "no consistent friction mode at t = {t:.15} s (the rigid drive has no solution there): raise the screw inertia I or lower the friction coefficients, or use a model with compliant threads")
+                write!(f, "no consistent friction mode at t = {t:.15} s: no stick or slip of the friction groups agrees with the accelerations at this state, although compliant threads have one at every state the drive can reach; the state is far off the drive's trajectory (a master's step over several switches at once): take smaller steps or a tighter tolerance")
             }
         }
     }

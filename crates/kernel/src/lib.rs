@@ -61,6 +61,7 @@ mod stick;
 mod stops;
 mod trial;
 
+pub use decide::Reading;
 pub use error::KernelError;
 pub use excitation::Excitation;
 pub use limits::{MAXN, MODE_EVENTS, NEV, NR, NY};

@@ -75,13 +75,17 @@ impl Kernel {
     ) -> Option<SlipContact> {
         let d = self.md.d;
         if info.frozen {
-            // at rest (velocities exactly zero): nothing moves, nothing dissipates, and the
-            // input power is the coupling torque times θ̇_i (the nut does not move: R ẋ = 0)
+            // at rest: nothing accelerates, nothing dissipates, and the input power is the
+            // coupling torque times θ̇_i (the nut does not move: R ẋ = 0). The positions change
+            // at the velocities, as every mode has it: those are exactly zero since the mode's
+            // entry (§7.10) in the FMU's own integration, and a Model Exchange master that sets
+            // others sees them as the derivatives it declared (and an event, §6.5).
             let (th_i, om_i) = self.motor(t, y, exc);
             let mut q = [0.0; NQ];
             let mut qd = [0.0; NQ];
             self.md.expand(&y[..d], &y[d..2 * d], &mut q, &mut qd);
-            dy[..2 * d + 1].fill(0.0);
+            dy[..d].copy_from_slice(&y[d..2 * d]);
+            dy[d..2 * d + 1].fill(0.0);
             dy[2 * d + 1] = self.md.k_coupling * (th_i - q[THETA]) * om_i;
             return None;
         }

@@ -2,16 +2,22 @@
 //! event loop of a communication step (integrate to the first event, decide the new mode,
 //! restart, until the communication point).
 
-use crate::data::{ElementRole, ModelData};
-use crate::{EventKind, Excitation, Kernel, KernelError, Mode, ModeInfo, Outputs, NEV, NY};
+use crate::data::{ElementRole, ModelData, NG};
+use crate::{
+    EventKind, Excitation, Kernel, KernelError, Mode, ModeInfo, Outputs, Reading, NEV, NY,
+};
 use leadscrew_numerics::integrator::{Carry, Integrator, Ode, Start, Stats, Stop};
 
 mod model_exchange;
-pub use model_exchange::{EventUpdate, UNUSED_INDICATOR};
+pub use model_exchange::{EventUpdate, Indicators, MIN_LIFT, UNUSED_INDICATOR};
 
 /// Events closer together than this many in one communication step, all at the same instant to
 /// the event tolerance, are a Zeno accumulation: reported, not simulated.
 pub const ZENO_LIMIT: u32 = 64;
+
+/// After this many decisions at one instant, the stick test of the next holds to
+/// [`Reading::SLIDING`] (a group that keeps stopping at once is at its threshold).
+pub const SLIDING_AFTER: u32 = 4;
 
 /// The longest interval, s, over which `max_steps` per second adds up in one call: the work
 /// of one `fmi2DoStep` is at most this many times `max_steps` integrator steps. At the default
@@ -358,7 +364,7 @@ impl Simulation {
             y[r..r + 2].copy_from_slice(&motor);
         }
         let mode = kernel
-            .decide(t, &mut y, None, None, exc)
+            .decide(t, &mut y, None, None, exc, &Reading::START)
             .map_err(StepError::Kernel)?;
         let state = SimulationState {
             t,
@@ -778,14 +784,54 @@ impl Simulation {
                         same_time = 0;
                     }
                     last_event_t = self.t;
-                    self.handle(kind, exc)?;
+                    self.handle(kind, exc, rtol, true, same_time)?;
                     after = Some(kind.restart_slot());
                 }
             }
         }
     }
 
-    fn handle(&mut self, kind: EventKind, exc: &Excitation) -> Result<(), StepError> {
+    /// The velocity resolution of each friction group at the relative tolerance `rtol`: rtol
+    /// times the group velocity's error scale (the combination of the velocities' absolute
+    /// scales that gives it). A group held stuck whose velocity stays within it is at rest: its
+    /// velocity is the round-off of the stick's constraint (Co-Simulation), or the drift of a
+    /// master's integrator that was not re-initialised (Model Exchange). Beyond it the group
+    /// moves (docs/physics.md §7.3).
+    pub fn rest_velocities(&self, rtol: f64) -> [f64; NG] {
+        let md = &self.kernel.md;
+        let d = md.d;
+        let mut rest = [0.0; NG];
+        for (g, r) in rest.iter_mut().enumerate().take(md.ng) {
+            *r = rtol
+                * (0..d)
+                    .map(|k| md.group_dir[g][k].abs() * self.scale[d + k])
+                    .sum::<f64>();
+        }
+        rest
+    }
+
+    /// The decision after event `kind` at the current state (§7), with the velocity resolution
+    /// of the relative tolerance `rtol`; `located`: the kernel's integrator located the crossing
+    /// (see [`Reading`]); `same_time`: the decisions made before this one at the same instant
+    /// (from [`SLIDING_AFTER`] on, the stick test holds to [`Reading::SLIDING`]). Painlevé and
+    /// lift-off end the simulation (§6.4).
+    fn handle(
+        &mut self,
+        kind: EventKind,
+        exc: &Excitation,
+        rtol: f64,
+        located: bool,
+        same_time: u32,
+    ) -> Result<(), StepError> {
+        let reading = Reading {
+            rest: self.rest_velocities(rtol),
+            located,
+            sliding: if same_time >= SLIDING_AFTER {
+                Reading::SLIDING
+            } else {
+                0.0
+            },
+        };
         let k = &self.kernel;
         match kind {
             EventKind::Painleve => {
@@ -806,7 +852,7 @@ impl Simulation {
         }
         let prev = self.info.mode;
         let tl = self.tl();
-        let mode = match k.decide(tl, &mut self.y, Some(&prev), Some(kind), exc) {
+        let mode = match k.decide(tl, &mut self.y, Some(&prev), Some(kind), exc, &reading) {
             Ok(m) => m,
             Err(e) => return Err(self.absolute(e)),
         };

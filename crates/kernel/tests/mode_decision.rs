@@ -40,7 +40,8 @@
 //! be wrong (a heavy nut at rest without an aiding load; a round-off hole at the end of the
 //! indeterminate stick); their comments give the evidence.
 
-use leadscrew_kernel::{EventKind, Excitation, Kernel, KernelError, Mode, NY};
+use leadscrew_kernel::data::NG;
+use leadscrew_kernel::{EventKind, Excitation, Kernel, KernelError, Mode, Reading, NY};
 use leadscrew_models::values::Values;
 use leadscrew_models::{defs, vr, ModelKind};
 
@@ -200,7 +201,12 @@ fn decide(
     e: &Excitation,
 ) -> (Result<Mode, KernelError>, [f64; NY]) {
     let mut yy = *y;
-    let r = k.decide(0.0, &mut yy, prev, fired, e);
+    let reading = Reading {
+        rest: [f64::INFINITY; NG],
+        located: true,
+        sliding: 0.0,
+    };
+    let r = k.decide(0.0, &mut yy, prev, fired, e, &reading);
     (r, yy)
 }
 

@@ -1,8 +1,9 @@
 //! The continuous states of a model for Model Exchange, in the order of the state vector, each
 //! with the variable that is its derivative: the independent coordinates p and their velocities
 //! ṗ (the kernel's order, docs/physics.md §3.5), the dissipated energy and the input work (§8),
-//! and the motor-side angle θ_i. The instance hands the master the kernel's integrator state in
-//! this order, and the packaging declares it (`<Derivatives>`, the `derivative` attributes).
+//! and the motor side of the coupling, θ_i and θ̇_i (the rotor's angle and speed in torque drive,
+//! §3.9). The instance hands the master the kernel's integrator state in this order, and the
+//! packaging declares it (`<Derivatives>`, the `derivative` attributes).
 
 use crate::defs;
 use crate::table::{vr, Initial, ModelKind};
@@ -35,7 +36,7 @@ fn independent(kind: ModelKind, position: u32) -> bool {
 }
 
 /// The continuous states of `kind` in the order of the state vector: p, ṗ, E_dissipated,
-/// W_input, θ_i.
+/// W_input, θ_i, θ̇_i.
 pub fn states(kind: ModelKind) -> Vec<State> {
     let coords: Vec<(u32, u32)> = defs::coordinates(kind)
         .iter()
@@ -69,7 +70,18 @@ pub fn states(kind: ModelKind) -> Vec<State> {
         state: vr::THETA_I,
         derivative: vr::OMEGA_I,
     });
+    out.push(State {
+        state: vr::OMEGA_I,
+        derivative: vr::ALPHA_I,
+    });
     out
+}
+
+/// Whether continuous state `state` of the state vector is an axial quantity (x, ẋ, x1, ẋ1),
+/// which a left-hand thread negates at the model's boundary (docs/physics.md §11.1): the
+/// kernel's states are right-handed.
+pub fn axial(state: &State) -> bool {
+    crate::defs::AXIAL.contains(&state.state)
 }
 
 /// The number of event indicators of every model: the most event functions one mode has
@@ -92,11 +104,11 @@ mod tests {
                     st.derivative
                 );
             }
-            // θ, ω and the three of energies and motor angle, plus x, v for compliant threads
-            // and the third body's pair
+            // θ, ω, the two energies and the motor side's angle and speed, plus x, v for
+            // compliant threads and the third body's pair
             let n = defs::coordinates(k).len();
             let d = if independent(k, vr::X) { n } else { n - 1 };
-            assert_eq!(s.len(), 2 * d + 3, "{k:?}");
+            assert_eq!(s.len(), 2 * d + 4, "{k:?}");
         }
     }
 }

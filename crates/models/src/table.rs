@@ -144,6 +144,9 @@ pub struct VarDef {
     pub description: &'static str,
     /// The selector whose items are the values of this Integer, for selectors
     pub selector: Option<&'static str>,
+    /// Outputs: the value references of the inputs the output depends on at an instant (in
+    /// Model Exchange; `<ModelStructure><Outputs>` lists them with the continuous states)
+    pub depends: &'static [u32],
     /// Bit i set: the variable belongs to `ModelKind::ALL[i]`
     pub models: u32,
 }

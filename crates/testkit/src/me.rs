@@ -294,6 +294,14 @@ pub struct Master<'a> {
     /// Continuous inputs the master sets at every evaluation, as a function of time: value
     /// references and their values at t
     pub inputs: Option<(Vec<u32>, InputFn)>,
+    /// Check the FMI rules of every event iteration ([`Master::event_iteration`]): once no new
+    /// one is needed, fmi2NewDiscreteStates again changes nothing, and every indicator of the
+    /// new mode is above zero
+    pub strict: bool,
+    /// The largest rise of E_stored and the largest fall of E_dissipated over one event
+    /// iteration (J): at an event the decision only removes kinetic energy (docs/physics.md
+    /// §7.10), so both stay at round-off
+    pub worst_event_energy: (f64, f64),
 }
 
 /// Values of continuous inputs at a time.
@@ -315,6 +323,8 @@ impl<'a> Master<'a> {
             events: 0,
             state_changes: 0,
             inputs: None,
+            strict: false,
+            worst_event_energy: (0.0, 0.0),
         };
         m.event_iteration();
         m.read_states();
@@ -332,6 +342,8 @@ impl<'a> Master<'a> {
             events: 0,
             state_changes: 0,
             inputs: None,
+            strict: false,
+            worst_event_energy: (0.0, 0.0),
         }
     }
 
@@ -348,9 +360,11 @@ impl<'a> Master<'a> {
     }
 
     /// Event mode at the current instant: fmi2NewDiscreteStates until no new one is needed,
-    /// then continuous-time mode.
+    /// then continuous-time mode. With `strict`, the rules of [`Master::strict`] are asserted.
     pub fn event_iteration(&mut self) {
         let a = self.i.api;
+        let stored = self.i.get_real(leadscrew_models::vr::E_STORED);
+        let dissipated = self.i.get_real(leadscrew_models::vr::E_DISSIPATED);
         for _ in 0..100 {
             let mut info = EventInfo::default();
             // SAFETY: live instance, valid pointer.
@@ -361,13 +375,61 @@ impl<'a> Master<'a> {
                 self.read_states();
             }
             if info.new_discrete_states_needed == 0 {
+                if self.strict {
+                    self.assert_settled();
+                }
+                let (de, dd) = (
+                    self.i.get_real(leadscrew_models::vr::E_STORED) - stored,
+                    self.i.get_real(leadscrew_models::vr::E_DISSIPATED) - dissipated,
+                );
+                self.worst_event_energy.0 = self.worst_event_energy.0.max(de);
+                self.worst_event_energy.1 = self.worst_event_energy.1.max(-dd);
                 // SAFETY: live instance.
                 let st = unsafe { (a.enter_continuous_time_mode)(self.i.c) };
                 self.check("fmi2EnterContinuousTimeMode", st);
+                if self.strict {
+                    let z = self.indicators();
+                    assert!(
+                        z.iter().all(|&v| v > 0.0),
+                        "t = {:e}: an indicator of the new mode is not above zero: {z:?}",
+                        self.t
+                    );
+                }
                 return;
             }
         }
         panic!("t = {:e}: the event iteration does not end", self.t);
+    }
+
+    /// After an event iteration that needs no more: fmi2NewDiscreteStates once more (a master
+    /// iterating several FMUs to a fixed point calls it again) changes nothing: no new mode, no
+    /// event counted, the same states and indicators.
+    fn assert_settled(&mut self) {
+        let a = self.i.api;
+        let events = self.i.get_integer(leadscrew_models::vr::EVENTS);
+        let z = self.indicators();
+        let mut x = vec![0.0; self.x.len()];
+        // SAFETY: live instance; x has nx elements.
+        unsafe { (a.get_continuous_states)(self.i.c, x.as_mut_ptr(), x.len()) };
+        let mut info = EventInfo::default();
+        // SAFETY: live instance, valid pointer.
+        let st = unsafe { (a.new_discrete_states)(self.i.c, &mut info) };
+        self.check("fmi2NewDiscreteStates (again)", st);
+        assert_eq!(
+            (
+                info.new_discrete_states_needed,
+                info.values_of_continuous_states_changed
+            ),
+            (0, 0),
+            "t = {:e}: a second fmi2NewDiscreteStates with nothing changed",
+            self.t
+        );
+        assert_eq!(self.i.get_integer(leadscrew_models::vr::EVENTS), events);
+        assert_eq!(self.indicators(), z, "t = {:e}", self.t);
+        let mut x2 = vec![0.0; x.len()];
+        // SAFETY: live instance; x2 has nx elements.
+        unsafe { (a.get_continuous_states)(self.i.c, x2.as_mut_ptr(), x2.len()) };
+        assert_eq!(x, x2, "t = {:e}", self.t);
     }
 
     /// Sets (t, x) and returns ẋ.
@@ -511,6 +573,81 @@ impl<'a> Master<'a> {
             self.finish_step(hs, full);
             if err < 1.0 / 32.0 {
                 h = (2.0 * h).min(h_max);
+            }
+        }
+        self.derivatives(self.t, &self.x.clone());
+    }
+
+    /// Classical RK4 at the fixed step `h` until `t_end` without locating events: after each
+    /// step fmi2CompletedIntegratorStep and the indicators' signs against those after the last
+    /// step, and event mode where either asks for it (a master that handles every event late,
+    /// by up to a step).
+    pub fn advance_rk4_unlocated(&mut self, t_end: f64, h: f64) {
+        let a = self.i.api;
+        self.derivatives(self.t, &self.x.clone());
+        let mut z_prev = self.indicators();
+        while self.t < t_end - 1e-15 {
+            let step = h.min(t_end - self.t);
+            let y = self.rk4(self.t, &self.x, step);
+            self.t += step;
+            self.x = y;
+            let (mut enter, mut stop) = (0, 0);
+            // SAFETY: live instance, valid pointers.
+            let st = unsafe { (a.completed_integrator_step)(self.i.c, 1, &mut enter, &mut stop) };
+            self.check("fmi2CompletedIntegratorStep", st);
+            let z = self.indicators();
+            let crossed = z
+                .iter()
+                .zip(&z_prev)
+                .any(|(now, before)| (*now > 0.0) != (*before > 0.0));
+            if enter != 0 || crossed {
+                // SAFETY: live instance.
+                let st = unsafe { (a.enter_event_mode)(self.i.c) };
+                self.check("fmi2EnterEventMode", st);
+                self.events += 1;
+                self.event_iteration();
+                z_prev = self.indicators();
+            } else {
+                z_prev = z;
+            }
+        }
+        self.derivatives(self.t, &self.x.clone());
+    }
+
+    /// Forward Euler at the fixed step `h` until `t_end`, as the simplest masters integrate
+    /// (the FMU Compliance Checker, fmusim's `euler`): no event location; after each step
+    /// `fmi2CompletedIntegratorStep`, then the signs of the indicators against those after the
+    /// last step, and event mode where either asks for it. Every step lands where it lands:
+    /// past a slip stop, a flank change, a contact or a stop by up to a step's worth.
+    pub fn advance_euler(&mut self, t_end: f64, h: f64) {
+        let a = self.i.api;
+        self.derivatives(self.t, &self.x.clone());
+        let mut z_prev = self.indicators();
+        while self.t < t_end - 1e-15 {
+            let step = h.min(t_end - self.t);
+            let dx = self.derivatives(self.t, &self.x.clone());
+            let x: Vec<f64> = self.x.iter().zip(&dx).map(|(x, d)| x + step * d).collect();
+            self.t += step;
+            self.x = x;
+            self.derivatives(self.t, &self.x.clone());
+            let (mut enter, mut stop) = (0, 0);
+            // SAFETY: live instance, valid pointers.
+            let st = unsafe { (a.completed_integrator_step)(self.i.c, 1, &mut enter, &mut stop) };
+            self.check("fmi2CompletedIntegratorStep", st);
+            let z = self.indicators();
+            let crossed = z
+                .iter()
+                .zip(&z_prev)
+                .any(|(now, before)| (*now > 0.0) != (*before > 0.0));
+            if enter != 0 || crossed {
+                // SAFETY: live instance.
+                let st = unsafe { (a.enter_event_mode)(self.i.c) };
+                self.check("fmi2EnterEventMode", st);
+                self.events += 1;
+                self.event_iteration();
+                z_prev = self.indicators();
+            } else {
+                z_prev = z;
             }
         }
         self.derivatives(self.t, &self.x.clone());

@@ -283,7 +283,7 @@ def test_tolerances_and_steps(lib, models):
 
 
 def test_damaged_states_are_rejected(lib, models):
-    """The serialized state: header layout (format 6); every truncation; a bit flip at every byte; another model's
+    """The serialized state: header layout (format 7); every truncation; a bit flip at every byte; another model's
     state; another version (checksum fixed): all fmi2Error."""
     blobs = {}
     for ident, guid, _ in models:
@@ -293,7 +293,7 @@ def test_damaged_states_are_rejected(lib, models):
             assert lib.fmi2DoStep(i.c, k * 1e-3, 1e-3, 0) == OK
         data = i.serialize(i.snapshot())
         blobs[ident] = data
-        assert data[:8] == b"LSFMUST\0" and struct.unpack("<I", data[8:12]) == (6,)
+        assert data[:8] == b"LSFMUST\0" and struct.unpack("<I", data[8:12]) == (7,)
         (n,) = struct.unpack("<H", data[12:14])
         assert data[14:14 + n] == ident.encode()
         assert i.deserialize(data) == OK
