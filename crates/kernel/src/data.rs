@@ -42,7 +42,7 @@ impl Tustin {
     /// (C¹), so that μ stays finite for every finite speed: a Model Exchange master may hand
     /// the mode a state far past its slip stop (a fixed step over it), where e^x would
     /// overflow at 709 v0.
-    #[inline]
+    #[inline(always)]
     pub fn mu(&self, speed: f64) -> f64 {
         let x = -speed / self.v0;
         // Past 54 ln 2 ≈ 37.43 Stribeck velocities, e^x < 2^-54 is below half an ulp of 1, so

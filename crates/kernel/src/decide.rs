@@ -502,6 +502,26 @@ impl<'a> Decision<'a> {
         }
     }
 
+    /// The flank of the thread load at rest in candidate `cand` (the sign of N with the thread
+    /// group's friction off, +1 at N = 0), or `preferred` with the antibacklash half (whose
+    /// main flank is fixed) or where the flanks are given (after a Flank event).
+    fn rest_flank(&self, cand: &Mode, preferred: i8) -> i8 {
+        let k = self.kernel;
+        let md = &k.md;
+        if md.preload.is_some() || matches!(self.fired, Some(EventKind::Flank)) {
+            return preferred;
+        }
+        let gt = md.group_of[md.thread];
+        let n0 = k
+            .solve_with(self.t, self.y, cand, self.exc, Some((gt, 0.0)))
+            .normal;
+        if n0 < 0.0 {
+            -1
+        } else {
+            1
+        }
+    }
+
     /// The candidate of enumeration number `code` (§7.6): digit g in base 3 is the choice
     /// (0, +1, −1) of group g. `None` where the code gives a group without a choice anything
     /// but 0 (each such group is enumerated once, with its fixed sign), or the group whose
@@ -565,13 +585,22 @@ impl<'a> Decision<'a> {
                 if nstuck != level {
                     continue;
                 }
-                // stuck threads of a rigid pair: the stick N is not decided by the flank (§5.7)
+                // Stuck threads of a rigid pair: the stick N is not decided by the flank (§5.7).
+                // The mode holds the flank that carries the load at rest (N with the threads'
+                // friction off), which the breakaway trials try first (§5.5): with a heavy
+                // carriage both flanks can give a consistent slip from rest, and the one the
+                // drive is held on is the one it would leave.
                 let once = rigid && m.slip[gt] == 0;
+                let at_rest = if once {
+                    self.rest_flank(&m, flanks[0])
+                } else {
+                    0
+                };
                 for &fl in flanks[..nflanks]
                     .iter()
                     .take(if once { 1 } else { nflanks })
                 {
-                    m.flank = fl;
+                    m.flank = if once { at_rest } else { fl };
                     let mut mm = m;
                     let Some(nabs) = self.consistent(&mut mm) else {
                         continue;
@@ -723,8 +752,18 @@ impl<'a> Decision<'a> {
                 .map_or(1, |p| if p.slip[gt] != 0 { p.slip[gt] } else { 1 });
         }
         if let Some(half) = &md.preload {
-            // the main half would need N1 < 0: it lifts off
-            return half.lift_off(t, exc.load(t));
+            // The main half would need N1 < 0 (it lifts off), unless it is pressed and the
+            // slip on its flank has a non-positive effective inertia: a heavy carriage
+            // (§5.4), the instability, not a lift-off.
+            let mut main = m;
+            main.flank = PreloadedHalf::FLANK;
+            let mut held = m;
+            held.slip[gt] = 0;
+            let pressed = k.stick_normal(t, y, &held, exc).0 > 0.0;
+            if !pressed || k.effective_inertia(t, y, &main, exc) > 0.0 {
+                return half.lift_off(t, exc.load(t));
+            }
+            return k.painleve(t, y, &main, exc, "no consistent value");
         }
         // report the flank whose effective inertia is not positive
         let mut mm = m;

@@ -12,6 +12,19 @@ pub enum KernelError {
         flank: i8,
         /// Effective inertia I − r_m² tan λ ξ m (generalised), kg m²
         inertia: f64,
+        /// The part of the screw side's inertia that the carriage's mass, reflected through the
+        /// lead, takes away (m r_m² tan λ ξ for 5.3), kg m²
+        reflected: f64,
+        /// The carriage mass at which the effective inertia of this flank vanishes with the
+        /// breakaway coefficient μ̃1 (the design's threshold, the largest μ of the law but for
+        /// its viscous rise), kg; NaN where the mass does not lower it
+        threshold: f64,
+        /// The carriage mass m, kg
+        mass: f64,
+        /// D/D₀ of the mode in play where other friction groups are stuck in it (NaN
+        /// otherwise): the effective inertia of that constrained motion relative to the
+        /// frictionless one, which the decision found non-positive
+        ratio: f64,
         /// The third coordinate's mass parameter that the generalised effective inertia also
         /// depends on ("m1", "I2"), or "" for a two-coordinate model
         third_mass: &'static str,
@@ -49,6 +62,10 @@ impl std::fmt::Display for KernelError {
                 t,
                 flank,
                 inertia,
+                reflected,
+                threshold,
+                mass,
+                ratio,
                 third_mass,
                 what,
             } => {
@@ -59,7 +76,17 @@ impl std::fmt::Display for KernelError {
                 };
                 write!(
                     f,
-                    "kinematic constraint instability at t = {t:.15} s: {what} for the thread normal force (flank sign {flank:+}); effective inertia I - r_m^2 tan(lambda) xi m = {inertia:.6e} kg.m2 for that sign{generalised} (rigid thread contact needs it > 0). The rigid threads lock up: raise the screw inertia I, lower the mass m or the friction coefficient mu_coulomb, or raise the lead (tan(lambda) = |lead| / (2 pi r_m); with tan(lambda) above the thread friction coefficient, xi < 0 and the instability cannot occur); or use a model with compliant threads (LeadScrewThreadCompliance, LeadScrewThreadSupportCompliance), where the contact force stays bounded"
+                    "kinematic constraint instability at t = {t:.15} s: {what} for the thread normal force (flank sign {flank:+}); effective inertia I - r_m^2 tan(lambda) xi m = {inertia:.6e} kg.m2 for that sign{generalised} (rigid thread contact needs it > 0)"
+                )?;
+                if ratio.is_finite() {
+                    write!(f, "; with the other friction groups as they are held, the motion's effective inertia is {ratio:.3e} of its frictionless value (it must be > 0)")?;
+                }
+                if threshold.is_finite() {
+                    write!(f, ". The carriage (m = {mass} kg), reflected through the lead, takes {reflected:.4e} kg.m2 of the screw side's inertia here; with the breakaway friction mu_coulomb this design moves on this flank only with m below {threshold:.4} kg")?;
+                }
+                write!(
+                    f,
+                    ". The rigid threads lock up: lower the mass m, raise the screw inertia I, lower the friction coefficient mu_coulomb, or raise the lead (tan(lambda) = |lead| / (2 pi r_m); with tan(lambda) above the thread friction coefficient, xi < 0 and the instability cannot occur); or simulate the drive with compliant threads (LeadScrewThreadCompliance, LeadScrewThreadSupportCompliance), whose contact force stays bounded (beyond the threshold its motion then depends on the contact stiffness k_c)"
                 )
             }
             KernelError::LiftOff { t, load, preload } => write!(

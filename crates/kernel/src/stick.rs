@@ -99,6 +99,29 @@ impl Kernel {
                 fc
             };
             leadscrew_numerics::integrator::illinois(f, (-1.0, fa), (1.0, fb), 1e-13, 60);
+        } else {
+            // A heavy carriage (§5.4): where the effective inertia of a trial is negative, its
+            // u̇ has the sign of the net force reversed. The breakaway function u̇ D(κ)/D(0),
+            // the Cramer numerator (§5.5), has no such pole and keeps the bracket of a stick
+            // (≥ 0 at κ = −1, ≤ 0 at +1); its root is where the net force balances.
+            let d0 = s0.det;
+            let b = |(u, s): (f64, Solution)| {
+                if d0 == 0.0 || s.det == 0.0 {
+                    (u, s)
+                } else {
+                    (u * s.det / d0, s)
+                }
+            };
+            let (ba, _) = b((fa, sa));
+            let (bb, _) = b((fb, sb));
+            if ba >= 0.0 && bb <= 0.0 {
+                let f = |c: f64| {
+                    let (bc, sc) = b(ud(c));
+                    best = sc;
+                    bc
+                };
+                leadscrew_numerics::integrator::illinois(f, (-1.0, ba), (1.0, bb), 1e-13, 60);
+            }
         }
         (best.normal, best.f_thread, best.n2)
     }

@@ -28,6 +28,11 @@ pub struct FrozenTrial {
     sign: [f64; 2],
     /// Number of flanks tried (1, or 2 for the thread group of a rigid pair without preload)
     flanks: usize,
+    /// N with the group's friction off (κ = 0) at the base point: its sign is the flank taken
+    /// where neither trial's N is consistent (the flank that carries the load at rest; N at
+    /// κ = 0 changes sign only where the load through the stick reverses, far from the Painlevé
+    /// regime where the choice matters)
+    normal0: f64,
     /// Determinant with κ = 0 (the normaliser of `Kernel::breakaway`)
     d0: f64,
 }
@@ -60,8 +65,10 @@ impl FrozenTrial {
             0
         } else if self.sign[1] * at(&self.normal[1]) >= 0.0 {
             1
+        } else if self.sign[0] * self.normal0 >= 0.0 {
+            0 // neither flank consistent: as `trial`, the flank of N at κ = 0
         } else {
-            0 // neither flank consistent: as `trial`, the first
+            1
         };
         (k, dt, dr)
     }
@@ -109,7 +116,18 @@ impl Kernel {
                     if sgn(flanks[1]) * sm.normal >= 0.0 {
                         sm
                     } else {
-                        sp // neither flank consistent: the Painlevé regime, decided elsewhere
+                        // Neither flank consistent: the breakaway would start on a branch of
+                        // non-positive effective inertia (Painlevé, decided elsewhere). The
+                        // breakaway function is that of the flank that carries the load at
+                        // rest, the sign of N with the group's friction off (§5.5): a heavy
+                        // carriage held stuck on that flank stays stuck until the net force
+                        // there says it must move.
+                        let s0 = self.solve_with(t, y, &m, exc, Some((g, 0.0)));
+                        if sgn(flanks[1]) * s0.normal > 0.0 {
+                            sm
+                        } else {
+                            sp
+                        }
                     }
                 }
             }
@@ -189,9 +207,9 @@ impl Kernel {
             ft.ud[k] = [u[0], u[1] - u[0], u[2] - u[0]];
             ft.normal[k] = [nf[0], nf[1] - nf[0], nf[2] - nf[0]];
         }
-        ft.d0 = self
-            .solve_with(t, y, &base, &points[0].1, Some((g, 0.0)))
-            .det;
+        let s0 = self.solve_with(t, y, &base, &points[0].1, Some((g, 0.0)));
+        ft.d0 = s0.det;
+        ft.normal0 = s0.normal;
         ft
     }
 

@@ -536,15 +536,17 @@ fn basic_painleve_when_no_flank_is_consistent() {
     assert_eq!((m.slip[0], m.flank), (1, 1));
 }
 
-/// At rest in the same region (μ = 0.5, aiding load R > F0), the breakaway function is the
-/// Cramer numerator, so the forward breakaway torque is still the static
-/// T0 + r_m ξ(μ)(R − F0) of flank +1. Past it, flank +1 has negative inertia and the only
-/// consistent slip is forward on flank −1 (N < 0: the screw drives the nut faster than the load
-/// alone accelerates it, since I (R − F0) − m l (τ − T0) = (R − F0) A(μ) − … < 0).
+/// At rest in the same region (μ = 0.5, aiding load R > F0). The stick holds the load on the
+/// flank of N with the group's friction off (§5.7): flank +1 while the coupling torque is below
+/// I R/(m l), flank −1 above. The breakaway trials take that flank first (§5.5).
 ///
-/// Below it the stick is consistent; for τ > T0 + I (R − F0)/(m l) forward slip on flank −1 is
-/// consistent too (non-uniqueness of the Painlevé region); the kernel keeps the stick (the
-/// mode with the most stuck groups wins, by its documented rule).
+/// - Well below (τ = 0.06 N m) a fresh decision sticks on flank +1, where forward slip has
+///   negative inertia and the breakaway function, the Cramer numerator, says hold.
+/// - Between τ_lo = T0 + I (R − F0)/(m l) and the static τ_f = T0 + r_m ξ(μ)(R − F0) the load
+///   rests on flank −1, where forward slip has positive inertia and is consistent: a fresh
+///   decision slips forward on flank −1 (N < 0: the screw drives the nut faster than the load
+///   alone accelerates it). A drive stuck since lower torques keeps the flank of its stick and
+///   holds until τ_f (`tests/parameter_range.rs` ramps the torque).
 #[test]
 fn basic_breakaway_in_the_painleve_region() {
     let (k, p) = setup(ModelKind::Basic, &[(vr::MU_COULOMB, 0.5)]);
@@ -553,21 +555,13 @@ fn basic_breakaway_in_the_painleve_region() {
     let tau_f = p.t0 + p.r_m * xi(&p, p.mu) * (load - p.f0);
     let tau_lo = p.t0 + p.i * (load - p.f0) / (p.m * p.l);
     assert!(tau_lo < tau_f);
-    // both stick and slip are consistent here: the kernel sticks
+    let m = basic_rest(&k, &p, 0.06, load);
+    assert_eq!((m.slip[0], m.flank), (0, 1), "stuck on flank +1");
     let m = basic_rest(&k, &p, 0.5 * (tau_lo + tau_f), load);
-    assert_eq!(m.slip[0], 0);
-    let crossed = |tau: f64| {
-        let m = basic_rest(&k, &p, tau, load);
-        assert!(m.slip[0] == 0 || m.slip[0] == 1, "tau {tau}: {m:?}");
-        m.slip[0] == 1
-    };
-    let tau = threshold(0.8 * tau_f, 1.2 * tau_f, crossed);
-    assert_rel(tau, tau_f, 1e-9, "forward breakaway, Painlevé region");
-    let m = basic_rest(&k, &p, tau_f * (1.0 + 1e-6), load);
     assert_eq!(
         (m.slip[0], m.flank),
         (1, -1),
-        "slip on the flank of positive inertia"
+        "slip on the flank of positive inertia that carries the load"
     );
 }
 
