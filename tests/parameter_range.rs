@@ -147,3 +147,80 @@ fn a_stick_in_the_painleve_region_holds_to_the_static_breakaway_torque() {
     );
     assert!((e.tau - tau_f).abs() < 1e-6 * tau_f, "{} vs {tau_f}", e.tau);
 }
+
+/// A preloaded antibacklash half that wedges is refused by name at initialization: its normal
+/// force N2 = P / (cos λ − μ' s sin λ) (docs/physics.md §4.2) has no positive value once
+/// μ' tan λ ≥ 1 at the breakaway coefficient. A screw radius of 10 µm with the default 2 mm
+/// lead (tan λ = 31.8, μ' tan λ = 6.4) and a flank angle of 89.99° (μ' = μ̃1 / cos α_n ≈ 1140
+/// at the default tan λ = 0.064) both wedge; the default design (μ' tan λ = 0.013) does not.
+#[test]
+fn a_wedging_preloaded_half_is_refused_at_initialization() {
+    for set in [
+        vec![P::R(vr::R_M, 1e-5)],
+        vec![
+            P::R(vr::I, 9.4e-4),
+            P::R(vr::FLANK_ANGLE, 89.99f64.to_radians()),
+        ],
+    ] {
+        let err = instance(ModelKind::Antibacklash, &set, 1e-8).expect_err("a wedging half");
+        let msg = err.message();
+        assert!(msg.contains("the preloaded nut half wedges"), "{msg}");
+        assert!(msg.contains("mu' tan(lambda) < 1"), "{msg}");
+    }
+    let inst = instance(ModelKind::Antibacklash, &[], 1e-8).expect("the default design");
+    assert!(r(&inst, vr::N2) > 0.0);
+}
+
+/// A rigid thread pair that wedges is refused at initialization as a wedge, not as a heavy
+/// carriage: with r_m = 10 µm (tan λ = 31.8, μ' tan λ = 6.4 ≥ 1) turning the screw against the
+/// flank whose friction points along the lead has cos λ + μ_s sin λ = cos λ (1 − μ' tan λ) < 0,
+/// and no finite normal force moves the pair whatever the inertias (docs/physics.md §5.4). The
+/// message names the wedge and no threshold mass (m = 5 kg is far below the 105 kg it named,
+/// even with no load and the motor at rest). Compliant threads keep the contact force bounded
+/// and run the same design with the power balance holding and positive dissipation.
+#[test]
+fn a_wedging_rigid_thread_pair_is_refused_as_a_wedge() {
+    let set = [P::R(vr::R_M, 1e-5)];
+    for kind in [
+        ModelKind::Basic,
+        ModelKind::SupportCompliance,
+        ModelKind::NutCompliance,
+    ] {
+        for extra in [vec![], vec![P::R(vr::F_LOAD, 0.0), P::R(vr::OMEGA_IN, 0.0)]] {
+            let all: Vec<P> = set.iter().copied().chain(extra).collect();
+            let err = instance(kind, &all, 1e-8).expect_err("a wedging rigid pair");
+            let msg = err.message();
+            assert!(msg.contains("the rigid threads wedge"), "{kind:?}: {msg}");
+            assert!(msg.contains("mu' tan(lambda) = 6.36"), "{kind:?}: {msg}");
+            assert!(!msg.contains("only with m below"), "{kind:?}: {msg}");
+        }
+        // the same design with μ' tan λ just below 1 initialises
+        let mu = 0.99 / (0.002 / (2.0 * std::f64::consts::PI * 1e-5));
+        instance(
+            kind,
+            &[set[0], P::R(vr::MU_COULOMB, mu), P::R(vr::MU_STRIBECK, 0.0)],
+            1e-8,
+        )
+        .unwrap_or_else(|e| panic!("{kind:?} mu' tan(lambda) = 0.99: {}", e.message()));
+    }
+    for kind in [
+        ModelKind::ThreadCompliance,
+        ModelKind::ThreadSupportCompliance,
+    ] {
+        let mut inst =
+            instance(kind, &set, 1e-8).unwrap_or_else(|e| panic!("{kind:?}: {}", e.message()));
+        let e0 = r(&inst, vr::E_STORED);
+        run(&mut inst, 0.01, 100, |_| {}).unwrap_or_else(|e| panic!("{kind:?}: {}", e.message()));
+        // W_input (drive and load) = ΔE_stored + E_dissipated, with E_dissipated ≥ 0
+        let (w, e, d) = (
+            r(&inst, vr::W_INPUT),
+            r(&inst, vr::E_STORED),
+            r(&inst, vr::E_DISSIPATED),
+        );
+        assert!(d > 0.0, "{kind:?}: E_dissipated {d}");
+        assert!(
+            (w - (e - e0) - d).abs() <= 1e-6 * w.abs(),
+            "{kind:?}: W_input {w}, E_stored {e0} -> {e}, E_dissipated {d}"
+        );
+    }
+}

@@ -8,7 +8,7 @@ use leadscrew_models::{vr, ModelKind};
 pub use leadscrew_testkit::oracle::{xi, Basic};
 
 /// A parameter or start value to set before initialization.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Debug)]
 pub enum P {
     R(u32, f64),
     I(u32, i32),

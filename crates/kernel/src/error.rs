@@ -40,6 +40,15 @@ pub enum KernelError {
         /// Preload P
         preload: f64,
     },
+    /// The antibacklash nut's preloaded half wedges: cos λ − μ s sin λ reaches 0 (§4.2).
+    Wedge {
+        /// Time
+        t: f64,
+        /// μ s of the threads at that instant (the coefficient of the sliding speed)
+        mu: f64,
+        /// tan λ
+        tan_l: f64,
+    },
     /// Both slip directions are consistent for a group.
     Ambiguous {
         /// Time
@@ -92,6 +101,11 @@ impl std::fmt::Display for KernelError {
             KernelError::LiftOff { t, load, preload } => write!(
                 f,
                 "antibacklash contact lost at t = {t:.15} s: the main nut half lifts off its flank (N1 -> 0) under the load F_load = {load} N against the preload P = k_n delta_n = {preload} N; the model (5.4) holds only while N1 > 0. Raise the preload (the parameter delta_n or k_n) above the load the drive sees, or use LeadScrewBacklash to simulate the nut with play"
+            ),
+            KernelError::Wedge { t, mu, tan_l } => write!(
+                f,
+                "the preloaded nut half wedges at t = {t:.15} s: the thread friction coefficient has risen with the sliding speed to mu' = {mu:.6} (mu_viscous), where mu' tan(lambda) = {:.6} reaches 1, so the half's normal force N2 = P / (cos(lambda) - mu' sin(lambda)) has no bounded value; the model (5.4) needs mu' tan(lambda) < 1: lower mu_viscous or the speed, or lower |lead| or raise r_m",
+                mu * tan_l
             ),
             KernelError::Ambiguous { t, group } => write!(
                 f,

@@ -89,8 +89,8 @@ impl Kernel {
         let mode = &info.mode;
         // N and det of the mode's own solve, computed once and only if asked for; an
         // all-slipping rigid mode has them in closed form (as its right-hand side does).
-        let mut main: Option<(f64, f64)> = known.map(|c| (c.normal, c.a));
-        let mut get_main = |k: &Kernel| -> (f64, f64) {
+        let mut main: Option<(f64, f64, f64)> = known.map(|c| (c.normal, c.a, c.mu));
+        let mut get_main = |k: &Kernel| -> (f64, f64, f64) {
             *main.get_or_insert_with(|| {
                 let fast = if info.slipping {
                     k.slipping_contact(t, y, info, exc)
@@ -100,9 +100,9 @@ impl Kernel {
                 fast.map_or_else(
                     || {
                         let s = k.solve(t, y, mode, exc);
-                        (s.normal, s.det)
+                        (s.normal, s.det, s.mu)
                     },
-                    |c| (c.normal, c.a),
+                    |c| (c.normal, c.a, c.mu),
                 )
             })
         };
@@ -147,7 +147,12 @@ impl Kernel {
                 EventKind::LiftOff => {
                     let gt = md.group_of[md.thread];
                     if mode.slip[gt] != 0 {
-                        get_main(self).0
+                        // while slipping also the preloaded half's own margin, which the
+                        // viscous rise of μ can close (§4.2): the lower of the two
+                        let (n, _, mu) = get_main(self);
+                        md.preload
+                            .as_ref()
+                            .map_or(n, |half| n.min(half.wedge_margin(mu * info.s_thread)))
                     } else {
                         self.stick_normal(t, y, mode, exc).0
                     }

@@ -13,7 +13,9 @@ use crate::{EventKind, KernelError};
 /// (0 while stuck, μ̃1 κ in a breakaway trial):
 /// - the generalized forces −r_m ξ2 P on θ and +P on x ([`PreloadedHalf::force`]);
 /// - its normal force N2 = P / (cos λ − μ s sin λ) ([`PreloadedHalf::normal`]);
-/// - the event LiftOff (N1 → 0), which ends the simulation ([`PreloadedHalf::lift_off`]);
+/// - the event LiftOff (N1 → 0, or, while the threads slip, its own wedge margin
+///   P (1 − μ s tan λ) → 0, [`PreloadedHalf::wedge_margin`]), which ends the simulation
+///   ([`PreloadedHalf::lift_off`], [`PreloadedHalf::wedge`]);
 /// - no stored energy that changes ([`PreloadedHalf::stored_energy`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PreloadedHalf {
@@ -69,6 +71,23 @@ impl PreloadedHalf {
     pub fn normal(&self, ms: f64) -> f64 {
         let cl = 1.0 / (1.0 + self.tan_l * self.tan_l).sqrt();
         self.preload / (cl - ms * self.tan_l * cl)
+    }
+
+    /// How far the half is from wedging at `ms` = μ s, in the units of N: P (1 − μ s tan λ),
+    /// the sign of the denominator cos λ − μ s sin λ of N2 scaled by the preload. It must stay
+    /// > 0: at 0, N2 has no bounded value (docs/physics.md §4.2).
+    #[inline]
+    pub fn wedge_margin(&self, ms: f64) -> f64 {
+        self.preload * (1.0 - ms * self.tan_l)
+    }
+
+    /// The error when the half wedges at time t with the thread coefficient μ s = `ms`.
+    pub fn wedge(&self, t: f64, ms: f64) -> KernelError {
+        KernelError::Wedge {
+            t,
+            mu: ms,
+            tan_l: self.tan_l,
+        }
     }
 
     /// The energy it stores: none that changes. The spring keeps its length (the second half

@@ -537,6 +537,7 @@ impl Simulation {
         match &mut e {
             KernelError::Painleve { t, .. }
             | KernelError::LiftOff { t, .. }
+            | KernelError::Wedge { t, .. }
             | KernelError::Ambiguous { t, .. }
             | KernelError::NoMode { t } => *t += self.t_origin,
         }
@@ -845,7 +846,16 @@ impl Simulation {
             }
             EventKind::LiftOff => {
                 if let Some(half) = &k.md.preload {
-                    return Err(self.absolute(half.lift_off(self.tl(), exc.load(self.tl()))));
+                    let tl = self.tl();
+                    // which of the half's two conditions closed (§4.2): its wedge margin,
+                    // while the threads slip, or the main half's N1
+                    let s = k.solve(tl, &self.y, &self.info.mode, exc);
+                    let ms = s.mu * self.info.s_thread;
+                    let slipping = self.info.s_thread != 0.0;
+                    if slipping && half.wedge_margin(ms) <= s.normal {
+                        return Err(self.absolute(half.wedge(tl, ms)));
+                    }
+                    return Err(self.absolute(half.lift_off(tl, exc.load(tl))));
                 }
             }
             _ => {}

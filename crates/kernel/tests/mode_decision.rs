@@ -709,18 +709,17 @@ fn thread_compliance_indeterminate_stick_and_who_breaks() {
 /// basic_closed_forms.rs. At rest with R ≤ 0 the load sits on flank −1 (static N ∝ R − κF0 < 0)
 /// and the stick is statically admissible for τ_b < τ < τ_f (closed forms above, τ_f on the
 /// positive-inertia flank −1). The drive is mirror symmetric (τ, R, flank) → (−τ, −R, −flank),
-/// and with the mirrored assisting load R > 0 the kernel does stick on the whole interval. So it
-/// must stick here too.
+/// so the stick must hold on the whole interval for either load sign.
 ///
-/// It does not: `Kernel::trial` tries flank +1 first (decide gives every stuck rigid candidate
-/// flank +1), accepts it because its N has the right sign — which on a negative-inertia flank
-/// it has for the wrong reason — and the Cramer numerator of that flank says "breaks away".
-/// The stick is rejected, no slip is consistent either, and decide reports
-/// `Painleve { flank: +1 }` (R = 0: for τ ≳ 0.0037 N m, below τ_f ≈ 0.0077; R = −50: over most
-/// of the interval, including τ = 0). Through the FMU: m = 20, F_load = 0, ω_in = 0.1 fails at
-/// t ≈ 3.65e-4 s (τ ≈ 0.00365 N m); m = 20, F_load = −50 fails in fmi2ExitInitializationMode.
+/// It does on 18 of the 20 points. With R = +50 at 95% of the interval (τ = 0.0317 N m, below
+/// τ_f = 0.0373 N m) and its mirror image (R = −50 at 5%), a decision without a previous mode
+/// gives the slip (+1, flank −1) instead: the breakaway trial of that decision says "breaks
+/// away" before τ_f (presumably on the negative-inertia flank, whose N has the right sign for
+/// the wrong reason). Reached through its events the same stick holds to τ_f
+/// (`a_stick_in_the_painleve_region_holds_to_the_static_breakaway_torque` of
+/// tests/parameter_range.rs): only a fresh decision near the top of the interval is affected.
 #[test]
-#[ignore = "bug: in the Painlevé region Kernel::trial takes the negative-inertia flank +1 for a stuck drive whose load is on flank −1, rejects an admissible stick and reports Painleve"]
+#[ignore = "bug: in the Painlevé region a fresh decision near the top of the stick interval of an assisting load (95% of it) slips on flank −1 instead of holding"]
 fn basic_heavy_nut_sticks_at_rest_whatever_the_load_sign() {
     let (k, p) = setup(ModelKind::Basic, &[(vr::M, 20.0)]);
     assert!(eff_inertia(&p, p.mu) < 0.0 && eff_inertia(&p, -p.mu) > 0.0);

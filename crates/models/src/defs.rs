@@ -19,7 +19,7 @@ use crate::models::{
 use crate::rules::{self, Shared};
 use crate::table::{vr, ModelKind};
 use crate::values::Values;
-use leadscrew_kernel::data::ModelData;
+use leadscrew_kernel::data::{ContactLaw, ModelData};
 
 /// One model, as the instance and the tests ask for it.
 pub struct Model {
@@ -56,7 +56,21 @@ pub fn coordinates(kind: ModelKind) -> &'static [(u32, u32)] {
 /// kernel data.
 pub fn build(kind: ModelKind, v: &Values) -> Result<ModelData, String> {
     let shared = rules::shared(v)?;
-    (model(kind).data)(&shared, v)?.derive()
+    let data = (model(kind).data)(&shared, v)?;
+    // A rigid thread pair wedges where the friction angle and the lead angle add up to 90° or
+    // more (μ̃1' tan λ ≥ 1 at the breakaway coefficient): on the flank whose friction points
+    // along the lead, cos λ + μ_s sin λ ≤ 0 and no finite normal force moves the pair, so the
+    // rigid model has no unique motion there (docs/physics.md §5.4). Compliant threads keep
+    // the contact force bounded and run such a design.
+    let mu = shared.tustin.mu_rest;
+    if matches!(data.law, ContactLaw::Rigid { .. }) && mu * shared.tl >= 1.0 {
+        return Err(format!(
+            "the rigid threads wedge: mu' tan(lambda) = {:.6e} >= 1 with the breakaway coefficient mu' = mu_coulomb / cos(alpha_n) = {mu:.6e} (alpha_n from flank_angle) and tan(lambda) = |lead| / (2 pi r_m) = {:.6e}; the lead angle and the friction angle add up to 90 degrees or more, and turning the screw one way needs an unbounded thread force, which a rigid thread pair cannot represent (efficiency_forward <= 0). Lower mu_coulomb or flank_angle, or lower tan(lambda) by raising r_m or lowering |lead|; or simulate the design with compliant threads (LeadScrewThreadCompliance, LeadScrewThreadSupportCompliance)",
+            mu * shared.tl,
+            shared.tl
+        ));
+    }
+    data.derive()
 }
 
 /// What the instance derives from the parameters besides the kernel data: the calculated

@@ -21,6 +21,17 @@ fn data(s: &Shared, v: &Values) -> Result<ModelData, String> {
     let kn = p("k_n", vr::K_N, NonNegative)?;
     let dn = p("delta_n", vr::DELTA_N, NonNegative)?;
     data.preload = PreloadedHalf::new(kn * dn, s.r_m, s.tl);
+    // The preloaded half presses the opposite flank with N2 = P / (cos λ − μ s sin λ)
+    // (docs/physics.md §4.2): at the forward breakaway (μ s = μ̃1') the denominator must stay
+    // positive, or the half wedges and no positive N2 exists.
+    let mu = s.tustin.mu_rest;
+    if data.preload.is_some() && mu * s.tl >= 1.0 {
+        return Err(format!(
+            "the preloaded nut half wedges: cos(lambda) - mu' sin(lambda) = {:.6e} <= 0 at the breakaway coefficient mu' = mu_coulomb / cos(alpha_n) = {mu} (tan(lambda) = {:.6e} from lead and r_m, alpha_n from flank_angle), so its normal force N2 = P / (cos(lambda) - mu' sin(lambda)) has no positive value; the model (5.4) needs mu' tan(lambda) < 1: lower mu_coulomb or flank_angle, or lower |lead| or raise r_m",
+            s.cl - mu * s.sl,
+            s.tl
+        ));
+    }
     friction_elements(&mut data, s);
     Ok(data)
 }
