@@ -95,7 +95,7 @@ fn huge_step_discards(inst: &mut Instance) {
 }
 
 /// `fmi2DoStep(0, 1e300)` with max_steps = 1 returns (fmi2Discard at fmi2LastSuccessfulTime,
-/// after at most 10 integrator steps) instead of running for ever.
+/// after one integrator step) instead of running for ever.
 #[test]
 fn the_work_limit_bounds_a_huge_step() {
     let mut inst = basic_with_work_limit(1);
@@ -104,27 +104,37 @@ fn the_work_limit_bounds_a_huge_step() {
     assert!(t > 0.0 && t < 1e300, "last successful time {t}");
 }
 
-/// The work of one huge step is bounded by ten seconds' worth of `max_steps`
-/// (at the default 2e6 per second, 2e7 steps: seconds of computing, where 1000 seconds' worth
-/// kept a hostile master's `fmi2DoStep(0, 1e300)` busy for minutes): with max_steps = 1000 a
-/// step of 1e300 s takes at most 10,000 integrator steps, accepted and rejected, and more than
-/// the 1000 of a one-second step.
+/// The work of one call does not grow with the step's length: with max_steps = 1000 and a
+/// damper so stiff (c_x = 1e13 N s/m) that the limit stops any step, a step of 1 s and one of
+/// 100 s both end after exactly 1000 integrator steps, accepted and rejected, at about the same
+/// fmi2LastSuccessfulTime (only the first step size depends on where the step would end).
 #[test]
-fn a_huge_step_does_at_most_ten_seconds_worth_of_work() {
-    let mut inst = basic_with_work_limit(1000);
+fn a_huge_step_does_no_more_work_than_a_short_one() {
     let work = |inst: &Instance| {
         let s = inst.simulation().expect("a simulation").stats();
         s.steps + s.rejected
     };
-    let before = work(&inst);
-    huge_step_discards(&mut inst);
-    let done = work(&inst) - before;
-    // the README's rule: at most 10 × max_steps
-    let bound = 10 * 1000;
-    assert!(
-        done <= bound && done > 1000,
-        "{done} integrator steps, bound {bound}"
-    );
+    let mut ends = vec![];
+    for h in [1.0, 100.0] {
+        let mut inst = Instance::new(ModelKind::Basic);
+        inst.setup_experiment(None, 0.0, None).expect("setup");
+        for (v, x) in [(vr::C_X, 1e13), (vr::OMEGA_IN, 2.0), (vr::F_LOAD, 0.0)] {
+            inst.set_real(v, x, Phase::Instantiated).expect("set");
+        }
+        inst.set_integer(vr::MAX_STEPS, 1000, Phase::Instantiated)
+            .expect("set");
+        inst.enter_initialization().expect("enter");
+        inst.exit_initialization().expect("exit");
+        let before = work(&inst);
+        match inst.do_step(0.0, h) {
+            Err(FmuError::Discard(m)) => assert!(m.contains("max_steps"), "{m}"),
+            other => panic!("h = {h}: expected fmi2Discard, got {other:?}"),
+        }
+        assert_eq!(work(&inst) - before, 1000, "h = {h}");
+        ends.push(inst.time());
+    }
+    assert!(ends[0] > 0.0 && ends[0] < 1.0, "{ends:?}");
+    assert!((ends[0] - ends[1]).abs() < 1e-3 * ends[0], "{ends:?}");
 }
 
 /// Parameters whose numbers overflow: no output is ever returned non-finite with fmi2OK. The

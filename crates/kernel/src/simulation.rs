@@ -19,12 +19,6 @@ pub const ZENO_LIMIT: u32 = 64;
 /// [`Reading::SLIDING`] (a group that keeps stopping at once is at its threshold).
 pub const SLIDING_AFTER: u32 = 4;
 
-/// The longest interval, s, over which `max_steps` per second adds up in one call: the work
-/// of one `fmi2DoStep` is at most this many times `max_steps` integrator steps. At the default
-/// `max_steps` (2e6) that is 2e7 steps, seconds of computing: a step of 1e300 s returns
-/// fmi2Discard in that time instead of keeping the master waiting for half an hour.
-const MAX_BUDGET_SPAN: f64 = 10.0;
-
 /// Absolute error scale of a velocity per unit of its coordinate's scale, 1/s: see
 /// `Simulation::from_state`.
 const VELOCITY_SCALE_PER_S: f64 = 1e3;
@@ -656,10 +650,11 @@ impl Simulation {
 
     /// Integrates to `t_end` with the excitation `exc`, locating and handling every event.
     ///
-    /// `max_steps` bounds the work: integrator steps (accepted and rejected) per second of the
-    /// interval, and at least `max_steps`, so that no parameter set (an absurdly stiff damper, a
-    /// huge input derivative) keeps the master waiting for hours. It counts steps, not seconds,
-    /// so it is deterministic.
+    /// `max_steps` bounds the work of the call: at most that many integrator steps (accepted
+    /// and rejected), whatever the interval's length, so that no parameter set (an absurdly
+    /// stiff damper, a huge input derivative) and no step size (1e300 s) keeps the master
+    /// waiting. It counts steps, not seconds, so it is deterministic; a step of these models
+    /// costs microseconds, so the default bounds a call to seconds.
     pub fn advance(
         &mut self,
         t_end: f64,
@@ -672,16 +667,12 @@ impl Simulation {
         let local = self.local(exc);
         self.book_input_jump(&local);
         let exc = &local;
-        let span = (t_end - self.t).max(0.0);
-        // per second of the interval, over at most MAX_BUDGET_SPAN seconds of it: a call never
-        // does more than that many seconds' worth, however long the step (1e300 s)
-        let allowed = (max_steps as f64 * span.clamp(1.0, MAX_BUDGET_SPAN)).min(1e15) as u64;
         let limit = self
             .integ
             .stats
             .steps
             .saturating_add(self.integ.stats.rejected)
-            .saturating_add(allowed);
+            .saturating_add(max_steps);
         let mut same_time = 0u32;
         let mut last_event_t = f64::NAN;
         // The carried first stage serves only if f is the same function at its state: same
