@@ -672,8 +672,13 @@ impl<'a> Decision<'a> {
                 let ud = sgn(mode.slip[g]) * md.group_velocity(g, &s.pdd);
                 // The group whose breakaway was just located has u̇ = 0 to round-off there;
                 // accept it down to round-off of the accelerations (the spread between the two
-                // breakaway trials is their scale). Everywhere else the sign must be strict.
-                let slack = if self.forced == Some((g, mode.slip[g])) {
+                // breakaway trials is their scale). So do the groups that leave a statically
+                // indeterminate stick at its located end (§7.8): an ulp past the margin's zero
+                // their slip from rest still starts with u̇ = 0 to round-off. Everywhere else
+                // the sign must be strict.
+                let located = self.forced == Some((g, mode.slip[g]))
+                    || matches!(self.fired, Some(EventKind::Indeterminate));
+                let slack = if located {
                     let (um, _) = k.trial(t, y, mode, g, -mode.slip[g], exc);
                     1e-9 * (ud.abs() + um.abs())
                 } else {

@@ -130,6 +130,12 @@ impl Kernel {
     /// than degrees of freedom): the reactions λ = λ0 + t z satisfy the force balance for every
     /// t; the stick holds while some t keeps every |λ_j| within its capacity. Returns the width
     /// of that admissible interval (negative: empty) and the thread reaction at its midpoint.
+    /// A group without capacity (the threads while their normal force is zero: the load is on
+    /// the nut's own friction) pins t to its zero reaction; the margin is then the least slack
+    /// of the other groups there, which ends the stick when they can no longer hold, instead of
+    /// an interval of width zero that is "at its end" for as long as N stays zero (a margin
+    /// that is identically 0 fires wherever round-off first makes it negative, at the end of
+    /// whatever integrator step, docs/physics.md §7.8).
     pub(crate) fn indeterminate_margin(
         &self,
         t: f64,
@@ -183,13 +189,26 @@ impl Kernel {
         let mut hi = f64::INFINITY;
         let mut fixed_margin = f64::INFINITY;
         let zn = z.iter().map(|x| x * x).sum::<f64>().sqrt();
-        for j in 0..3 {
+        let caps: [f64; 3] = std::array::from_fn(|j| {
             let el = (0..md.ne).find(|&e| md.group_of[e] == j);
-            let cap = match el.map(|e| md.elements[e].law) {
+            match el.map(|e| md.elements[e].law) {
                 Some(ElementLaw::Coulomb(c)) => c,
                 Some(ElementLaw::Thread) => md.tustin.mu_rest * nf.abs(),
                 None => 0.0,
-            };
+            }
+        });
+        let jt = md.group_of[md.thread];
+        // a group without capacity whose reaction depends on t pins t
+        if let Some(jp) = (0..3).find(|&j| caps[j] == 0.0 && z[j].abs() > 1e-14 * zn) {
+            let tp = -l0[jp] / z[jp];
+            let slack = (0..3)
+                .filter(|&j| j != jp)
+                .map(|j| caps[j] - (l0[j] + tp * z[j]).abs())
+                .fold(f64::INFINITY, f64::min);
+            return (slack, l0[jt] + tp * z[jt]);
+        }
+        for j in 0..3 {
+            let cap = caps[j];
             if z[j].abs() <= 1e-14 * zn {
                 fixed_margin = fixed_margin.min(cap - l0[j].abs());
             } else {
@@ -202,7 +221,6 @@ impl Kernel {
         let width = (hi - lo) * zn;
         let margin = width.min(fixed_margin);
         let tm = 0.5 * (lo + hi);
-        let jt = md.group_of[md.thread];
         (margin, l0[jt] + tm * z[jt])
     }
 }

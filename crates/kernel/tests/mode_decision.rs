@@ -36,9 +36,9 @@
 //! Flanks of the compliant laws: sign(k_c δ + c_c δ̇); with backlash δ_b, side = sign(δ) when
 //! |δ| > δ_b/2, else side = flank = 0 (gap).
 //!
-//! Two tests are `#[ignore]`d: they state the expected behaviour where `decide` is believed to
-//! be wrong (a heavy nut at rest without an aiding load; a round-off hole at the end of the
-//! indeterminate stick); their comments give the evidence.
+//! One test is `#[ignore]`d: it states the expected behaviour where `decide` is believed to be
+//! wrong (a fresh decision for a heavy nut near the top of its stick interval); its comment
+//! gives the evidence.
 
 use leadscrew_kernel::data::NG;
 use leadscrew_kernel::{EventKind, Excitation, Kernel, KernelError, Mode, Reading, NY};
@@ -742,13 +742,12 @@ fn basic_heavy_nut_sticks_at_rest_whatever_the_load_sign() {
 
 /// The end of the indeterminate stick of 5.5 (second case above, F0 = 0.5): within ±300 ulps
 /// of the closed-form torque every decision after the `Indeterminate` event (prev = the implied
-/// stick) must give a mode, the stick or slip (0, +1, −1). At one value of θ_i (an ulp past the
-/// margin's zero) decide returns `NoMode`: the margin test already fails, while the slip's
-/// acceleration (u̇ > 0 required strictly, with no slack for this event, unlike a Breakaway
-/// event) is still zero or negative by round-off. The event locator returns a state at most
-/// `event_tolerance` (a few ulps of t) past the crossing, so a step can end there.
+/// stick) must give a mode, the stick or slip (0, +1, −1). An ulp past the margin's zero the
+/// margin test already fails while the slip's acceleration from rest is still zero or negative
+/// by round-off; the slip is accepted down to round-off there, as after a located Breakaway
+/// (without that slack, `NoMode` at one value of θ_i). The event locator returns a state at
+/// most `event_tolerance` (a few ulps of t) past the crossing, so a step can end there.
 #[test]
-#[ignore = "bug: NoMode an ulp past the end of the statically indeterminate stick (no round-off slack for the Indeterminate event)"]
 fn indeterminate_stick_end_has_no_round_off_hole() {
     let (k, p) = setup(ModelKind::ThreadCompliance, &[(vr::F0, 0.5)]);
     let x0 = -1e-6;
