@@ -224,3 +224,186 @@ fn a_wedging_rigid_thread_pair_is_refused_as_a_wedge() {
         );
     }
 }
+
+/// The outcome of one run of [`grid_run`]: the energies at the end, or the error's kind.
+#[derive(Debug)]
+enum Outcome {
+    Ran { w: f64, de: f64, d: f64, theta: f64 },
+    Failed(String),
+}
+
+/// Runs `kind` with `set` for 10 ms in steps of `h` at tolerance `tol`: W_input, ΔE_stored,
+/// E_dissipated and θ at the end, or the kind of error (the message up to " at t"); None where
+/// initialization refuses the design.
+fn grid_run(kind: ModelKind, set: &[P], h: f64, tol: f64) -> Option<Outcome> {
+    let mut inst = instance(kind, set, tol).ok()?;
+    let e0 = r(&inst, vr::E_STORED);
+    let n = (0.01 / h).round() as usize;
+    Some(match run(&mut inst, h, n, |_| {}) {
+        Ok(()) => Outcome::Ran {
+            w: r(&inst, vr::W_INPUT),
+            de: r(&inst, vr::E_STORED) - e0,
+            d: r(&inst, vr::E_DISSIPATED),
+            theta: r(&inst, vr::THETA),
+        },
+        Err(e) => Outcome::Failed(e.message().split(" at t").next().unwrap_or("").to_string()),
+    })
+}
+
+/// Random valid designs far from the defaults give the same physics on a 1 ms and a 0.1 ms
+/// communication grid (docs/physics.md §6.3, §8): every Real parameter of every model is drawn
+/// log-uniformly within a factor 1000 of its default (or 0 where a damper or friction term may
+/// vanish), μ̃1 log-uniformly in [2e-4, 1] and μ̃2 below it, the inputs anywhere in ±50 rad/s
+/// and ±500 N, from a fixed seed. A design either fails with an fmi2Error on both grids (the
+/// reason may differ), or runs on both with the power balance W_input = ΔE_stored +
+/// E_dissipated to 1e-4 of the energies and E_dissipated ≥ 0 to the same; and where the result
+/// does not depend on the tolerance (the 1 ms run at 1e-10 agrees with the one at 1e-8 to 1e-5
+/// in W_input, E_dissipated and θ), W_input, E_dissipated and θ agree between the grids to
+/// 1e-4. A design whose result moves with the tolerance (a chaotic stick-slip of very stiff
+/// threads) is counted, and its grids are compared only through their power balances; at most
+/// a tenth of those that run may be such. Designs that initialization refuses are counted; at
+/// least half of them must run.
+#[test]
+fn random_extreme_designs_give_the_same_physics_on_a_fine_and_a_coarse_grid() {
+    random_extreme_designs(0x6772_6964_0023, 40);
+}
+
+/// The same over 300 rounds (2100 designs) from another seed. It fails at round 39: a
+/// ThreadSupportCompliance design (r_m = 0.86 m, lead 0.2 mm, k = 9518 N m/rad, k_c = 2.3e7
+/// N/m, c_c = 7118 N s/m, k1 = 5.9e6 N/m, ω_in = −16.6 rad/s) runs to 10 ms on the 1 ms grid
+/// and ends in "no consistent friction mode" at 6.99 ms on the 0.1 ms grid, where a compliant
+/// model always has a mode; before it, two heavy antibacklash designs (m = 9.2 and 2555 kg)
+/// report a kinematic constraint instability on one grid and the lift-off of the main half on
+/// the other.
+#[test]
+#[ignore = "bug: a compliant model's mode decision finds no consistent mode on one grid of a design that runs on the other (ThreadSupportCompliance, round 39 of seed 0x6772_6964_0024)"]
+fn random_extreme_designs_from_a_second_seed() {
+    random_extreme_designs(0x6772_6964_0024, 300);
+}
+
+/// `rounds` rounds of seven random designs from `seed` (see the test above).
+fn random_extreme_designs(seed: u64, rounds: usize) {
+    use leadscrew_models::table::{Causality, Start, VarType};
+    let mut rng = fastrand::Rng::with_seed(seed);
+    let (mut compared, mut sensitive, mut refused, mut failed) = (0, 0, 0, 0);
+    for round in 0..rounds {
+        for &kind in ModelKind::ALL {
+            let mut set = Vec::new();
+            for d in kind.variables() {
+                if d.ty != VarType::Real || rng.u8(0..3) == 0 {
+                    continue;
+                }
+                // the dampers and friction terms that may vanish
+                let may_vanish = [
+                    "c",
+                    "c_x",
+                    "T0",
+                    "F0",
+                    "mu_stribeck",
+                    "mu_viscous",
+                    "c_c",
+                    "c1",
+                    "c2",
+                ]
+                .contains(&d.name);
+                let x = match d.causality {
+                    // friction coefficients up to 1, beyond any lead screw's material pairing
+                    Causality::Parameter if d.vr == vr::MU_COULOMB => {
+                        2e-4 * (1.0f64 / 2e-4).powf(rng.f64())
+                    }
+                    Causality::Parameter => match d.start {
+                        Some(Start::Real(_)) if may_vanish && rng.u8(0..6) == 0 => 0.0,
+                        Some(Start::Real(s)) if s != 0.0 => s * 10f64.powf(rng.f64() * 6.0 - 3.0),
+                        _ => continue,
+                    },
+                    Causality::Input if d.vr == vr::OMEGA_IN => 100.0 * rng.f64() - 50.0,
+                    Causality::Input if d.vr == vr::F_LOAD => 1000.0 * rng.f64() - 500.0,
+                    _ => continue,
+                };
+                set.push(P::R(d.vr, x));
+            }
+            // μ̃2 ≤ μ̃1 (docs/physics.md §2.1): the drop as a fraction of the coefficient drawn
+            let mu1 = set.iter().find_map(|p| match *p {
+                P::R(v, x) if v == vr::MU_COULOMB => Some(x),
+                _ => None,
+            });
+            let mu1 = mu1.unwrap_or(0.2);
+            for p in set.iter_mut() {
+                if let P::R(v, x) = p {
+                    if *v == vr::MU_STRIBECK {
+                        *x = mu1 * rng.f64();
+                    }
+                }
+            }
+            let ctx = format!("round {round} {kind:?} {set:?}");
+            let (Some(a), Some(b)) = (
+                grid_run(kind, &set, 1e-3, 1e-8),
+                grid_run(kind, &set, 1e-4, 1e-8),
+            ) else {
+                refused += 1;
+                continue;
+            };
+            match (a, b) {
+                (Outcome::Failed(ea), Outcome::Failed(eb)) => {
+                    // refused on both grids, as fmi2Error; the reason may differ where the
+                    // design is far outside what a drive is (μ̃1 = 180 fails as "no
+                    // consistent friction mode" on one grid, "step size fell below round-off"
+                    // on the other)
+                    if ea != eb {
+                        eprintln!("{ctx}: fails on both grids, as {ea:?} / {eb:?}");
+                    }
+                    failed += 1;
+                }
+                (
+                    Outcome::Ran { w, de, d, theta },
+                    Outcome::Ran {
+                        w: w2,
+                        de: de2,
+                        d: d2,
+                        theta: theta2,
+                    },
+                ) => {
+                    let scale = w.abs().max(de.abs()).max(d.abs()).max(1e-12);
+                    for (what, (w, de, d)) in [("1 ms", (w, de, d)), ("0.1 ms", (w2, de2, d2))] {
+                        assert!(
+                            (w - de - d).abs() <= 1e-4 * scale,
+                            "{ctx} {what}: W_input {w} ΔE_stored {de} E_dissipated {d}"
+                        );
+                        assert!(d >= -1e-4 * scale, "{ctx} {what}: E_dissipated {d}");
+                    }
+                    let tight = grid_run(kind, &set, 1e-3, 1e-10);
+                    let settled = matches!(tight, Some(Outcome::Ran { w: wt, d: dt, theta: tt, .. })
+                        if (wt - w).abs() <= 1e-5 * scale && (dt - d).abs() <= 1e-5 * scale
+                            && (tt - theta).abs() <= 1e-5 * theta.abs().max(1e-6));
+                    if !settled {
+                        sensitive += 1;
+                        continue;
+                    }
+                    assert!(
+                        (w - w2).abs() <= 1e-4 * scale && (d - d2).abs() <= 1e-4 * scale,
+                        "{ctx}: W_input {w} / {w2}, E_dissipated {d} / {d2}"
+                    );
+                    assert!(
+                        (theta - theta2).abs() <= 1e-4 * theta.abs().max(1e-6),
+                        "{ctx}: theta {theta} / {theta2}"
+                    );
+                    compared += 1;
+                }
+                (a, b) => panic!("{ctx}: the grids disagree: 1 ms {a:?}, 0.1 ms {b:?}"),
+            }
+        }
+    }
+    eprintln!(
+        "{compared} compared, {sensitive} tolerance-sensitive, {failed} failed alike, {refused} refused"
+    );
+    let ran = compared + sensitive;
+    assert!(
+        ran >= (ran + failed + refused) / 2,
+        "{ran} ran of {}",
+        ran + failed + refused
+    );
+    assert!(
+        sensitive * 10 <= ran,
+        "{sensitive} of {ran} depend on the tolerance"
+    );
+}

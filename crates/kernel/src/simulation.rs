@@ -61,6 +61,12 @@ impl Ode<NY, NEV> for InMode<'_> {
     fn event_slopes(&mut self, t: f64, y: &[f64; NY], dy: &[f64; NY], dg: &mut [f64; NEV]) {
         self.kernel.event_slopes(t, y, self.info, self.exc, dy, dg);
     }
+    /// The breakaway trials of a mode in which other groups slip (docs/physics.md §6.3): their
+    /// value follows the slipping groups' state and can fall through zero and rise again
+    /// within one step (a stuck group's breakaway and a short slip excursion).
+    fn dips_unseen(&self, i: usize) -> bool {
+        !self.info.frozen && matches!(self.info.events[i], EventKind::Breakaway(..))
+    }
 }
 
 /// `exc` with θ_i counted from `offset` and time from `t_origin`.

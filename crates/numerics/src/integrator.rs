@@ -64,6 +64,14 @@ pub trait Ode<const NY: usize, const NEV: usize> {
         let _ = (t, y, dy);
         dg.fill(f64::NAN);
     }
+    /// Whether event function i, which has no slope in closed form, may dip below zero and
+    /// back within a step, so that DOP853 estimates its slopes from its last three values for
+    /// the dip test, samples the first step of a run in the middle, and shortens a step after a
+    /// fall (false, the default: the function is tested at the step's ends only).
+    fn dips_unseen(&self, i: usize) -> bool {
+        let _ = i;
+        false
+    }
 }
 
 /// Where an event function that is ≥ 0 at both ends of a step may dip below zero inside it:
@@ -148,6 +156,9 @@ pub struct Carry<const NY: usize, const NEV: usize> {
     pub k1: [f64; NY],
     /// The event functions at (t, y), as evaluated (not yet clamped at zero)
     pub g: [f64; NEV],
+    /// The start of the step that ended at (t, y) and the event functions there, for the dip
+    /// test of the next call's first step (DOP853; see `parabola_slopes` there)
+    pub prev: Option<(f64, [f64; NEV])>,
 }
 
 impl<const NY: usize, const NEV: usize> Default for Carry<NY, NEV> {
@@ -158,6 +169,7 @@ impl<const NY: usize, const NEV: usize> Default for Carry<NY, NEV> {
             y: [0.0; NY],
             k1: [0.0; NY],
             g: [0.0; NEV],
+            prev: None,
         }
     }
 }
@@ -470,6 +482,7 @@ impl Integrator {
             y: *y,
             k1: *k1,
             g: *g,
+            prev: None,
         };
         true
     }
@@ -681,6 +694,7 @@ impl Integrator {
                     (t0, t1, h),
                     (&g_old, &g_new),
                     (&dg_old, &dg_new),
+                    None,
                     rtol,
                 );
             }
@@ -737,6 +751,7 @@ impl Integrator {
         (t0, t1, h): (f64, f64, f64),
         (g_old, g_new): (&[f64; NEV], &[f64; NEV]),
         (dg_old, dg_new): (&[f64; NEV], &[f64; NEV]),
+        estimated: Option<&[bool; NEV]>,
         rtol: f64,
     ) -> Option<(usize, f64, f64)> {
         let mut first: Option<(usize, f64, f64)> = None;
@@ -748,7 +763,15 @@ impl Integrator {
             let dip = if g1 < 0.0 || rtol > DOP853_BELOW {
                 None
             } else {
-                hidden_dip(g0, g1, h * dg_old[i], h * dg_new[i], rtol * g0.max(g1))
+                // Slopes estimated from the last three values (`estimated`) show the curvature
+                // but not the depth: a dip they bring within a tenth of the function's values
+                // of zero is looked for on the dense output, which decides.
+                let floor = if estimated.is_some_and(|e| e[i]) {
+                    -0.1 * g0.max(g1)
+                } else {
+                    rtol * g0.max(g1)
+                };
+                hidden_dip(g0, g1, h * dg_old[i], h * dg_new[i], floor)
             };
             if g1 >= 0.0 && dip.is_none() {
                 continue;

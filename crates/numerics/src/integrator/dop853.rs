@@ -466,6 +466,12 @@ impl Integrator {
     ) -> Stop {
         let nev = ode.nev();
         let mut k: Stages<NY> = [[0.0; NY]; 16];
+        // the previous accepted step's start and event values, within this run or carried from
+        // the call that ended at this very state: where an event function has no slope of its
+        // own (a breakaway trial), the parabola through its last three values gives the slopes
+        // of the dip test
+        let mut prev: Option<(f64, [f64; NEV])> =
+            if carry.holds(*t, y) { carry.prev } else { None };
         let (k1, mut g_old, mut dg_old, mut record) =
             self.begin(ode, *t, y, t_end, rtol, start, 1.0 / 8.0, carry);
         k[0] = k1;
@@ -506,6 +512,39 @@ impl Integrator {
                 ode.event_slopes(t1, &y1, &k[12], &mut dg_new);
                 let mut interp: Option<Dense8<NY>> = None;
                 let mut make = |ode: &mut O| dense(ode, t0, h, y, &y1, &mut k);
+                let (mut d0, mut d1) = (dg_old, dg_new);
+                let mut estimated = [false; NEV];
+                let (g0, g1) = ((t0, &g_old), (t1, &g_new));
+                let unseen: [bool; NEV] = std::array::from_fn(|i| i < nev && ode.dips_unseen(i));
+                if let Some((tp, gp)) = &prev {
+                    parabola_slopes(
+                        [(*tp, gp), g0, g1],
+                        (t0, t1),
+                        &mut d0,
+                        &mut d1,
+                        &mut estimated,
+                        &unseen,
+                    );
+                } else if unseen.contains(&true) {
+                    // the first step of a run, with no earlier value: the third point is the
+                    // middle of the step, on the dense output (which a crossing needs anyway)
+                    let d = interp.insert(make(ode));
+                    self.stats.rhs += 3;
+                    let tm = t0 + 0.5 * h;
+                    let mut ym = [0.0; NY];
+                    let mut gm = [0.0; NEV];
+                    d.eval(tm, &mut ym);
+                    ode.events(tm, &ym, &mut gm);
+                    self.stats.event_evals += 1;
+                    parabola_slopes(
+                        [g0, (tm, &gm), g1],
+                        (t0, t1),
+                        &mut d0,
+                        &mut d1,
+                        &mut estimated,
+                        &unseen,
+                    );
+                }
                 let first = self.scan(
                     ode,
                     &mut interp,
@@ -513,7 +552,8 @@ impl Integrator {
                     3,
                     (t0, t1, h),
                     (&g_old, &g_new),
-                    (&dg_old, &dg_new),
+                    (&d0, &d1),
+                    Some(&estimated),
                     rtol,
                 );
                 if let (Some((index, _a, b)), Some(d)) = (first, interp.as_ref()) {
@@ -528,10 +568,25 @@ impl Integrator {
             *t = t1;
             *y = y1;
             k[0] = k[12];
+            prev = Some((t0, g_old));
             g_old = g_new;
             dg_old = dg_new;
             let fac = (fac11 / SAFE).clamp(1.0 / FAC2, 1.0 / FAC1);
-            if self.accepted(
+            // An event function without a slope of its own (a breakaway trial) that fell over
+            // this step is sampled again no later than just past the zero its fall points to,
+            // in this call or the next: the step size is chosen by the state's error, not by
+            // the event functions, and a step much longer than the fall's remaining time can
+            // hide a crossing and its return (a slip excursion shorter than the step) at both
+            // of its ends.
+            let mut h_fall = f64::INFINITY;
+            for i in 0..nev {
+                let start = prev.map_or(f64::NAN, |(_, gp)| gp[i]);
+                if ode.dips_unseen(i) && g_old[i] > 0.0 && start > g_old[i] {
+                    let to_zero = g_old[i] / (start - g_old[i]) * h;
+                    h_fall = h_fall.min((1.5 * to_zero).max(0.1 * h));
+                }
+            }
+            let reached = self.accepted(
                 h / fac,
                 h,
                 err,
@@ -543,9 +598,51 @@ impl Integrator {
                 &k[0],
                 &g_old,
                 carry,
-            ) {
+            );
+            self.h = self.h.min(h_fall);
+            if reached {
+                carry.prev = prev;
                 return Stop::Reached;
             }
         }
+    }
+}
+
+/// The slopes dg/dt at `at` = (t0, t1) of the parabola through an event function's values at
+/// three increasing times (the last three accepted step ends, or a step's ends and its middle),
+/// written into `d0` and `d1` for the functions marked in `unseen` (no slope of their own, and
+/// a dip the step's ends would not show) whose three values are finite, marking them in
+/// `estimated`. The dip test of `scan` then sees the
+/// curvature: a breakaway trial that falls steeply and levels off (a slipping group that slows
+/// the stuck one's load) can dip below zero and come back within one step, which the two end
+/// values alone never show. (The parabola is the Hermite cubic of these slopes, so the test's
+/// minimum is the parabola's.)
+fn parabola_slopes<const NEV: usize>(
+    [(ta, ga), (tb, gb), (tc, gc)]: [(f64, &[f64; NEV]); 3],
+    (t0, t1): (f64, f64),
+    d0: &mut [f64; NEV],
+    d1: &mut [f64; NEV],
+    estimated: &mut [bool; NEV],
+    unseen: &[bool; NEV],
+) {
+    if !(ta < tb && tb < tc) {
+        return;
+    }
+    for i in 0..NEV {
+        if !unseen[i] {
+            continue;
+        }
+        let (a, b, c) = (ga[i], gb[i], gc[i]);
+        if !(a.is_finite() && b.is_finite() && c.is_finite()) {
+            continue;
+        }
+        // Newton form: p(t) = a + fab (t − ta) + fabc (t − ta)(t − tb)
+        let fab = (b - a) / (tb - ta);
+        let fbc = (c - b) / (tc - tb);
+        let fabc = (fbc - fab) / (tc - ta);
+        let slope = |t: f64| fab + fabc * ((t - ta) + (t - tb));
+        d0[i] = slope(t0);
+        d1[i] = slope(t1);
+        estimated[i] = true;
     }
 }
