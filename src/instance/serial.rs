@@ -426,6 +426,7 @@ pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
             anchors,
             t_origin,
             tau,
+            restart: None,
         };
         let mut sim = Simulation::from_state(md, state, &exc);
         if inst.event_logging {

@@ -38,6 +38,8 @@ struct InMode<'a> {
     info: &'a ModeInfo,
     exc: &'a Excitation,
     scale: [f64; NY],
+    /// Return to the event loop after every accepted step (an FMI 3.0 intermediate update)
+    pause: bool,
 }
 
 impl Ode<NY, NEV> for InMode<'_> {
@@ -66,6 +68,82 @@ impl Ode<NY, NEV> for InMode<'_> {
     }
     fn event_slopes(&mut self, t: f64, y: &[f64; NY], dy: &[f64; NY], dg: &mut [f64; NEV]) {
         self.kernel.event_slopes(t, y, self.info, self.exc, dy, dg);
+    }
+    fn pause_after_step(&self) -> bool {
+        self.pause
+    }
+}
+
+/// Where [`Simulation::run`] stops besides the end of the step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Pauses {
+    /// After the decision of every located event that changed the mode
+    pub events: bool,
+    /// After every accepted integrator step that holds no event
+    pub steps: bool,
+}
+
+impl Pauses {
+    /// No pause: the run goes to the end of the step (FMI 2.0's `fmi2DoStep`).
+    pub const NONE: Pauses = Pauses {
+        events: false,
+        steps: false,
+    };
+}
+
+/// Why [`Simulation::run`] returned.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Pause {
+    /// The end of the step is reached
+    Reached,
+    /// An event that changed the mode was located and decided: the state is just past it, in
+    /// the new mode
+    Event,
+    /// An accepted integrator step ended here
+    Step,
+}
+
+/// A communication step in progress ([`Simulation::begin_step`]): what its event loop keeps
+/// between the pauses of [`Simulation::run`].
+#[derive(Clone, Copy, Debug)]
+pub struct StepRun {
+    /// Where the step ends, s
+    t_end: f64,
+    /// The relative tolerance
+    rtol: f64,
+    /// The excitation in absolute angles
+    abs_exc: Excitation,
+    /// The excitation as the kernel sees it ([`Simulation::local`])
+    exc: Excitation,
+    /// The integrator's step count at which the work limit is reached
+    limit: u64,
+    /// Events decided at the instant of the last one (the Zeno count)
+    same_time: u32,
+    /// Time of the last event, s
+    last_event_t: f64,
+    /// The restart hint of the event that made the right-hand side fresh
+    after: Option<usize>,
+    /// Where the run pauses
+    pauses: Pauses,
+}
+
+impl StepRun {
+    /// Where the step ends, s.
+    pub fn t_end(&self) -> f64 {
+        self.t_end
+    }
+
+    /// Ends the step at `t` instead (an early return a master asked for, at a time between the
+    /// current one and the end): the integrator's last step is cut to reach it.
+    pub fn end_at(&mut self, t: f64) {
+        if t < self.t_end {
+            self.t_end = t;
+        }
+    }
+
+    /// The excitation of the step, in absolute angles.
+    pub fn excitation(&self) -> &Excitation {
+        &self.abs_exc
     }
 }
 
@@ -116,6 +194,10 @@ pub struct Simulation {
     /// What the right-hand side depended on when `carry` was made: the mode, and the excitation
     /// values θ_i, θ̇_i, R at `carry.t` (bits)
     carry_key: CarryKey,
+    /// The restart hint of the event the last step ended at, for the first integrator step of
+    /// the next (a step that returned early at an event, [`Simulation::end_early`]; always
+    /// `None` after a step that reached its end)
+    restart: Option<usize>,
 }
 
 /// What a [`Simulation`] records besides its model, field by field: the part of an FMU state
@@ -145,6 +227,9 @@ pub struct SimulationState {
     pub t_origin: f64,
     /// The time of the state since `t_origin`, s (exact; `t` is t_origin + tau rounded)
     pub tau: f64,
+    /// The restart hint slot the next step starts with: that of the event the last step
+    /// ended at, if it returned early there ([`Simulation::end_early`]); `None` otherwise
+    pub restart: Option<usize>,
 }
 
 /// Everything besides (t, y) that the right-hand side and the event functions of a mode read:
@@ -377,6 +462,7 @@ impl Simulation {
             anchors: [(f64::NAN, f64::NAN); 2],
             t_origin: 0.0,
             tau: t,
+            restart: None,
         };
         let mut sim = Simulation::from_state(kernel.md, state, exc);
         sim.rebase(exc);
@@ -400,6 +486,7 @@ impl Simulation {
             anchors,
             t_origin,
             tau,
+            restart,
         } = state;
         let mut kernel = Kernel::new(md);
         let ell = kernel.md.r_m * kernel.md.tan_l;
@@ -447,6 +534,7 @@ impl Simulation {
             anchors,
             t_origin,
             tau,
+            restart: restart.filter(|&slot| slot < leadscrew_numerics::integrator::HINTS),
         }
     }
 
@@ -463,7 +551,15 @@ impl Simulation {
             anchors: self.anchors,
             t_origin: self.t_origin,
             tau: self.tau,
+            restart: self.restart,
         }
+    }
+
+    /// Sets the restart hint slot the next step starts with (see [`SimulationState::restart`]):
+    /// a deserialized FMU state carries it apart from the rest. A slot that is no hint's is
+    /// none.
+    pub fn set_restart(&mut self, slot: Option<usize>) {
+        self.restart = slot.filter(|&s| s < leadscrew_numerics::integrator::HINTS);
     }
 
     /// The kernel: the model data and its solver.
@@ -666,11 +762,27 @@ impl Simulation {
         exc: &Excitation,
         max_steps: u64,
     ) -> Result<(), StepError> {
+        let mut run = self.begin_step(t_end, rtol, exc, max_steps, Pauses::NONE);
+        // (with no pauses asked for, the run ends only at t_end)
+        self.run(&mut run).map(|_| ())
+    }
+
+    /// The start of a communication step to `t_end` with the excitation `exc` (absolute
+    /// angles), run by [`Simulation::run`], which stops where `pauses` asks besides the end:
+    /// the rebase of the frames (§3.8), the work of a motor-side angle jump (§8.1), the work
+    /// limit of `max_steps` (see [`Simulation::advance`]) and the carried first stage's check.
+    pub fn begin_step(
+        &mut self,
+        t_end: f64,
+        rtol: f64,
+        exc: &Excitation,
+        max_steps: u64,
+        pauses: Pauses,
+    ) -> StepRun {
         self.rebase(exc);
         let abs_exc = *exc;
         let local = self.local(exc);
         self.book_input_jump(&local);
-        let exc = &local;
         let span = (t_end - self.t).max(0.0);
         // per second of the interval, over at most MAX_BUDGET_SPAN seconds of it: a call never
         // does more than that many seconds' worth, however long the step (1e300 s)
@@ -681,17 +793,38 @@ impl Simulation {
             .steps
             .saturating_add(self.integ.stats.rejected)
             .saturating_add(allowed);
-        let mut same_time = 0u32;
-        let mut last_event_t = f64::NAN;
         // The carried first stage serves only if f is the same function at its state: same
         // mode, and the new excitation gives the same values there as the old one did.
-        if self.carry.valid && CarryKey::new(&self.info, exc, self.carry.t) != self.carry_key {
+        if self.carry.valid && CarryKey::new(&self.info, &local, self.carry.t) != self.carry_key {
             self.carry.valid = false;
         }
-        // the kind of the event that made the right-hand side fresh (its restart hint)
-        let mut after: Option<usize> = None;
+        StepRun {
+            t_end,
+            rtol,
+            abs_exc,
+            exc: local,
+            limit,
+            same_time: 0,
+            last_event_t: f64::NAN,
+            // the restart hint of an event the last step ended at (an early return), if any
+            after: self.restart.take(),
+            pauses,
+        }
+    }
+
+    /// The event loop of the step `run` (from [`Simulation::begin_step`]): integrates to the
+    /// first event, decides the new mode, restarts, until `run`'s end, or until a pause that
+    /// `run` asked for: after the decision of an event that changed the mode
+    /// ([`Pause::Event`]), after an accepted integrator step ([`Pause::Step`]). The state is
+    /// valid at [`Simulation::time`] at every pause; called again, the run goes on from there
+    /// exactly as it would have without the pause. To end the step at a pause instead, call
+    /// [`Simulation::end_early`].
+    pub fn run(&mut self, run: &mut StepRun) -> Result<Pause, StepError> {
+        let (t_end, rtol, limit) = (run.t_end, run.rtol, run.limit);
+        let abs_exc = run.abs_exc;
+        let exc = &run.exc;
         loop {
-            let start = match (self.fresh, after.take()) {
+            let start = match (self.fresh, run.after.take()) {
                 (false, _) => Start::Continue,
                 (true, None) => Start::Fresh,
                 (true, Some(slot)) => Start::After(slot),
@@ -702,6 +835,7 @@ impl Simulation {
                     info: &self.info,
                     exc,
                     scale: self.scale,
+                    pause: run.pauses.steps,
                 };
                 let mut t_loc = self.tl();
                 let stop = self.integ.advance_carried(
@@ -734,12 +868,16 @@ impl Simulation {
                         (abs_exc.theta[0], exc.theta[0]),
                         (abs_exc.theta_i(t_end).0, exc.theta_i(t_end_loc).0),
                     ];
-                    return Ok(());
+                    return Ok(Pause::Reached);
                 }
                 Stop::Budget => {
                     // the next step starts here, from θ_i of this excitation
                     self.anchors[1] = (abs_exc.theta_i(self.t).0, exc.theta_i(self.tl()).0);
                     return Err(StepError::Budget(self.t));
+                }
+                Stop::Paused => {
+                    // (the carry holds the state: the next call continues the same step)
+                    return Ok(Pause::Step);
                 }
                 Stop::StepTooSmall => {
                     // Approaching A = 0 the normal force grows like 1/A and the accelerations
@@ -770,25 +908,60 @@ impl Simulation {
                 }
                 Stop::Event { index } => {
                     let kind = self.info.events[index];
-                    if (self.t - last_event_t).abs()
+                    if (self.t - run.last_event_t).abs()
                         <= 2.0 * leadscrew_numerics::integrator::event_tolerance(self.t)
                     {
-                        same_time += 1;
-                        if same_time > ZENO_LIMIT {
+                        run.same_time += 1;
+                        if run.same_time > ZENO_LIMIT {
                             return Err(StepError::Numerics(format!(
                                 "events accumulate at t = {:.15} s (more than {ZENO_LIMIT} at one instant, last {kind:?}): Zeno behaviour is not simulated",
                                 self.t
                             )));
                         }
                     } else {
-                        same_time = 0;
+                        run.same_time = 0;
                     }
-                    last_event_t = self.t;
-                    self.handle(kind, exc, rtol, true, same_time)?;
-                    after = Some(kind.restart_slot());
+                    run.last_event_t = self.t;
+                    let counted = self.events;
+                    self.handle(kind, exc, rtol, true, run.same_time)?;
+                    run.after = Some(kind.restart_slot());
+                    if run.pauses.events && self.events != counted {
+                        return Ok(Pause::Event);
+                    }
                 }
             }
         }
+    }
+
+    /// Ends the step of `run` at the current state, short of its end: after a pause of
+    /// [`Simulation::run`] (an FMI 3.0 early return). The next step starts here as after a step
+    /// cut short by the work limit (θ_i goes on from this excitation's value, §8.1), and with
+    /// the restart hint of the event the step ended at, as the run would have gone on.
+    pub fn end_early(&mut self, run: &StepRun) {
+        self.anchors[1] = (run.abs_exc.theta_i(self.t).0, run.exc.theta_i(self.tl()).0);
+        self.restart = run.after;
+    }
+
+    /// The inputs changed at a pause of `run` (an FMI 3.0 intermediate update set them): the
+    /// run goes on from the current state with the excitation `exc` (absolute angles, counted
+    /// from the current time), as a new communication step would start here, without a rebase
+    /// and within the same work limit. A motor-side angle that does not go on from where the
+    /// last excitation had it books its work (§8.1); the carried first stage serves only if the
+    /// right-hand side is the same there.
+    pub fn new_inputs(&mut self, run: &mut StepRun, exc: &Excitation) {
+        let old = run.exc;
+        self.anchors[1] = (run.abs_exc.theta_i(self.t).0, old.theta_i(self.tl()).0);
+        let local = self.local(exc);
+        self.book_input_jump(&local);
+        if self.carry.valid
+            && CarryKey::new(&self.info, &local, self.carry.t)
+                != CarryKey::new(&self.info, &old, self.carry.t)
+        {
+            self.carry.valid = false;
+        }
+        run.abs_exc = *exc;
+        run.exc = local;
+        run.same_time = 0;
     }
 
     /// The velocity resolution of each friction group at the relative tolerance `rtol`: rtol

@@ -64,6 +64,14 @@ pub trait Ode<const NY: usize, const NEV: usize> {
         let _ = (t, y, dy);
         dg.fill(f64::NAN);
     }
+    /// Whether the integrator is to return after every accepted step that neither ends the
+    /// call nor holds an event ([`Stop::Paused`]), so that the caller can look at the state
+    /// between steps (an FMI 3.0 intermediate update). The default, false, never pauses. A call
+    /// made again after a pause, with [`Start::Continue`] and the carry it left, takes the very
+    /// steps the uninterrupted call would have taken.
+    fn pause_after_step(&self) -> bool {
+        false
+    }
 }
 
 /// Where an event function that is ≥ 0 at both ends of a step may dip below zero inside it:
@@ -190,6 +198,10 @@ pub enum Stop {
     StepTooSmall,
     /// The step limit of the call was reached before `t_end` (the state is valid at `t`).
     Budget,
+    /// An accepted step ended at `t`, short of `t_end`, with no event in it, and the ODE asked
+    /// to pause after each step ([`Ode::pause_after_step`]). The carry holds the state, so that
+    /// the next call ([`Start::Continue`]) goes on exactly as if there had been no pause.
+    Paused,
 }
 
 /// Number of restart hints an [`Integrator`] keeps ([`Integrator::hints`]).
@@ -714,7 +726,29 @@ impl Integrator {
             ) {
                 return Stop::Reached;
             }
+            if ode.pause_after_step() {
+                return Self::pause(carry, *t, y, &k1, &g_old);
+            }
         }
+    }
+
+    /// [`Stop::Paused`] at (t, y) with its f and event values left in `carry`, from which the
+    /// next call starts as the loop would have gone on.
+    fn pause<const NY: usize, const NEV: usize>(
+        carry: &mut Carry<NY, NEV>,
+        t: f64,
+        y: &[f64; NY],
+        k1: &[f64; NY],
+        g: &[f64; NEV],
+    ) -> Stop {
+        *carry = Carry {
+            valid: true,
+            t,
+            y: *y,
+            k1: *k1,
+            g: *g,
+        };
+        Stop::Paused
     }
 
     /// The earliest crossing of any event function inside the accepted step [t0, t1] of size

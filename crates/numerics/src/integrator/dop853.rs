@@ -546,6 +546,9 @@ impl Integrator {
             ) {
                 return Stop::Reached;
             }
+            if ode.pause_after_step() {
+                return Self::pause(carry, *t, y, &k[0], &g_old);
+            }
         }
     }
 }
