@@ -11,9 +11,11 @@ use leadscrew_models::values::Values;
 use leadscrew_models::{defs, vr, ModelKind};
 use std::collections::VecDeque;
 
+mod fmi3;
 mod model_exchange;
 mod serial;
 
+pub use fmi3::{Segment, Step3, StepEnd, StepOptions};
 pub use model_exchange::EventInfo;
 
 /// Why a call failed: the status to return and the text to log.
@@ -512,6 +514,14 @@ impl Instance {
 
     /// `fmi2DoStep` from `t` (must equal the instance's time) over `h` > 0.
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<Report, FmuError> {
+        let (t_start, t_end) = self.step_interval(t, h)?;
+        self.step_to(t_start, t_end)
+    }
+
+    /// The interval of a communication step from the master's `t` over `h`: it starts at the
+    /// FMU's own time and ends at `t` + `h`; errors for a step that does not follow the last
+    /// one, one the doubles at `t` cannot resolve, or one past the stop time.
+    fn step_interval(&self, t: f64, h: f64) -> Result<(f64, f64), FmuError> {
         if !t.is_finite() || !h.is_finite() || h <= 0.0 {
             return Err(FmuError::Error(format!(
                 "fmi2DoStep: currentCommunicationPoint = {t}, communicationStepSize = {h}: the step size must be finite and > 0"
@@ -557,6 +567,11 @@ impl Instance {
                 )));
             }
         }
+        Ok((t_start, t_end))
+    }
+
+    /// The step of `fmi2DoStep` over [`Instance::step_interval`]'s interval.
+    fn step_to(&mut self, t_start: f64, t_end: f64) -> Result<Report, FmuError> {
         let exc = self.excitation(t_start);
         let rtol = self.tolerance;
         let Some(sim) = self.sim.as_mut() else {

@@ -1,8 +1,9 @@
 //! leadscrew-fmu: the lead screw drive models of Vahid-Araghi and Golnaraghi (*Friction-Induced
-//! Vibration in Lead Screw Drives*, Ch. 5) as FMI 2.0 FMUs (Co-Simulation and Model Exchange).
+//! Vibration in Lead Screw Drives*, Ch. 5) as FMI 2.0 and FMI 3.0 FMUs (Co-Simulation and Model
+//! Exchange).
 //!
-//! This crate is the FMU itself: the exported C ABI and the FMI state machine (`fmi2`, the only
-//! `unsafe` code of the workspace) and one simulation instance in safe Rust ([`instance`]:
+//! This crate is the FMU itself: the exported C ABIs and the FMI state machines (`fmi2` and
+//! `fmi3`, one library exporting both, the only `unsafe` code of the workspace) and one simulation instance in safe Rust ([`instance`]:
 //! variables, set-up, `doStep`, FMU state and its serialization). The layers below it are their
 //! own crates:
 //! - `leadscrew-models`: the variable table (`crates/models/models.toml`), the value storage and
@@ -15,3 +16,4 @@ mod alloc_count;
 pub mod instance;
 
 mod fmi2;
+mod fmi3;

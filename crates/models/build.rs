@@ -6,7 +6,9 @@
 //!
 //! The GUID of each model is a hash of everything in the table that the model exposes, so that a
 //! change of the interface changes the GUID and an FMU packaged from an older table is refused by
-//! `fmi2Instantiate`.
+//! `fmi2Instantiate`; the FMI 3.0 instantiation token is the same hash over the FMI 3.0
+//! interface (with the variables only FMI 3.0 declares), refused likewise by
+//! `fmi3Instantiate*`.
 
 use serde::Deserialize;
 use std::collections::{BTreeMap, BTreeSet};
@@ -62,6 +64,12 @@ struct Variable {
     #[serde(default)]
     depends: Vec<String>,
     models: Models,
+    /// Only in the FMI 3.0 description (the independent time, the event indicators)
+    #[serde(default)]
+    fmi3_only: bool,
+    /// The description in the FMI 3.0 model description, where FMI 2.0's names a function
+    /// whose FMI 3.0 counterpart behaves otherwise
+    fmi3_description: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -200,6 +208,12 @@ fn main() {
         {
             fail(format!(
                 "variable {}: min <= start <= max does not hold",
+                v.name
+            ));
+        }
+        if v.fmi3_only && v.fmi3_description.is_some() {
+            fail(format!(
+                "variable {}: an FMI 3.0 variable has one description",
                 v.name
             ));
         }
@@ -381,8 +395,8 @@ fn main() {
             .collect();
         let _ = writeln!(
             out,
-            "    VarDef {{ name: {:?}, vr: {}, ty: VarType::{ty}, causality: Causality::{causality}, variability: Variability::{variability}, initial: {initial}, start: {start}, min: {min}, max: {max}, unit: {:?}, description: {description:?}, selector: {:?}, depends: &[{}], models: {mask:#x} }},",
-            v.name, v.vr, v.unit, v.selector, depends.join(", ")
+            "    VarDef {{ name: {:?}, vr: {}, ty: VarType::{ty}, causality: Causality::{causality}, variability: Variability::{variability}, initial: {initial}, start: {start}, min: {min}, max: {max}, unit: {:?}, description: {description:?}, selector: {:?}, depends: &[{}], models: {mask:#x}, fmi3_only: {}, fmi3_description: {:?} }},",
+            v.name, v.vr, v.unit, v.selector, depends.join(", "), v.fmi3_only, v.fmi3_description
         );
     }
     out.push_str("];\n\n");
@@ -392,7 +406,10 @@ fn main() {
         "/// The models, in table order, with their GUIDs.\npub static MODELS: &[ModelDef] = &[\n",
     );
     for (i, m) in table.model.iter().enumerate() {
+        // FMI 2.0's GUID: the interface without the variables of FMI 3.0 only; FMI 3.0's
+        // instantiation token: the same hash with those variables and other seeds
         let mut fingerprint = format!("{}|{}|", m.identifier, m.section);
+        let mut fingerprint3 = String::new();
         for (v, mask) in table.variable.iter().zip(&masks) {
             if mask & (1 << i) != 0 {
                 let start = match &v.start {
@@ -407,8 +424,13 @@ fn main() {
                     Some(StartValue::Int(x)) => x.to_string(),
                     Some(StartValue::Real(x)) => format!("{x:?}"),
                 };
+                let part = if v.fmi3_only {
+                    &mut fingerprint3
+                } else {
+                    &mut fingerprint
+                };
                 let _ = write!(
-                    fingerprint,
+                    part,
                     "{}:{}:{}:{}:{}:{:?}:{start}:{}:{}:{:?}:{:?}:{:?};",
                     v.name,
                     v.vr,
@@ -424,20 +446,29 @@ fn main() {
                 );
             }
         }
-        let a = fnv(0x5eed_0001, fingerprint.as_bytes());
-        let b = fnv(0x5eed_0002, fingerprint.as_bytes());
-        let guid = format!(
-            "{{{:08x}-{:04x}-{:04x}-{:04x}-{:012x}}}",
-            a >> 32,
-            (a >> 16) & 0xffff,
-            a & 0xffff,
-            b >> 48,
-            b & 0xffff_ffff_ffff
+        let uuid = |a: u64, b: u64| {
+            format!(
+                "{{{:08x}-{:04x}-{:04x}-{:04x}-{:012x}}}",
+                a >> 32,
+                (a >> 16) & 0xffff,
+                a & 0xffff,
+                b >> 48,
+                b & 0xffff_ffff_ffff
+            )
+        };
+        let guid = uuid(
+            fnv(0x5eed_0001, fingerprint.as_bytes()),
+            fnv(0x5eed_0002, fingerprint.as_bytes()),
+        );
+        let whole = format!("{fingerprint}|fmi3|{fingerprint3}");
+        let token = uuid(
+            fnv(0x5eed_0003, whole.as_bytes()),
+            fnv(0x5eed_0004, whole.as_bytes()),
         );
         let _ = writeln!(
             out,
-            "    ModelDef {{ kind: ModelKind::{}, identifier: {:?}, section: {:?}, title: {:?}, guid: {:?} }},",
-            m.kind, m.identifier, m.section, m.title, guid
+            "    ModelDef {{ kind: ModelKind::{}, identifier: {:?}, section: {:?}, title: {:?}, guid: {:?}, token: {:?} }},",
+            m.kind, m.identifier, m.section, m.title, guid, token
         );
     }
     out.push_str("];\n");

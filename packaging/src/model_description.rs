@@ -7,6 +7,7 @@
 //!   categories, the default experiment, the variables in table order (with their bounds) and the
 //!   model structure (outputs and initial unknowns by the FMI 2.0 rules, with their
 //!   dependencies: [`initial_unknown_dependencies`]);
+//! - [`render_fmi3`]: the FMI 3.0 `modelDescription.xml` from the same table ([`fmi3`]);
 //! - [`render_documentation`]: `documentation/index.html`, a self-contained page with the
 //!   physics of the model (the book's equations with their numbers, the corrections of known
 //!   misprints) and a table of every variable, generated from [`VARIABLES`].
@@ -31,9 +32,11 @@ use std::fmt::Write as _;
 
 mod cycle;
 pub mod documentation;
+pub mod fmi3;
 mod schematic;
 pub use cycle::{breakaway_torque, cycle_svg};
 pub use documentation::{model_template, render_documentation};
+pub use fmi3::render_fmi3;
 pub use schematic::schematic;
 
 /// The `generationTool` attribute: the crate name and version.
@@ -138,6 +141,8 @@ const PRESENTATIONS: &[(&str, Option<&str>, Option<Display>)] = &[
         Some(("rpm", 30.0 / std::f64::consts::PI)),
     ),
     ("rad/s2", Some("AngularAcceleration"), None),
+    // the independent time of FMI 3.0
+    ("s", Some("Time"), None),
     // the viscous slope of the friction coefficient (μ per m/s): no quantity of its own
     ("s/m", None, None),
 ];

@@ -65,7 +65,7 @@ impl Category {
 
     /// The category's bit in [`Logger`]'s mask: its position in `LOG_CATEGORIES` (0 if it is
     /// missing there, which a unit test rules out).
-    fn bit(self) -> u32 {
+    pub(crate) fn bit(self) -> u32 {
         let name = self.c_name().to_bytes();
         LOG_CATEGORIES
             .iter()
@@ -75,8 +75,35 @@ impl Category {
 }
 
 /// Bits of every category of `LOG_CATEGORIES`.
-fn all_categories() -> u32 {
+pub(crate) fn all_categories() -> u32 {
     (1u32 << LOG_CATEGORIES.len()) - 1
+}
+
+/// The mask of enabled categories after a `SetDebugLogging` call (`fmi2SetDebugLogging`,
+/// `fmi3SetDebugLogging`: the same rule) on the mask `enabled`: `names` empty → every
+/// category on or off; otherwise, on: exactly those categories (the standard: "only debug
+/// messages according to the categories argument shall be printed"), off: those categories
+/// off. An unknown name is an error, and changes nothing.
+pub(crate) fn category_mask(enabled: u32, on: bool, names: &[&str]) -> Result<u32, String> {
+    let mut mask = 0u32;
+    for name in names {
+        match LOG_CATEGORIES.iter().position(|(n, _)| n == name) {
+            Some(i) => mask |= 1 << i,
+            None => {
+                let known: Vec<&str> = LOG_CATEGORIES.iter().map(|(n, _)| *n).collect();
+                return Err(format!(
+                    "unknown log category \"{name}\" (known: {})",
+                    known.join(", ")
+                ));
+            }
+        }
+    }
+    Ok(match (names.is_empty(), on) {
+        (true, true) => all_categories(),
+        (true, false) => 0,
+        (false, true) => mask,
+        (false, false) => enabled & !mask,
+    })
 }
 
 /// `message` as a printf format that prints `message`: every '%' doubled (and a NUL, which C
@@ -89,7 +116,7 @@ pub(crate) fn escape_format(message: &str) -> CString {
 /// Most messages one call hands to the logger (the messages of calls the logger makes back
 /// into the instance included): a logger that calls back for every message it receives, with
 /// `logCalls` enabled, would otherwise never run out of messages.
-const DELIVERY_LIMIT: usize = 10_000;
+pub(crate) const DELIVERY_LIMIT: usize = 10_000;
 
 /// One queued message: status, category, text.
 type Message = (fmi2Status, Category, String);
@@ -127,25 +154,7 @@ impl Logger {
     /// exactly those categories (the standard: "only debug messages according to the categories
     /// argument shall be printed"), off: those categories off. An unknown name changes nothing.
     pub(crate) fn set_categories(&mut self, on: bool, names: &[&str]) -> Result<(), String> {
-        let mut mask = 0u32;
-        for name in names {
-            match LOG_CATEGORIES.iter().position(|(n, _)| n == name) {
-                Some(i) => mask |= 1 << i,
-                None => {
-                    let known: Vec<&str> = LOG_CATEGORIES.iter().map(|(n, _)| *n).collect();
-                    return Err(format!(
-                        "unknown log category \"{name}\" (known: {})",
-                        known.join(", ")
-                    ));
-                }
-            }
-        }
-        self.enabled = match (names.is_empty(), on) {
-            (true, true) => all_categories(),
-            (true, false) => 0,
-            (false, true) => mask,
-            (false, false) => self.enabled & !mask,
-        };
+        self.enabled = category_mask(self.enabled, on, names)?;
         Ok(())
     }
 
@@ -588,10 +597,10 @@ pub(crate) unsafe fn with_component(
 /// # Safety
 /// If `n > 0` and `p` is not NULL, `p` points to `n` initialized elements that stay unchanged
 /// during the call.
-pub(crate) unsafe fn in_array<'a, T>(
+pub(crate) unsafe fn in_array<'a, T, F: Named>(
     p: *const T,
     n: usize,
-    func: Func,
+    func: F,
     arg: &str,
 ) -> Result<&'a [T], FmuError> {
     if n == 0 {
@@ -611,7 +620,12 @@ pub(crate) unsafe fn in_array<'a, T>(
 
 /// Checks the output array `p` of `n` elements (as [`in_array`]); the caller writes it element
 /// by element.
-pub(crate) fn out_array<T>(p: *mut T, n: usize, func: Func, arg: &str) -> Result<(), FmuError> {
+pub(crate) fn out_array<T, F: Named>(
+    p: *mut T,
+    n: usize,
+    func: F,
+    arg: &str,
+) -> Result<(), FmuError> {
     if n == 0 {
         return Ok(());
     }
@@ -625,24 +639,24 @@ pub(crate) fn out_array<T>(p: *mut T, n: usize, func: Func, arg: &str) -> Result
     )
 }
 
-fn check_array(
+fn check_array<F: Named>(
     p: *const c_void,
     n: usize,
     size: usize,
     align: usize,
-    func: Func,
+    func: F,
     arg: &str,
 ) -> Result<(), FmuError> {
     if p.is_null() {
         return Err(FmuError::Error(format!(
             "{}: argument {arg} is NULL but has {n} elements",
-            func.name()
+            func.c_name()
         )));
     }
     if (p as usize) % align != 0 {
         return Err(FmuError::Error(format!(
             "{}: argument {arg} = {p:p} is not aligned for its type",
-            func.name()
+            func.c_name()
         )));
     }
     if n.checked_mul(size)
@@ -650,10 +664,23 @@ fn check_array(
     {
         return Err(FmuError::Error(format!(
             "{}: argument {arg}: {n} elements is too many",
-            func.name()
+            func.c_name()
         )));
     }
     Ok(())
+}
+
+/// A function of the C ABI that an argument's error message names: FMI 2.0's and FMI 3.0's
+/// share the checks of the arrays here.
+pub(crate) trait Named: Copy {
+    /// The function's C name.
+    fn c_name(self) -> &'static str;
+}
+
+impl Named for Func {
+    fn c_name(self) -> &'static str {
+        self.name()
+    }
 }
 
 /// A NUL-terminated C string as text (lossy), or `None` for NULL.

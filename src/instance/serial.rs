@@ -4,7 +4,8 @@
 //! the payload (all variable values, experiment set-up, time, input derivatives, and, after
 //! initialization, the integrator state, the mode, the step-size memory and the counters; for
 //! Model Exchange the offsets of the zero-free event indicators, the reference event indicators,
-//! the decisions at the current instant and the angle drive's jump bookkeeping), and
+//! the decisions at the current instant and the angle drive's jump bookkeeping; after an FMI 3.0
+//! step that returned early at an event, the restart hint slot of that event), and
 //! an FNV-1a 64-bit checksum of everything before it. Deserialization checks all of it before
 //! it builds anything, reads nothing out of bounds, and re-validates the parameters.
 
@@ -26,6 +27,11 @@ const MAGIC: &[u8; 8] = b"LSFMUST\0";
 /// 6: Model Exchange's reference event indicators, decisions at the instant, and the work and
 /// anchor of the angle drive's jumps; 7: the offsets of Model Exchange's zero-free indicators).
 pub const VERSION: u32 = 7;
+
+/// The tag of the optional last section: the restart hint slot of the event an FMI 3.0 step
+/// returned early at (`SimulationState::restart`), one byte. A state without it (every FMI 2.0
+/// state) has the layout of format 7 as it was before the section existed.
+const RESTART_TAG: u8 = b'R';
 
 /// Largest counter value a state may carry (see `from_bytes`).
 const COUNTER_MAX: u64 = 1 << 62;
@@ -203,6 +209,12 @@ pub fn to_bytes(inst: &Instance) -> Vec<u8> {
         w.f(me.jump_work);
         w.f(me.anchor.0);
         w.f(me.anchor.1);
+    }
+    if let Some(slot) = inst.sim.as_ref().and_then(|s| s.state().restart) {
+        // (only after an FMI 3.0 step that returned early at an event: FMI 2.0's states never
+        // have this section, so their bytes are those of before it existed)
+        w.0.push(RESTART_TAG);
+        w.0.push(slot as u8);
     }
     let sum = fnv1a(&w.0);
     w.u64(sum);
@@ -456,6 +468,19 @@ pub fn from_bytes(kind: ModelKind, bytes: &[u8]) -> Result<Instance, String> {
         me.jump_work = r.finite("input work of the angle jumps")?;
         me.anchor = (r.finite("anchor time")?, r.finite("anchor angle")?);
         inst.me = Some(me);
+    }
+    if r.pos < body.len() && body[r.pos] == RESTART_TAG {
+        r.pos += 1;
+        let slot = r.arr::<1>()?[0] as usize;
+        if slot >= HINTS {
+            return Err(format!(
+                "restart hint slot {slot} is out of range (fewer than {HINTS})"
+            ));
+        }
+        let Some(sim) = inst.sim.as_mut() else {
+            return Err("a restart hint without a simulation".into());
+        };
+        sim.set_restart(Some(slot));
     }
     if r.pos != body.len() {
         return Err(format!(

@@ -4,7 +4,8 @@
 
 use crate::data::{ElementRole, ModelData, NG};
 use crate::{
-    EventKind, Excitation, Kernel, KernelError, Mode, ModeInfo, Outputs, Reading, NEV, NY,
+    EventKind, Excitation, Kernel, KernelError, Mode, ModeInfo, Outputs, Reading, MODE_EVENTS, NEV,
+    NY,
 };
 use leadscrew_numerics::integrator::{Carry, Integrator, Ode, Start, Stats, Stop};
 
@@ -1057,6 +1058,19 @@ impl Simulation {
             }
         }
         Ok(())
+    }
+
+    /// The event functions of the current mode at the current state, each > 0 inside the
+    /// mode's domain (§6.2), then [`UNUSED_INDICATOR`] up to [`MODE_EVENTS`]: as the kernel's
+    /// integrator watches them, in its own frame; `exc` is the excitation in absolute angles.
+    pub fn event_functions(&self, exc: &Excitation) -> [f64; MODE_EVENTS] {
+        let mut g = [0.0; NEV];
+        self.kernel
+            .events(self.tl(), &self.y, &self.info, &self.local(exc), &mut g);
+        let mut out = [UNUSED_INDICATOR; MODE_EVENTS];
+        let n = self.info.nev.min(MODE_EVENTS);
+        out[..n].copy_from_slice(&g[..n]);
+        out
     }
 
     /// The outputs at the current state.

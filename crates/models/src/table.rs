@@ -149,6 +149,29 @@ pub struct VarDef {
     pub depends: &'static [u32],
     /// Bit i set: the variable belongs to `ModelKind::ALL[i]`
     pub models: u32,
+    /// Declared only in the FMI 3.0 model description (the independent time and the event
+    /// indicators, which FMI 3.0 requires as variables); FMI 2.0 does not see it
+    pub fmi3_only: bool,
+    /// The FMI 3.0 description, where FMI 2.0's names a function whose FMI 3.0 counterpart
+    /// behaves otherwise
+    pub fmi3_description: Option<&'static str>,
+}
+
+impl VarDef {
+    /// The description in the FMI 3.0 model description.
+    pub fn description_fmi3(&self) -> &'static str {
+        self.fmi3_description.unwrap_or(self.description)
+    }
+
+    /// Whether the variable can be accessed in FMI 3.0's intermediate update mode
+    /// (`intermediateUpdate="true"`): the continuous-time outputs and inputs (the standard
+    /// allows it for continuous-time variables only; the discrete outputs, the mode and the
+    /// event count, change only at events).
+    pub fn intermediate_update(&self) -> bool {
+        self.ty == VarType::Real
+            && self.variability == Variability::Continuous
+            && matches!(self.causality, Causality::Output | Causality::Input)
+    }
 }
 
 /// One value of a selector.
@@ -185,8 +208,10 @@ pub struct ModelDef {
     pub section: &'static str,
     /// One-line description
     pub title: &'static str,
-    /// GUID (a hash of the model's interface)
+    /// GUID (a hash of the model's FMI 2.0 interface)
     pub guid: &'static str,
+    /// FMI 3.0 instantiation token (the same hash of the model's FMI 3.0 interface)
+    pub token: &'static str,
 }
 
 include!(concat!(env!("OUT_DIR"), "/model_table.rs"));
@@ -228,19 +253,34 @@ impl ModelKind {
         MODELS.iter().find(|m| m.guid == guid).map(|m| m.kind)
     }
 
+    /// The model with this FMI 3.0 instantiation token.
+    pub fn from_token(token: &str) -> Option<ModelKind> {
+        MODELS.iter().find(|m| m.token == token).map(|m| m.kind)
+    }
+
     /// The model with this modelIdentifier.
     pub fn from_identifier(id: &str) -> Option<ModelKind> {
         MODELS.iter().find(|m| m.identifier == id).map(|m| m.kind)
     }
 
-    /// The model's variables, in table order.
+    /// The model's variables of FMI 2.0 (all but those of FMI 3.0 only), in table order.
     pub fn variables(self) -> impl Iterator<Item = &'static VarDef> {
+        self.variables_fmi3().filter(|v| !v.fmi3_only)
+    }
+
+    /// The model's variable of FMI 2.0 with value reference `vr`, if it has one.
+    pub fn variable(self, vr: u32) -> Option<&'static VarDef> {
+        self.variables().find(|v| v.vr == vr)
+    }
+
+    /// The model's variables of FMI 3.0 (every one of the table), in table order.
+    pub fn variables_fmi3(self) -> impl Iterator<Item = &'static VarDef> {
         let bit = 1u32 << self.index();
         VARIABLES.iter().filter(move |v| v.models & bit != 0)
     }
 
-    /// The model's variable with value reference `vr`, if it has one.
-    pub fn variable(self, vr: u32) -> Option<&'static VarDef> {
-        self.variables().find(|v| v.vr == vr)
+    /// The model's variable of FMI 3.0 with value reference `vr`, if it has one.
+    pub fn variable_fmi3(self, vr: u32) -> Option<&'static VarDef> {
+        self.variables_fmi3().find(|v| v.vr == vr)
     }
 }
