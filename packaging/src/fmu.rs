@@ -27,9 +27,25 @@ pub fn entries(
     platform: &Platform,
     library: &[u8],
 ) -> Entries {
+    entries_at(xml, html, platform.entry(identifier), library)
+}
+
+/// The FMI 3.0 archive of one model: as [`entries`], with the library in FMI 3.0's platform
+/// folder (`binaries/x86_64-linux/`, ...).
+pub fn entries_fmi3(
+    identifier: &str,
+    xml: &str,
+    html: &str,
+    platform: &Platform,
+    library: &[u8],
+) -> Entries {
+    entries_at(xml, html, platform.entry_fmi3(identifier), library)
+}
+
+fn entries_at(xml: &str, html: &str, library_entry: String, library: &[u8]) -> Entries {
     Entries::from([
         (MODEL_DESCRIPTION.to_string(), xml.as_bytes().to_vec()),
-        (platform.entry(identifier), library.to_vec()),
+        (library_entry, library.to_vec()),
         (
             "documentation/index.html".to_string(),
             html.as_bytes().to_vec(),

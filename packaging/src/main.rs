@@ -9,8 +9,11 @@
 //! `ziglang` package; `--host-glibc` builds with plain cargo instead, for the build host's glibc).
 //! Then it writes, for every model of the table (or only the one named by `--only`),
 //! `target/fmu/<identifier>.fmu` (`packaging::fmu`): `modelDescription.xml`, rendered from the
-//! table; `binaries/<platform>/<identifier>.<suffix>`, the library (one serves every model; the
-//! GUID tells it which); `documentation/index.html` (the templates in `packaging/templates/`,
+//! table; and the FMI 3.0 archive of the same model, `target/fmu3/<identifier>.fmu`, with the
+//! FMI 3.0 model description of the same table, the same library (it exports both the `fmi2*`
+//! and the `fmi3*` functions) in `binaries/x86_64-linux/` (FMI 3.0's platform folders), and the
+//! same documentation; in each: `binaries/<platform>/<identifier>.<suffix>`, the library (one serves every model; the
+//! GUID or the instantiation token tells it which); `documentation/index.html` (the templates in `packaging/templates/`,
 //! compiled into this binary) and the licence.
 //!
 //! `merge` writes one `.fmu` with the binaries of all the given ones, which must be packagings of
@@ -25,7 +28,7 @@
 use leadscrew_models::table::MODELS;
 use leadscrew_models::ModelKind;
 use packaging::fmu;
-use packaging::model_description::{render, render_documentation};
+use packaging::model_description::{render, render_documentation, render_fmi3};
 use packaging::platform::{self, Platform, GLIBC_BASELINE, PROFILE};
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -223,6 +226,8 @@ fn package(only: Option<&str>, host_glibc: bool) -> Result<(), String> {
 
     let out = target.join("fmu");
     std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let out3 = target.join("fmu3");
+    std::fs::create_dir_all(&out3).map_err(|e| format!("cannot create {}: {e}", out3.display()))?;
     for m in MODELS {
         if only.is_some_and(|id| id != m.identifier) {
             continue;
@@ -238,6 +243,17 @@ fn package(only: Option<&str>, host_glibc: bool) -> Result<(), String> {
             m.identifier,
             m.guid,
             host.entry(m.identifier)
+        );
+        let path = out3.join(format!("{}.fmu", m.identifier));
+        let entries = fmu::entries_fmi3(m.identifier, &render_fmi3(m.kind), &html, &host, &library);
+        fmu::write(&path, &entries)?;
+        let size = std::fs::metadata(&path).map(|md| md.len()).unwrap_or(0);
+        println!(
+            "wrote {} ({size} bytes, FMI 3.0, {} {}, {})",
+            path.display(),
+            m.identifier,
+            m.token,
+            host.entry_fmi3(m.identifier)
         );
     }
     Ok(())

@@ -29,6 +29,25 @@ pub struct Platform {
 }
 
 impl Platform {
+    /// The FMI 3.0 folder of the platform under `binaries/` (`<arch>-<os>`, FMI 3.0 §2.5.1.1).
+    pub fn fmi3_folder(&self) -> &'static str {
+        match self.folder {
+            "linux64" => "x86_64-linux",
+            "win64" => "x86_64-windows",
+            _ if cfg!(target_arch = "aarch64") => "aarch64-darwin",
+            _ => "x86_64-darwin",
+        }
+    }
+
+    /// The library's entry in an FMI 3.0 archive: `binaries/<arch>-<os>/<identifier>.<suffix>`.
+    pub fn entry_fmi3(&self, identifier: &str) -> String {
+        format!(
+            "binaries/{}/{identifier}.{}",
+            self.fmi3_folder(),
+            self.suffix
+        )
+    }
+
     /// The entry of `identifier`'s library in the `.fmu`: `binaries/<folder>/<identifier>.<suffix>`.
     pub fn entry(&self, identifier: &str) -> String {
         format!("binaries/{}/{identifier}.{}", self.folder, self.suffix)

@@ -2,7 +2,7 @@
 //! the build's own tools): stripped (no symbol table, no debug information), linked against
 //! glibc symbol versions no newer than the baseline `GLIBC_BASELINE`, so that it loads on the
 //! distributions of that glibc and later, and exporting every fmi2 function of the
-//! Co-Simulation interface. And the merge of FMUs packaged on several hosts, with a fake
+//! Co-Simulation interface and every function of FMI 3.0's `fmi3Functions.h`. And the merge of FMUs packaged on several hosts, with a fake
 //! second platform.
 
 use leadscrew_models::ModelKind;
@@ -12,6 +12,86 @@ use object::{Object as _, ObjectSection as _, ObjectSymbol as _};
 use packaging::fmu;
 use packaging::platform::{self, GLIBC_BASELINE};
 use std::process::Command;
+
+/// Every function of FMI 3.0's `fmi3Functions.h`, in its order: the library exports them all
+/// (those that do not apply answer fmi3Error).
+const FMI3_FUNCTIONS: &[&str] = &[
+    "fmi3GetVersion",
+    "fmi3SetDebugLogging",
+    "fmi3InstantiateModelExchange",
+    "fmi3InstantiateCoSimulation",
+    "fmi3InstantiateScheduledExecution",
+    "fmi3FreeInstance",
+    "fmi3EnterInitializationMode",
+    "fmi3ExitInitializationMode",
+    "fmi3EnterEventMode",
+    "fmi3Terminate",
+    "fmi3Reset",
+    "fmi3GetFloat32",
+    "fmi3GetFloat64",
+    "fmi3GetInt8",
+    "fmi3GetUInt8",
+    "fmi3GetInt16",
+    "fmi3GetUInt16",
+    "fmi3GetInt32",
+    "fmi3GetUInt32",
+    "fmi3GetInt64",
+    "fmi3GetUInt64",
+    "fmi3GetBoolean",
+    "fmi3GetString",
+    "fmi3GetBinary",
+    "fmi3GetClock",
+    "fmi3SetFloat32",
+    "fmi3SetFloat64",
+    "fmi3SetInt8",
+    "fmi3SetUInt8",
+    "fmi3SetInt16",
+    "fmi3SetUInt16",
+    "fmi3SetInt32",
+    "fmi3SetUInt32",
+    "fmi3SetInt64",
+    "fmi3SetUInt64",
+    "fmi3SetBoolean",
+    "fmi3SetString",
+    "fmi3SetBinary",
+    "fmi3SetClock",
+    "fmi3GetNumberOfVariableDependencies",
+    "fmi3GetVariableDependencies",
+    "fmi3GetFMUState",
+    "fmi3SetFMUState",
+    "fmi3FreeFMUState",
+    "fmi3SerializedFMUStateSize",
+    "fmi3SerializeFMUState",
+    "fmi3DeserializeFMUState",
+    "fmi3GetDirectionalDerivative",
+    "fmi3GetAdjointDerivative",
+    "fmi3EnterConfigurationMode",
+    "fmi3ExitConfigurationMode",
+    "fmi3GetIntervalDecimal",
+    "fmi3GetIntervalFraction",
+    "fmi3GetShiftDecimal",
+    "fmi3GetShiftFraction",
+    "fmi3SetIntervalDecimal",
+    "fmi3SetIntervalFraction",
+    "fmi3SetShiftDecimal",
+    "fmi3SetShiftFraction",
+    "fmi3EvaluateDiscreteStates",
+    "fmi3UpdateDiscreteStates",
+    "fmi3EnterContinuousTimeMode",
+    "fmi3CompletedIntegratorStep",
+    "fmi3SetTime",
+    "fmi3SetContinuousStates",
+    "fmi3GetContinuousStateDerivatives",
+    "fmi3GetEventIndicators",
+    "fmi3GetContinuousStates",
+    "fmi3GetNominalsOfContinuousStates",
+    "fmi3GetNumberOfEventIndicators",
+    "fmi3GetNumberOfContinuousStates",
+    "fmi3EnterStepMode",
+    "fmi3GetOutputDerivatives",
+    "fmi3DoStep",
+    "fmi3ActivateModelPartition",
+];
 
 /// The 2.0 Co-Simulation functions a library must export (FMI 2.0, 2.1 and 4.2).
 const FMI2_FUNCTIONS: &[&str] = &[
@@ -119,6 +199,19 @@ fn the_shipped_library_is_stripped_exports_fmi2_and_needs_an_old_glibc() {
     for f in FMI2_FUNCTIONS {
         assert!(exported.iter().any(|e| e == f), "{f} is not exported");
     }
+    for f in FMI3_FUNCTIONS {
+        assert!(exported.iter().any(|e| e == f), "{f} is not exported");
+    }
+    // the FMI 3.0 archive of the model carries the same library, in FMI 3.0's folder
+    let name = path.file_name().expect("a file name");
+    let path3 = path
+        .parent()
+        .and_then(|d| d.parent())
+        .expect("target/fmu")
+        .join("fmu3")
+        .join(name);
+    let entries3 = fmu::read(&path3).expect("readable FMI 3.0 .fmu");
+    assert_eq!(&entries3[&host.entry_fmi3("LeadScrewBasic")], lib);
 
     let versions = glibc_versions(lib);
     assert!(!versions.is_empty(), "no GLIBC symbol versions found");

@@ -44,10 +44,15 @@ def fmu_path(identifier: str) -> Path:
     return FMU_DIR / f"{identifier}.fmu"
 
 
-def variables(identifier: str) -> list[dict]:
-    """The table's variables of one model (models.toml)."""
+def variables(identifier: str, fmi: int = 2) -> list[dict]:
+    """The table's variables of one model (models.toml) in the FMI version `fmi` (2 leaves out
+    those that only FMI 3.0 declares: the independent time and the event indicators)."""
     kind = KIND[identifier]
-    return [v for v in TABLE["variable"] if v["models"] == "all" or kind in v["models"]]
+    return [
+        v
+        for v in TABLE["variable"]
+        if (v["models"] == "all" or kind in v["models"]) and (fmi == 3 or not v.get("fmi3_only"))
+    ]
 
 
 def defaults(identifier: str) -> dict:

@@ -1,0 +1,307 @@
+"""FMI 3.0: the seven models packaged as FMI 3.0 FMUs (target/fmu3), driven by fmpy, against the
+FMI 2.0 FMU of the same model (target/fmu): fmpy's validator (with the FMI 3.0 schema) finds no
+problem; the model description is the table's; Co-Simulation without early return is FMI 2.0's
+bit for bit; with event mode the step returns at every event the `events` output counts, at the
+instants FMI 2.0's logEvents reports, and the run ends where FMI 2.0's ends; an input set in
+event mode acts from the event on; Model Exchange through CVODE is FMI 2.0 Model Exchange's
+result and agrees with Co-Simulation."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import zipfile
+
+import fmpy
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.fmi3 import FMU3Slave
+from fmpy.validation import validate_fmu
+
+from fmuhelp import (
+    BASIC,
+    FMU_DIR,
+    MODELS,
+    Slave,
+    demo_start_values,
+    fmu_path,
+    variables,
+)
+
+FMU3_DIR = FMU_DIR.parent / "fmu3"
+
+
+def fmu3_path(identifier: str):
+    return FMU3_DIR / f"{identifier}.fmu"
+
+
+@pytest.fixture(scope="module")
+def unzipped3(tmp_path_factory):
+    """{identifier: directory} with each FMI 3.0 FMU extracted."""
+    missing = [str(fmu3_path(m)) for m in MODELS if not fmu3_path(m).is_file()]
+    assert not missing, "FMI 3.0 FMUs missing (cargo run --release -p packaging): " + ", ".join(missing)
+    root = tmp_path_factory.mktemp("fmus3")
+    dirs = {}
+    for m in MODELS:
+        d = root / m
+        with zipfile.ZipFile(fmu3_path(m)) as z:
+            z.extractall(d)
+        dirs[m] = d
+    yield dirs
+    shutil.rmtree(root, ignore_errors=True)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_validate_fmu_reports_no_problems(model, unzipped3):
+    problems = validate_fmu(str(fmu3_path(model)))
+    assert problems == [], f"{model}: validate_fmu found:\n" + "\n".join(problems)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_model_description_is_the_tables(model, unzipped3):
+    md = read_model_description(str(fmu3_path(model)), validate=True)
+    assert md.fmiVersion == "3.0"
+    cs = md.coSimulation
+    assert cs is not None and cs.modelIdentifier == model
+    assert md.modelExchange is not None and md.modelExchange.modelIdentifier == model
+    assert cs.hasEventMode and cs.mightReturnEarlyFromDoStep and cs.providesIntermediateUpdate
+    assert cs.canReturnEarlyAfterIntermediateUpdate and cs.canHandleVariableCommunicationStepSize
+    packaged = {v.name: v.valueReference for v in md.modelVariables}
+    assert packaged == {v["name"]: v["vr"] for v in variables(model, fmi=3)}
+    two = read_model_description(str(fmu_path(model)))
+    units2 = {v.name: (v.unit, v.min, v.max) for v in two.modelVariables}
+    for v in md.modelVariables:
+        if v.name in units2:
+            assert (v.unit, v.min, v.max) == units2[v.name], v.name
+    indep = [v.name for v in md.modelVariables if v.causality == "independent"]
+    assert indep == ["time"]
+    assert len(md.eventIndicators) == two.numberOfEventIndicators == 10
+    assert len(md.derivatives) == len(two.derivatives)
+    assert md.instantiationToken != two.guid
+    names = {z for z in zipfile.ZipFile(fmu3_path(model)).namelist()}
+    assert f"binaries/x86_64-linux/{model}.so" in names
+    assert "documentation/index.html" in names
+
+
+OUT = ["theta", "omega", "x", "tau_coupling", "E_dissipated", "events"]
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_co_simulation_without_early_return_is_fmi2s_bit_for_bit(model, unzipped3):
+    kw = dict(
+        stop_time=0.01,
+        output_interval=1e-4,
+        start_values=demo_start_values(model),
+        output=OUT,
+        fmi_type="CoSimulation",
+    )
+    two = fmpy.simulate_fmu(str(fmu_path(model)), **kw)
+    three = fmpy.simulate_fmu(str(unzipped3[model]), **kw)
+    assert two["events"][-1] >= 1, "the scenario sticks and slips"
+    assert len(two) == len(three)
+    for name in ["time"] + OUT:
+        assert np.array_equal(two[name], three[name]), f"{model}: {name}"
+
+
+EVENT_TIME = re.compile(r"^t = ([0-9.e+-]+) s \(event (\d+)\)")
+
+
+def fmi2_events(model, unzipped, t_end, h, **start):
+    """The FMI 2.0 run on the grid of h: the event times its logEvents reports, and the final
+    theta and events."""
+    with Slave(unzipped[model]) as s:
+        s.fmu.setDebugLogging(True, ["logEvents"])
+        s.initialize(tolerance=1e-8, **{**demo_start_values(model), **start})
+        for _ in range(round(t_end / h)):
+            s.step(h)
+        times = [
+            float(m.group(1))
+            for _, c, text in s.log.records
+            if c == "logEvents" and (m := EVENT_TIME.match(text))
+        ]
+        (theta,) = s.get_reals(["theta"])
+        (events,) = s.get_ints(["events"])
+    return times, theta, events
+
+
+class EventModeMaster:
+    """An FMI 3.0 Co-Simulation master with event mode and early return: steps on the grid of
+    h, enters event mode at each event the FMU returns at, calls `at_event` there, goes on."""
+
+    def __init__(self, unzipdir, model):
+        md = read_model_description(str(unzipdir))
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.fmu = FMU3Slave(
+            guid=md.instantiationToken,
+            unzipDirectory=str(unzipdir),
+            modelIdentifier=model,
+            instanceName="eventmode",
+        )
+        self.fmu.instantiate(eventModeUsed=True, earlyReturnAllowed=True)
+
+    def run(self, t_end, h, start, at_event=None):
+        f = self.fmu
+        f.enterInitializationMode(tolerance=1e-8, startTime=0.0)
+        for name, value in start.items():
+            f.setFloat64([self.vr[name]], [float(value)])
+        f.exitInitializationMode()
+        f.updateDiscreteStates()
+        f.enterStepMode()
+        t, k, returns = 0.0, 1, []
+        n = round(t_end / h)
+        while k <= n:
+            target = k * h
+            event, terminate, early, last = f.doStep(t, target - t)
+            assert not terminate
+            if event:
+                assert early and last < target
+                returns.append(last)
+                f.enterEventMode()
+                if at_event is not None:
+                    at_event(self, last)
+                f.updateDiscreteStates()
+                f.enterStepMode()
+            else:
+                assert not early and last == target
+                k += 1
+            t = last
+        return returns
+
+    def get(self, name):
+        return self.fmu.getFloat64([self.vr[name]])[0]
+
+    def events(self):
+        return self.fmu.getInt32([self.vr["events"]])[0]
+
+    def close(self):
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+
+
+@pytest.fixture(scope="module")
+def unzipped2(tmp_path_factory):
+    root = tmp_path_factory.mktemp("fmus2")
+    dirs = {}
+    for m in MODELS:
+        d = root / m
+        with zipfile.ZipFile(fmu_path(m)) as z:
+            z.extractall(d)
+        dirs[m] = d
+    yield dirs
+    shutil.rmtree(root, ignore_errors=True)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_event_mode_returns_at_every_event_where_fmi2_logs_it(model, unzipped2, unzipped3):
+    t_end, h = 0.01, 1e-3
+    times2, theta2, events2 = fmi2_events(model, unzipped2, t_end, h)
+    master = EventModeMaster(unzipped3[model], model)
+    try:
+        returns = master.run(t_end, h, demo_start_values(model))
+        assert events2 >= 1
+        assert master.events() == events2
+        assert len(returns) == events2 == len(times2)
+        # the log prints 15 significant digits
+        assert np.max(np.abs(np.array(returns) - np.array(times2))) < 1e-12
+        assert abs(master.get("theta") - theta2) < 1e-7
+    finally:
+        master.close()
+
+
+def test_an_input_set_in_event_mode_acts_from_the_event():
+    """At the first event the master doubles the load; the FMI 2.0 reference steps to the event
+    time itself (ending a step there) and sets the load then: the same state afterwards."""
+    model = BASIC
+    d3 = FMU3_DIR.parent / "fmu3-unzipped-input"
+    shutil.rmtree(d3, ignore_errors=True)
+    with zipfile.ZipFile(fmu3_path(model)) as z:
+        z.extractall(d3)
+    seen = []
+
+    def at_event(m, t):
+        if not seen:
+            seen.append(t)
+            m.fmu.setFloat64([m.vr["F_load"]], [-100.0])
+
+    master = EventModeMaster(d3, model)
+    try:
+        master.run(0.005, 1e-3, demo_start_values(model), at_event)
+        theta3 = master.get("theta")
+        assert master.get("F_load") == -100.0
+    finally:
+        master.close()
+    shutil.rmtree(d3, ignore_errors=True)
+    assert seen
+    # the same without event mode: steps to the event, the load set there, then the grid
+    d2 = FMU3_DIR.parent / "fmu2-unzipped-input"
+    shutil.rmtree(d2, ignore_errors=True)
+    with zipfile.ZipFile(fmu_path(model)) as z:
+        z.extractall(d2)
+    try:
+        with Slave(d2) as s:
+            s.initialize(tolerance=1e-8, **demo_start_values(model))
+            k = 1
+            while k * 1e-3 < seen[0]:
+                s.step(1e-3)
+                k += 1
+            s.fmu.doStep(currentCommunicationPoint=s.time, communicationStepSize=seen[0] - s.time)
+            s.time = seen[0]
+            s.set(F_load=-100.0)
+            while k <= 5:
+                s.fmu.doStep(currentCommunicationPoint=s.time, communicationStepSize=k * 1e-3 - s.time)
+                s.time = k * 1e-3
+                k += 1
+            (theta2,) = s.get_reals(["theta"])
+    finally:
+        shutil.rmtree(d2, ignore_errors=True)
+    assert abs(theta3 - theta2) < 1e-9, (theta3, theta2)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_model_exchange_is_fmi2s_and_agrees_with_co_simulation(model, unzipped3):
+    kw = dict(
+        stop_time=0.02,
+        output_interval=1e-4,
+        start_values=demo_start_values(model),
+        relative_tolerance=1e-10,
+        output=OUT,
+    )
+    me2 = fmpy.simulate_fmu(str(fmu_path(model)), fmi_type="ModelExchange", **kw)
+    me3 = fmpy.simulate_fmu(str(unzipped3[model]), fmi_type="ModelExchange", **kw)
+    cs3 = fmpy.simulate_fmu(str(unzipped3[model]), fmi_type="CoSimulation", **kw)
+    assert me3["events"][-1] == me2["events"][-1] == cs3["events"][-1] >= 1
+    g2, g3, gc = on_grid(me2), on_grid(me3), on_grid(cs3)
+    assert g2.keys() == g3.keys() == gc.keys()
+    assert max(abs(g3[k] - g2[k]) for k in g2) < 1e-12
+    assert max(abs(g3[k] - gc[k]) for k in g2) < 1e-8
+
+
+def on_grid(result, h=1e-4):
+    """{k: theta} at the output points k h (the last sample there: fmpy also samples the events
+    of Model Exchange)."""
+    out = {}
+    for t, theta in zip(result["time"], result["theta"]):
+        k = round(t / h)
+        if abs(t - k * h) < 1e-12:
+            out[k] = theta
+    return out
+
+
+def test_errors_name_fmi3_functions(unzipped3):
+    records = []
+
+    def log(env, status, category, message):  # fmi3LogMessageCallback
+        records.append((int(status), message.decode()))
+
+    with pytest.raises(Exception):
+        fmpy.simulate_fmu(
+            str(unzipped3[BASIC]),
+            fmi_type="CoSimulation",
+            stop_time=0.01,
+            start_values={"k": -1.0},
+            logger=log,
+        )
+    errors = [m for s, m in records if s >= 3]
+    assert errors and all("fmi2" not in e for e in errors), records
+    assert any(e.startswith("fmi3") and "k = -1" in e for e in errors), records
