@@ -305,3 +305,128 @@ def test_errors_name_fmi3_functions(unzipped3):
     errors = [m for s, m in records if s >= 3]
     assert errors and all("fmi2" not in e for e in errors), records
     assert any(e.startswith("fmi3") and "k = -1" in e for e in errors), records
+
+
+class IntermediateMaster:
+    """An FMI 3.0 Co-Simulation master with an intermediate-update callback (no event mode):
+    records (time, theta) at every intermediate update, and calls `hook(master, t)` there."""
+
+    def __init__(self, unzipdir, model, early_return=False, hook=None):
+        md = read_model_description(str(unzipdir))
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.seen = []
+        self.hook = hook
+        self.fmu = FMU3Slave(
+            guid=md.instantiationToken,
+            unzipDirectory=str(unzipdir),
+            modelIdentifier=model,
+            instanceName="intermediate",
+        )
+        self.fmu.instantiate(
+            earlyReturnAllowed=early_return,
+            intermediateUpdate=self._update,
+            requiredIntermediateVariables=[self.vr["theta"], self.vr["F_load"]],
+        )
+
+    def _update(self, env, t, set_requested, get_allowed, finished, can_return_early, requested, at):
+        assert get_allowed and finished and set_requested
+        self.seen.append((t, self.fmu.getFloat64([self.vr["theta"]])[0]))
+        if self.hook is not None:
+            early_at = self.hook(self, t)
+            if early_at is not None:
+                assert can_return_early
+                requested[0] = True
+                at[0] = early_at
+
+    def run(self, t_end, h, start):
+        f = self.fmu
+        f.enterInitializationMode(tolerance=1e-8, startTime=0.0)
+        for name, value in start.items():
+            f.setFloat64([self.vr[name]], [float(value)])
+        f.exitInitializationMode()
+        t = 0.0
+        for k in range(1, round(t_end / h) + 1):
+            event, terminate, early, last = f.doStep(t, k * h - t)
+            assert not (event or terminate or early) and last == k * h
+            t = last
+
+    def close(self):
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+
+
+@pytest.mark.parametrize("model", [BASIC, "LeadScrewBacklash"])
+def test_the_intermediate_update_sees_every_internal_step_and_changes_nothing(model, unzipped2, unzipped3):
+    """Pausing at every accepted internal step and event changes no bit of the result; the
+    callback reads theta at increasing times inside the steps."""
+    t_end, h = 0.005, 1e-3
+    master = IntermediateMaster(unzipped3[model], model)
+    try:
+        master.run(t_end, h, demo_start_values(model))
+        theta3 = master.fmu.getFloat64([master.vr["theta"]])[0]
+        events3 = master.fmu.getInt32([master.vr["events"]])[0]
+    finally:
+        master.close()
+    _, theta2, events2 = fmi2_events(model, unzipped2, t_end, h)
+    assert theta3 == theta2 and events3 == events2
+    times = [t for t, _ in master.seen]
+    assert len(times) > 10 * round(t_end / h), "more updates than steps"
+    assert all(a <= b for a, b in zip(times, times[1:]))
+    assert 0.0 < times[0] and times[-1] <= t_end
+
+
+def test_an_input_set_in_an_intermediate_update_acts_from_there(unzipped2, unzipped3):
+    """The load is doubled at the first intermediate update past 0.4 ms: the same state as an
+    FMI 2.0 master that ends a step at that instant and sets the load there."""
+    model = BASIC
+    when = []
+
+    def hook(m, t):
+        if not when and t > 4e-4:
+            when.append(t)
+            m.fmu.setFloat64([m.vr["F_load"]], [-100.0])
+
+    master = IntermediateMaster(unzipped3[model], model, hook=hook)
+    try:
+        master.run(0.003, 1e-3, demo_start_values(model))
+        theta3 = master.fmu.getFloat64([master.vr["theta"]])[0]
+    finally:
+        master.close()
+    assert when
+    with Slave(unzipped2[model]) as s:
+        s.initialize(tolerance=1e-8, **demo_start_values(model))
+        s.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=when[0])
+        s.time = when[0]
+        s.set(F_load=-100.0)
+        for k in range(1, 4):
+            s.fmu.doStep(currentCommunicationPoint=s.time, communicationStepSize=k * 1e-3 - s.time)
+            s.time = k * 1e-3
+        (theta2,) = s.get_reals(["theta"])
+    assert abs(theta3 - theta2) < 1e-9, (theta3, theta2)
+
+
+def test_an_early_return_asked_for_in_an_intermediate_update_ends_the_step_then(unzipped3):
+    """At the first intermediate update the master asks to return 10 us later: fmi3DoStep ends
+    there (earlyReturn, lastSuccessfulTime), and the next step goes on from there."""
+    model = BASIC
+    asked = []
+
+    def hook(m, t):
+        if not asked:
+            asked.append(t + 1e-5)
+            return asked[0]
+        return None
+
+    master = IntermediateMaster(unzipped3[model], model, early_return=True, hook=hook)
+    f = master.fmu
+    try:
+        f.enterInitializationMode(tolerance=1e-8, startTime=0.0)
+        f.exitInitializationMode()
+        event, terminate, early, last = f.doStep(0.0, 1e-3)
+        assert early and not event and not terminate
+        assert last == asked[0]
+        assert f.getFloat64([master.vr["time"]])[0] == last
+        event, terminate, early, last = f.doStep(last, 1e-3 - last)
+        assert not early and last == 1e-3
+    finally:
+        master.close()
