@@ -23,8 +23,8 @@
 //!   the models have no structural parameters and no clocks: the functions answer `fmi3Error`,
 //!   and the configuration modes are never entered.
 //!
-//! The tests do not read this table: they check the FMU's answers against the standard's states
-//! written out independently in `crates/testkit` (`leadscrew_testkit::fmi3`).
+//! The tests do not read this table: the call matrix of `src/fmi3/tests.rs` checks the FMU's
+//! answers in every state a master can reach against the standard's rules written out there.
 
 /// The state of one FMI 3.0 instance (before `fmi3Instantiate*` and after `fmi3FreeInstance`
 /// there is no instance, so no state).

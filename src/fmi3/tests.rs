@@ -771,3 +771,260 @@ fn every_event_indicator_is_a_variable_and_the_value_storage_keeps_its_size() {
     // gaps of the value references, so that its size is the one before them
     assert_eq!(leadscrew_models::table::MAX_VR, 131);
 }
+
+// ------------------------------------------------------------------ the call matrix
+
+/// The states of an instance a master can bring it to, written out from the standard
+/// (FMI 3.0.2 §2.3, §3.2, §4.2), not from `STATE_TABLE`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Reach {
+    Instantiated,
+    Initialization,
+    Event,
+    Step,
+    ContinuousTime,
+    Terminated,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Kind3 {
+    /// Co-Simulation with event mode and early return
+    CsEvents,
+    /// Co-Simulation without event mode
+    Cs,
+    Me,
+}
+
+fn new_instance(env: &Env, kind: Kind3) -> fmi3Instance {
+    match kind {
+        Kind3::Me => {
+            let t = token(ModelKind::Basic);
+            // SAFETY: valid strings and callbacks.
+            let c = unsafe {
+                fmi3InstantiateModelExchange(
+                    c"matrix".as_ptr(),
+                    t.as_ptr(),
+                    ptr::null(),
+                    0,
+                    0,
+                    env as *const Env as *mut c_void,
+                    Some(logger),
+                )
+            };
+            assert!(!c.is_null());
+            c
+        }
+        Kind3::CsEvents => instantiate_cs(
+            env,
+            ModelKind::Basic,
+            &Options {
+                event_mode: true,
+                early_return: true,
+                intermediate: false,
+            },
+        ),
+        Kind3::Cs => instantiate_cs(env, ModelKind::Basic, &PLAIN),
+    }
+}
+
+/// A new instance of `kind` brought to `to` by a legal call sequence (`None`: not reachable
+/// for this interface).
+fn reach(env: &Env, kind: Kind3, to: Reach) -> Option<fmi3Instance> {
+    let c = new_instance(env, kind);
+    let ok = |s: fmi3Status| assert_eq!(s, fmi3Status::fmi3OK, "{}", last_error(env));
+    let (mut a, mut b, mut d, mut e, mut f, mut g) = (0u8, 0u8, 0u8, 0u8, 0u8, 0.0);
+    // SAFETY: a live instance and writable results.
+    unsafe {
+        if to == Reach::Instantiated {
+            return Some(c);
+        }
+        ok(fmi3EnterInitializationMode(
+            c, fmi3True, 1e-8, 0.0, fmi3False, 0.0,
+        ));
+        if to == Reach::Initialization {
+            return Some(c);
+        }
+        ok(fmi3ExitInitializationMode(c));
+        let reachable = match (kind, to) {
+            (Kind3::Cs, Reach::Event) | (Kind3::Cs | Kind3::CsEvents, Reach::ContinuousTime) => {
+                false
+            }
+            (Kind3::Me, Reach::Step) => false,
+            (Kind3::Cs, Reach::Step) => true,
+            (_, Reach::Event) => true,
+            (Kind3::CsEvents, Reach::Step) => {
+                ok(fmi3UpdateDiscreteStates(
+                    c, &mut a, &mut b, &mut d, &mut e, &mut f, &mut g,
+                ));
+                ok(fmi3EnterStepMode(c));
+                true
+            }
+            (Kind3::Me, Reach::ContinuousTime) => {
+                ok(fmi3UpdateDiscreteStates(
+                    c, &mut a, &mut b, &mut d, &mut e, &mut f, &mut g,
+                ));
+                ok(fmi3EnterContinuousTimeMode(c));
+                true
+            }
+            (_, Reach::Terminated) => {
+                ok(fmi3Terminate(c));
+                true
+            }
+            _ => false,
+        };
+        if reachable {
+            Some(c)
+        } else {
+            free(c);
+            None
+        }
+    }
+}
+
+/// The functions of the matrix, each called with valid arguments.
+const MATRIX_FUNCS: [Func; 16] = [
+    Func::EnterInitializationMode,
+    Func::ExitInitializationMode,
+    Func::EnterEventMode,
+    Func::EnterStepMode,
+    Func::EnterContinuousTimeMode,
+    Func::DoStep,
+    Func::UpdateDiscreteStates,
+    Func::SetTime,
+    Func::SetContinuousStates,
+    Func::GetContinuousStates,
+    Func::GetEventIndicators,
+    Func::CompletedIntegratorStep,
+    Func::Terminate,
+    Func::Reset,
+    Func::GetFloat64,
+    Func::SetFloat64,
+];
+
+/// Whether the standard allows `func` in `state` for an instance of `kind`.
+fn standard_allows(kind: Kind3, state: Reach, func: Func) -> bool {
+    use Reach::*;
+    let me = kind == Kind3::Me;
+    match func {
+        Func::EnterInitializationMode => state == Instantiated,
+        Func::ExitInitializationMode => state == Initialization,
+        // CS: from step mode, and only for an importer that uses event mode; ME: from
+        // continuous-time mode
+        Func::EnterEventMode => match kind {
+            Kind3::Me => state == ContinuousTime,
+            Kind3::CsEvents => state == Step,
+            Kind3::Cs => false,
+        },
+        Func::EnterStepMode => !me && state == Event,
+        Func::EnterContinuousTimeMode => me && state == Event,
+        Func::DoStep => !me && state == Step,
+        Func::UpdateDiscreteStates => state == Event,
+        Func::SetTime => me && matches!(state, Event | ContinuousTime),
+        Func::SetContinuousStates => me && state == ContinuousTime,
+        Func::GetContinuousStates | Func::GetEventIndicators => {
+            me && matches!(state, Initialization | Event | ContinuousTime | Terminated)
+        }
+        Func::CompletedIntegratorStep => me && state == ContinuousTime,
+        Func::Terminate => matches!(state, Event | Step | ContinuousTime),
+        Func::Reset | Func::GetFloat64 => true,
+        // an input: not after termination
+        Func::SetFloat64 => state != Terminated,
+        _ => unreachable!(),
+    }
+}
+
+/// Calls `func` on `c` with valid arguments.
+fn call(c: fmi3Instance, func: Func) -> fmi3Status {
+    let (mut a, mut b, mut d, mut e, mut f, mut g) = (0u8, 0u8, 0u8, 0u8, 0u8, 0.0);
+    let mut x = [0.0; 6];
+    let mut z = [0.0; 10];
+    // SAFETY: a live instance (not used elsewhere during the call) and writable results.
+    let time = unsafe { Component::from_ptr(c) }.map_or(0.0, |comp| {
+        if comp.instance.is_initialized()
+            && comp.interface == super::states::Interface::ModelExchange
+        {
+            let _ = comp.instance.me_get_states(&mut x);
+        }
+        comp.instance.time()
+    });
+    // SAFETY: as above.
+    unsafe {
+        match func {
+            Func::EnterInitializationMode => {
+                fmi3EnterInitializationMode(c, fmi3True, 1e-8, 0.0, fmi3False, 0.0)
+            }
+            Func::ExitInitializationMode => fmi3ExitInitializationMode(c),
+            Func::EnterEventMode => fmi3EnterEventMode(c),
+            Func::EnterStepMode => fmi3EnterStepMode(c),
+            Func::EnterContinuousTimeMode => fmi3EnterContinuousTimeMode(c),
+            Func::DoStep => fmi3DoStep(c, time, 1e-4, fmi3False, &mut a, &mut b, &mut d, &mut g),
+            Func::UpdateDiscreteStates => {
+                fmi3UpdateDiscreteStates(c, &mut a, &mut b, &mut d, &mut e, &mut f, &mut g)
+            }
+            Func::SetTime => fmi3SetTime(c, time),
+            Func::SetContinuousStates => fmi3SetContinuousStates(c, x.as_ptr(), x.len()),
+            Func::GetContinuousStates => fmi3GetContinuousStates(c, x.as_mut_ptr(), x.len()),
+            Func::GetEventIndicators => fmi3GetEventIndicators(c, z.as_mut_ptr(), z.len()),
+            Func::CompletedIntegratorStep => {
+                fmi3CompletedIntegratorStep(c, fmi3True, &mut a, &mut b)
+            }
+            Func::Terminate => fmi3Terminate(c),
+            Func::Reset => fmi3Reset(c),
+            Func::GetFloat64 => {
+                let mut v = 0.0;
+                fmi3GetFloat64(c, &vr::THETA, 1, &mut v, 1)
+            }
+            Func::SetFloat64 => fmi3SetFloat64(c, &vr::F_LOAD, 1, &-50.0, 1),
+            _ => unreachable!(),
+        }
+    }
+}
+
+#[test]
+fn every_function_in_every_state_follows_the_standard() {
+    let states = [
+        Reach::Instantiated,
+        Reach::Initialization,
+        Reach::Event,
+        Reach::Step,
+        Reach::ContinuousTime,
+        Reach::Terminated,
+    ];
+    let mut checked = 0;
+    for kind in [Kind3::CsEvents, Kind3::Cs, Kind3::Me] {
+        for state in states {
+            for func in MATRIX_FUNCS {
+                let env = Env::default();
+                let Some(c) = reach(&env, kind, state) else {
+                    continue;
+                };
+                let before = state_of(c);
+                let status = call(c, func);
+                let allowed = standard_allows(kind, state, func);
+                let message = last_error(&env);
+                if allowed {
+                    assert!(
+                        status <= fmi3Status::fmi3Warning,
+                        "{kind:?} {state:?} {func:?}: {status:?} {message}"
+                    );
+                } else {
+                    assert_eq!(
+                        status,
+                        fmi3Status::fmi3Error,
+                        "{kind:?} {state:?} {func:?} must be refused"
+                    );
+                    assert!(
+                        message.contains(func.name()),
+                        "{kind:?} {state:?} {func:?}: {message}"
+                    );
+                    if message.contains("Illegal call sequence") {
+                        assert_eq!(state_of(c), before, "{kind:?} {state:?} {func:?}");
+                    }
+                }
+                free(c);
+                checked += 1;
+            }
+        }
+    }
+    assert_eq!(checked, 3 * 16 * 5 - 16);
+}
