@@ -430,3 +430,47 @@ def test_an_early_return_asked_for_in_an_intermediate_update_ends_the_step_then(
         assert not early and last == 1e-3
     finally:
         master.close()
+
+
+def test_event_mode_with_an_intermediate_update_returns_at_the_same_events(unzipped3):
+    """Event mode, early return and an intermediate-update callback together: the callback is
+    called at every internal step and event, and the step still returns at every event, at
+    the instants of event mode without the callback, with the same state."""
+    model = BASIC
+    t_end, h = 0.005, 1e-3
+    plain = EventModeMaster(unzipped3[model], model)
+    try:
+        want = plain.run(t_end, h, demo_start_values(model))
+        theta_want = plain.get("theta")
+    finally:
+        plain.close()
+
+    md = read_model_description(str(unzipped3[model]))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    updates = []
+    master = EventModeMaster.__new__(EventModeMaster)
+    master.vr = vr
+    master.fmu = FMU3Slave(
+        guid=md.instantiationToken,
+        unzipDirectory=str(unzipped3[model]),
+        modelIdentifier=model,
+        instanceName="both",
+    )
+
+    def update(env, t, set_requested, get_allowed, finished, can_return_early, requested, at):
+        updates.append(t)
+
+    master.fmu.instantiate(
+        eventModeUsed=True,
+        earlyReturnAllowed=True,
+        intermediateUpdate=update,
+        requiredIntermediateVariables=[vr["theta"]],
+    )
+    try:
+        got = master.run(t_end, h, demo_start_values(model))
+        assert got == want and len(got) >= 1
+        assert master.get("theta") == theta_want
+        assert len(updates) > len(got)
+        assert all(t in updates for t in got), "an intermediate update at every event"
+    finally:
+        master.close()
