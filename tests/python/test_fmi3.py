@@ -11,12 +11,13 @@ from __future__ import annotations
 import re
 import shutil
 import zipfile
+from ctypes import byref
 
 import fmpy
 import numpy as np
 import pytest
 from fmpy import read_model_description
-from fmpy.fmi3 import FMU3Slave
+from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64
 from fmpy.validation import validate_fmu
 
 from fmuhelp import (
@@ -474,3 +475,48 @@ def test_event_mode_with_an_intermediate_update_returns_at_the_same_events(unzip
         assert all(t in updates for t in got), "an intermediate update at every event"
     finally:
         master.close()
+
+
+@pytest.mark.parametrize("early_return", [True, False])
+def test_the_work_limit_returns_early_or_discards_the_step(early_return, unzipped3):
+    """max_steps = 1 cannot finish a 10 ms step: with early return allowed the step ends early
+    at the time reached (fmi3Warning naming the limit), without it the step is discarded and the
+    FMU stays where it was (fmi3Discard)."""
+    model = BASIC
+    md = read_model_description(str(unzipped3[model]))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    records = []
+
+    def log(env, status, category, message):
+        records.append((int(status), message.decode()))
+
+    fmu = FMU3Slave(
+        guid=md.instantiationToken,
+        unzipDirectory=str(unzipped3[model]),
+        modelIdentifier=model,
+        instanceName="budget",
+    )
+    fmu.instantiate(earlyReturnAllowed=early_return, logMessage=log)
+    try:
+        fmu.setInt32([vr["max_steps"]], [1])
+        fmu.enterInitializationMode(tolerance=1e-8, startTime=0.0)
+        fmu.exitInitializationMode()
+        flags = [fmi3Boolean(), fmi3Boolean(), fmi3Boolean()]
+        last = fmi3Float64()
+        status = fmu.dll.fmi3DoStep(
+            fmu.component, fmi3Float64(0.0), fmi3Float64(0.01), fmi3Boolean(False),
+            byref(flags[0]), byref(flags[1]), byref(flags[2]), byref(last),
+        )
+        time = fmu.getFloat64([vr["time"]])[0]
+        if early_return:
+            assert status == 1, records  # fmi3Warning
+            assert flags[2].value and 0.0 < last.value < 0.01 and time == last.value
+            assert any("max_steps" in m and "early" in m for s, m in records if s == 1), records
+        else:
+            assert status == 2, records  # fmi3Discard
+            assert time == 0.0
+            assert any("discarded" in m for s, m in records if s == 2), records
+            assert fmu.getFloat64([vr["theta"]])[0] == 0.0
+    finally:
+        fmu.terminate()
+        fmu.freeInstance()
