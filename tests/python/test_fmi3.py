@@ -205,7 +205,7 @@ def test_event_mode_returns_at_every_event_where_fmi2_logs_it(model, unzipped2, 
         assert len(returns) == events2 == len(times2)
         # the log prints 15 significant digits
         assert np.max(np.abs(np.array(returns) - np.array(times2))) < 1e-12
-        assert abs(master.get("theta") - theta2) < 1e-7
+        assert abs(master.get("theta") - theta2) < 1e-12
     finally:
         master.close()
 
@@ -520,3 +520,18 @@ def test_the_work_limit_returns_early_or_discards_the_step(early_return, unzippe
     finally:
         fmu.terminate()
         fmu.freeInstance()
+
+
+def test_the_event_mode_example_finds_every_stall_the_grid_misses():
+    """examples/fmi3_event_mode.py: the event-mode master sees every event the FMU counts; the
+    grid master at 1 ms sees only some of the stalls, each late by less than one step."""
+    import importlib.util
+
+    path = FMU_DIR.parents[1] / "examples" / "fmi3_event_mode.py"
+    spec = importlib.util.spec_from_file_location("fmi3_event_mode", path)
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    r = example.compare(fmu3_path(BASIC), 0.02, 1e-3)
+    assert len(r["events"]) == r["count"] > 10
+    assert r["stalls"] and 0 < r["missed"] < len(r["stalls"])
+    assert all(0.0 < d < 1e-3 for d in r["delays"])
