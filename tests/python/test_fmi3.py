@@ -535,3 +535,57 @@ def test_the_event_mode_example_finds_every_stall_the_grid_misses():
     assert len(r["events"]) == r["count"] > 10
     assert r["stalls"] and 0 < r["missed"] < len(r["stalls"])
     assert all(0.0 < d < 1e-3 for d in r["delays"])
+
+
+@pytest.mark.parametrize("model", [BASIC, "LeadScrewBacklash"])
+def test_an_fmu_state_taken_at_an_event_return_continues_bit_for_bit(model, unzipped3):
+    """In Event Mode after the third event return the master takes the FMU state, serializes it
+    and runs on. Restored from the state, the instance is in Event Mode again; restored from its
+    bytes (which do not carry the state machine's mode), in Step Mode, with the mode at the event
+    already decided. Either way the rest of the run gives the same bits: the restart at the
+    event travels with the state."""
+    t_end, h = 0.005, 1e-3
+    master = EventModeMaster(unzipped3[model], model)
+    f = master.fmu
+    snapshot = {}
+
+    def at_event(m, t):
+        if "t" not in snapshot and m.events() >= 3:
+            snapshot["t"] = t
+            snapshot["state"] = f.getFMUState()
+            snapshot["bytes"] = f.serializeFMUState(snapshot["state"])
+
+    def run_from(t0, in_event_mode):
+        """From t0 to the end of the run: (event returns, theta, events)."""
+        returns = []
+        if in_event_mode:
+            f.updateDiscreteStates()
+            f.enterStepMode()
+        t, k = t0, int(t0 // h) + 1
+        while k <= round(t_end / h):
+            event, _, early, last = f.doStep(t, k * h - t)
+            if event:
+                returns.append(last)
+                f.enterEventMode()
+                f.updateDiscreteStates()
+                f.enterStepMode()
+            else:
+                k += 1
+            t = last
+        return returns, master.get("theta"), master.events()
+
+    try:
+        master.run(t_end, h, demo_start_values(model), at_event)
+        assert "state" in snapshot, "three events"
+        theta, events = master.get("theta"), master.events()
+        f.setFMUState(snapshot["state"])
+        a = run_from(snapshot["t"], True)
+        restored = f.deserializeFMUState(snapshot["bytes"])
+        f.setFMUState(restored)
+        b = run_from(snapshot["t"], False)
+        assert a == b
+        assert a[1] == theta and a[2] == events
+        f.freeFMUState(snapshot["state"])
+        f.freeFMUState(restored)
+    finally:
+        master.close()
