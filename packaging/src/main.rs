@@ -12,7 +12,7 @@
 //! table; and the FMI 3.0 archive of the same model, `target/fmu3/<identifier>.fmu`, with the
 //! FMI 3.0 model description of the same table, the same library (it exports both the `fmi2*`
 //! and the `fmi3*` functions) in `binaries/x86_64-linux/` (FMI 3.0's platform folders), and the
-//! same documentation; in each: `binaries/<platform>/<identifier>.<suffix>`, the library (one serves every model; the
+//! same documentation with a paragraph on what FMI 3.0 changes; in each: `binaries/<platform>/<identifier>.<suffix>`, the library (one serves every model; the
 //! GUID or the instantiation token tells it which); `documentation/index.html` (the templates in `packaging/templates/`,
 //! compiled into this binary) and the licence.
 //!
@@ -28,7 +28,7 @@
 use leadscrew_models::table::MODELS;
 use leadscrew_models::ModelKind;
 use packaging::fmu;
-use packaging::model_description::{render, render_documentation, render_fmi3};
+use packaging::model_description::{documentation_fmi3, render, render_documentation, render_fmi3};
 use packaging::platform::{self, Platform, GLIBC_BASELINE, PROFILE};
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -245,7 +245,9 @@ fn package(only: Option<&str>, host_glibc: bool) -> Result<(), String> {
             host.entry(m.identifier)
         );
         let path = out3.join(format!("{}.fmu", m.identifier));
-        let entries = fmu::entries_fmi3(m.identifier, &render_fmi3(m.kind), &html, &host, &library);
+        let html3 = documentation_fmi3(&html);
+        let entries =
+            fmu::entries_fmi3(m.identifier, &render_fmi3(m.kind), &html3, &host, &library);
         fmu::write(&path, &entries)?;
         let size = std::fs::metadata(&path).map(|md| md.len()).unwrap_or(0);
         println!(

@@ -36,7 +36,7 @@ pub mod fmi3;
 mod schematic;
 pub use cycle::{breakaway_torque, cycle_svg};
 pub use documentation::{model_template, render_documentation};
-pub use fmi3::render_fmi3;
+pub use fmi3::{documentation_fmi3, render_fmi3};
 pub use schematic::schematic;
 
 /// The `generationTool` attribute: the crate name and version.

@@ -246,3 +246,33 @@ pub fn render_fmi3(kind: ModelKind) -> String {
     x.push_str("  </ModelStructure>\n\n</fmiModelDescription>\n");
     x
 }
+
+/// The FMI 2.0 archive's documentation page, for the FMI 3.0 archive of the same model: the
+/// heading says FMI 3.0, and a paragraph under it names what differs (the functions' FMI 3.0
+/// names, the variables only FMI 3.0 declares, event mode and the intermediate update); the
+/// physics and the variable table are the same.
+pub fn documentation_fmi3(html: &str) -> String {
+    const HEADING: &str = "FMI 2.0 Co-Simulation FMU";
+    const NOTE: &str = "<p><b>FMI 3.0.</b> This is the FMI 3.0 archive of the model \
+(Co-Simulation and Model Exchange); the library is the one of the FMI 2.0 archive, and the \
+page speaks of FMI 2.0's functions where FMI 3.0's of the same role apply: \
+<code>fmi3DoStep</code> for <code>fmi2DoStep</code>, <code>fmi3ExitInitializationMode</code> \
+for <code>fmi2ExitInitializationMode</code>, <code>fmi3GetFloat64</code>/<code>fmi3SetFloat64</code> \
+for <code>fmi2GetReal</code>/<code>fmi2SetReal</code>. FMI 2.0's input derivatives \
+(<code>fmi2SetRealInputDerivatives</code>) have no FMI 3.0 counterpart: an input is held over a \
+step, or set at an intermediate update. FMI 3.0 also declares the independent variable \
+<code>time</code> and the event indicators <code>event_indicator_1</code>… as variables. With \
+event mode and early return, <code>fmi3DoStep</code> returns at every event that changes the \
+friction mode, at the event's time.</p>";
+    let html = html.replacen(HEADING, "FMI 3.0 FMU (Co-Simulation and Model Exchange)", 1);
+    match html.find("<p class=\"sub\">") {
+        Some(start) => match html[start..].find("</p>") {
+            Some(end) => {
+                let at = start + end + "</p>".len();
+                format!("{}\n{NOTE}{}", &html[..at], &html[at..])
+            }
+            None => html,
+        },
+        None => html,
+    }
+}
