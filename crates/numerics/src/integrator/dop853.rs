@@ -604,6 +604,11 @@ impl Integrator {
                 carry.prev = prev;
                 return Stop::Reached;
             }
+            if ode.pause_after_step() {
+                let stop = Self::pause(carry, *t, y, &k[0], &g_old);
+                carry.prev = prev;
+                return stop;
+            }
         }
     }
 }
