@@ -103,6 +103,8 @@ fn trajectory(kind: ModelKind, lead: f64, load: f64, stops: Option<(f64, f64)>) 
         vr::W_INPUT,
         vr::F_STOP,
         vr::DELTA,
+        vr::A,
+        vr::A1,
     ];
     let mut out = Vec::new();
     run(&mut inst, 2e-3, 150, |inst| {
@@ -116,19 +118,20 @@ fn trajectory(kind: ModelKind, lead: f64, load: f64, stops: Option<(f64, f64)>) 
 }
 
 /// A left-hand screw is the right-hand one mirrored (docs/physics.md §11.1): with F_load (and
-/// the stop limits) negated, x, v, x1, v1 and F_stop are negated and every other output (θ, ω,
+/// the stop limits) negated, x, v, x1, v1, their accelerations a, a1 and F_stop are negated and
+/// every other output (θ, ω,
 /// θ2, ω2, N, N_flank, the friction, the slip speed, the coupling torque, the energies, δ, the
 /// events and the mode) is the same number, for every model, with and without end stops. And the
 /// left hand moves the nut the other way: v = −ℓ ω with rigid threads.
 #[test]
 fn left_hand_is_the_mirrored_right_hand() {
-    const AXIAL: [usize; 5] = [2, 3, 4, 5, 16];
+    const AXIAL: [usize; 7] = [2, 3, 4, 5, 16, 18, 19];
     for &kind in ModelKind::ALL {
         for stops in [None, Some((-2e-4, 1e-4))] {
             let right = trajectory(kind, 0.002, -30.0, stops);
             let left = trajectory(kind, -0.002, 30.0, stops.map(|(lo, hi)| (-hi, -lo)));
             assert!(
-                right.last().is_some_and(|row| row[18] > 3.0),
+                right.last().is_some_and(|row| row[20] > 3.0),
                 "{kind:?}: the comparison must include events"
             );
             if stops.is_some() {
