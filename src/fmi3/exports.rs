@@ -200,8 +200,9 @@ pub unsafe extern "C" fn fmi3InstantiateModelExchange(
 /// do: event mode (`eventModeUsed`: every event that changes the mode ends the step there,
 /// with `eventHandlingNeeded`, where early return is allowed too), early return
 /// (`earlyReturnAllowed`), and the intermediate update (`intermediateUpdate`, NULL for none;
-/// `requiredIntermediateVariables`: the variables the importer gets and sets there, each one
-/// the model description marks `intermediateUpdate="true"`).
+/// `requiredIntermediateVariables`: the variables the importer gets and sets there, any of the
+/// model's; the model description marks `intermediateUpdate="true"` those that change between
+/// events).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
     instanceName: fmi3String,
@@ -235,16 +236,13 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
                     .to_string()
             })?;
             for (i, &vr) in required.iter().enumerate() {
+                // Any variable of the model may be listed: Reference-FMUs' fmusim lists every
+                // output it records, discrete ones (events, mode) among them. Those marked
+                // intermediateUpdate="true" are the ones whose values move between events;
+                // the others read in the callback what they hold at that instant, and only
+                // inputs may be set there (`intermediate_access`).
                 match kind.variable_fmi3(vr) {
-                    Some(d) if d.intermediate_update() => {}
-                    Some(d) => {
-                        return Err(format!(
-                            "requiredIntermediateVariables[{i}] = {vr} is variable {} (causality {}, variability {}), which is not intermediateUpdate=\"true\": only the continuous-time inputs and outputs are",
-                            d.name,
-                            d.causality.name(),
-                            d.variability.name()
-                        ))
-                    }
+                    Some(_) => {}
                     None => {
                         return Err(format!(
                             "requiredIntermediateVariables[{i}] = {vr} is no value reference of model {}",

@@ -480,6 +480,49 @@ def test_event_mode_with_an_intermediate_update_returns_at_the_same_events(unzip
         master.close()
 
 
+def test_a_discrete_output_may_be_read_in_the_intermediate_update(unzipped2, unzipped3):
+    """Reference-FMUs' fmusim lists every output it records among the
+    requiredIntermediateVariables, the discrete `events` too: the FMU accepts it, the count read
+    in each intermediate update never falls and never exceeds the FMI 2.0 run's final count,
+    and at the end it is that count."""
+    model = BASIC
+    t_end, h = 0.02, 1e-3
+    _, _, want = fmi2_events(model, unzipped2, t_end, h)
+    md = read_model_description(str(unzipped3[model]))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU3Slave(
+        guid=md.instantiationToken,
+        unzipDirectory=str(unzipped3[model]),
+        modelIdentifier=model,
+        instanceName="discrete",
+    )
+    seen = []
+
+    def update(env, t, set_requested, get_allowed, finished, can_return_early, requested, at):
+        if get_allowed:
+            seen.append(fmu.getInt32([vr["events"]])[0])
+
+    fmu.instantiate(
+        intermediateUpdate=update,
+        requiredIntermediateVariables=[vr["theta"], vr["events"]],
+    )
+    try:
+        fmu.enterInitializationMode(tolerance=1e-8, startTime=0.0)
+        for name, value in demo_start_values(model).items():
+            fmu.setFloat64([vr[name]], [float(value)])
+        fmu.exitInitializationMode()
+        t = 0.0
+        for k in range(1, round(t_end / h) + 1):
+            fmu.doStep(t, k * h - t)
+            t = k * h
+        assert want >= 3
+        assert seen and all(a <= b for a, b in zip(seen, seen[1:])) and max(seen) <= want
+        assert fmu.getInt32([vr["events"]])[0] == want
+    finally:
+        fmu.terminate()
+        fmu.freeInstance()
+
+
 @pytest.mark.parametrize("early_return", [True, False])
 def test_the_work_limit_returns_early_or_discards_the_step(early_return, unzipped3):
     """max_steps = 1 cannot finish a 10 ms step: with early return allowed the step ends early
