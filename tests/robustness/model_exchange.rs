@@ -790,8 +790,8 @@ fn model_exchange_a_moved_stuck_state_keeps_its_derivatives_and_is_decided_again
 /// Far past a slip stop (θ̇ against the mode's slip direction by thousands of Stribeck
 /// velocities, where e^x of the Tustin law would overflow at 709 v0) the mode's derivatives and
 /// indicators are finite with fmi2OK (docs/physics.md §2.4): ω = -1e4 rad/s in the forward
-/// slipping mode of every model, with v_stribeck = 1 mm/s (the issue of fmpy's CVODE at
-/// 200 rad/s).
+/// slipping mode of every model, with v_stribeck = 1 mm/s (a state fmpy's CVODE reaches when
+/// it steps past a slip stop at 200 rad/s).
 #[test]
 fn model_exchange_derivatives_are_finite_far_past_a_slip_stop() {
     let a = api();
