@@ -786,7 +786,7 @@ impl Integrator {
         (t0, t1, h): (f64, f64, f64),
         (g_old, g_new): (&[f64; NEV], &[f64; NEV]),
         (dg_old, dg_new): (&[f64; NEV], &[f64; NEV]),
-        estimated: Option<&[bool; NEV]>,
+        unseen: Option<&[bool; NEV]>,
         rtol: f64,
     ) -> Option<(usize, f64, f64)> {
         let mut first: Option<(usize, f64, f64)> = None;
@@ -798,10 +798,11 @@ impl Integrator {
             let dip = if g1 < 0.0 || rtol > DOP853_BELOW {
                 None
             } else {
-                // Slopes estimated from the last three values (`estimated`) show the curvature
-                // but not the depth: a dip they bring within a tenth of the function's values
-                // of zero is looked for on the dense output, which decides.
-                let floor = if estimated.is_some_and(|e| e[i]) {
+                // The slopes of a function whose dips the ends may not show (`unseen`) are
+                // estimated from its last three values: they show the curvature but not the
+                // depth, so a dip they bring within a tenth of the function's values of zero is
+                // looked for on the dense output, which decides.
+                let floor = if unseen.is_some_and(|e| e[i]) {
                     -0.1 * g0.max(g1)
                 } else {
                     rtol * g0.max(g1)

@@ -505,6 +505,8 @@ impl Integrator {
             }
             // Accepted: stage 13, the first stage of the next step, with the events there.
             self.remember(&mut record, h, fac11, last);
+            // the event functions whose dips the step's ends may not show (`Ode::dips_unseen`)
+            let unseen: [bool; NEV] = std::array::from_fn(|i| i < nev && ode.dips_unseen(i));
             ode.rhs_events(t1, &y1, &mut k[12], &mut g_new);
             self.stats.rhs += 1;
             if nev > 0 {
@@ -513,18 +515,9 @@ impl Integrator {
                 let mut interp: Option<Dense8<NY>> = None;
                 let mut make = |ode: &mut O| dense(ode, t0, h, y, &y1, &mut k);
                 let (mut d0, mut d1) = (dg_old, dg_new);
-                let mut estimated = [false; NEV];
                 let (g0, g1) = ((t0, &g_old), (t1, &g_new));
-                let unseen: [bool; NEV] = std::array::from_fn(|i| i < nev && ode.dips_unseen(i));
                 if let Some((tp, gp)) = &prev {
-                    parabola_slopes(
-                        [(*tp, gp), g0, g1],
-                        (t0, t1),
-                        &mut d0,
-                        &mut d1,
-                        &mut estimated,
-                        &unseen,
-                    );
+                    parabola_slopes([(*tp, gp), g0, g1], (t0, t1), &mut d0, &mut d1, &unseen);
                 } else if unseen.contains(&true) {
                     // the first step of a run, with no earlier value: the third point is the
                     // middle of the step, on the dense output (which a crossing needs anyway)
@@ -536,14 +529,7 @@ impl Integrator {
                     d.eval(tm, &mut ym);
                     ode.events(tm, &ym, &mut gm);
                     self.stats.event_evals += 1;
-                    parabola_slopes(
-                        [g0, (tm, &gm), g1],
-                        (t0, t1),
-                        &mut d0,
-                        &mut d1,
-                        &mut estimated,
-                        &unseen,
-                    );
+                    parabola_slopes([g0, (tm, &gm), g1], (t0, t1), &mut d0, &mut d1, &unseen);
                 }
                 let first = self.scan(
                     ode,
@@ -553,7 +539,7 @@ impl Integrator {
                     (t0, t1, h),
                     (&g_old, &g_new),
                     (&d0, &d1),
-                    Some(&estimated),
+                    Some(&unseen),
                     rtol,
                 );
                 if let (Some((index, _a, b)), Some(d)) = (first, interp.as_ref()) {
@@ -581,7 +567,7 @@ impl Integrator {
             let mut h_fall = f64::INFINITY;
             for i in 0..nev {
                 let start = prev.map_or(f64::NAN, |(_, gp)| gp[i]);
-                if ode.dips_unseen(i) && g_old[i] > 0.0 && start > g_old[i] {
+                if unseen[i] && g_old[i] > 0.0 && start > g_old[i] {
                     let to_zero = g_old[i] / (start - g_old[i]) * h;
                     h_fall = h_fall.min((1.5 * to_zero).max(0.1 * h));
                 }
@@ -616,18 +602,16 @@ impl Integrator {
 /// The slopes dg/dt at `at` = (t0, t1) of the parabola through an event function's values at
 /// three increasing times (the last three accepted step ends, or a step's ends and its middle),
 /// written into `d0` and `d1` for the functions marked in `unseen` (no slope of their own, and
-/// a dip the step's ends would not show) whose three values are finite, marking them in
-/// `estimated`. The dip test of `scan` then sees the
-/// curvature: a breakaway trial that falls steeply and levels off (a slipping group that slows
-/// the stuck one's load) can dip below zero and come back within one step, which the two end
-/// values alone never show. (The parabola is the Hermite cubic of these slopes, so the test's
-/// minimum is the parabola's.)
+/// a dip the step's ends would not show) whose three values are finite. The dip test of `scan`
+/// then sees the curvature: a breakaway trial that falls steeply and levels off (a slipping
+/// group that slows the stuck one's load) can dip below zero and come back within one step,
+/// which the two end values alone never show. (The parabola is the Hermite cubic of these
+/// slopes, so the test's minimum is the parabola's.)
 fn parabola_slopes<const NEV: usize>(
     [(ta, ga), (tb, gb), (tc, gc)]: [(f64, &[f64; NEV]); 3],
     (t0, t1): (f64, f64),
     d0: &mut [f64; NEV],
     d1: &mut [f64; NEV],
-    estimated: &mut [bool; NEV],
     unseen: &[bool; NEV],
 ) {
     if !(ta < tb && tb < tc) {
@@ -648,6 +632,5 @@ fn parabola_slopes<const NEV: usize>(
         let slope = |t: f64| fab + fabc * ((t - ta) + (t - tb));
         d0[i] = slope(t0);
         d1[i] = slope(t1);
-        estimated[i] = true;
     }
 }
