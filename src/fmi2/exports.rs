@@ -1,4 +1,5 @@
-//! The 44 exported functions of FMI 2.0 Co-Simulation and Model Exchange, with the exact signatures
+//! The exported functions of FMI 2.0 that Co-Simulation and Model Exchange share, and those of
+//! Co-Simulation (34; the 10 of Model Exchange are in `model_exchange`), with the exact signatures
 //! of `fmi2FunctionTypes.h`. Each one is a thin translation: C arguments → checked Rust values →
 //! one [`Instance`] call, inside [`with_component`] (or [`guard`] for the functions without a
 //! component), which owns the panic guard, the state-machine check, logging and the status.
