@@ -84,7 +84,7 @@ def test_model_description_is_the_tables(model, unzipped3):
     assert f"binaries/x86_64-linux/{model}.so" in names
     assert "documentation/index.html" in names
     page = zipfile.ZipFile(fmu3_path(model)).read("documentation/index.html").decode()
-    assert "FMI 3.0 FMU" in page and "FMI 2.0 Co-Simulation FMU" not in page
+    assert "FMI 3.0 FMU" in page and "FMI 2.0 FMU" not in page
     assert "fmi3DoStep" in page and "event_indicator_1" in page
 
 

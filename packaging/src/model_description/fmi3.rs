@@ -252,7 +252,7 @@ pub fn render_fmi3(kind: ModelKind) -> String {
 /// names, the variables only FMI 3.0 declares, event mode and the intermediate update); the
 /// physics and the variable table are the same.
 pub fn documentation_fmi3(html: &str) -> String {
-    const HEADING: &str = "FMI 2.0 Co-Simulation FMU";
+    const HEADING: &str = "FMI 2.0 FMU (Co-Simulation and Model Exchange)";
     const NOTE: &str = "<p><b>FMI 3.0.</b> This is the FMI 3.0 archive of the model \
 (Co-Simulation and Model Exchange); the library is the one of the FMI 2.0 archive, and the \
 page speaks of FMI 2.0's functions where FMI 3.0's of the same role apply: \
