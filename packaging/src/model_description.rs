@@ -467,53 +467,7 @@ pub fn render(kind: ModelKind) -> String {
     }
     x.push_str("/>\n");
 
-    let units = units(kind);
-    if !units.is_empty() {
-        x.push_str("\n  <UnitDefinitions>\n");
-        for u in units {
-            match base_unit(u) {
-                Some(b) => {
-                    let _ = write!(x, "    <Unit name=\"{}\">\n      <BaseUnit", escape(u));
-                    for (name, e) in b.attributes() {
-                        let _ = write!(x, " {name}=\"{e}\"");
-                    }
-                    x.push_str("/>\n");
-                    if let Some((name, factor)) = presentation(u).and_then(|p| p.display) {
-                        let _ = writeln!(
-                            x,
-                            "      <DisplayUnit name=\"{}\" factor=\"{}\"/>",
-                            escape(name),
-                            xml_double(factor)
-                        );
-                    }
-                    x.push_str("    </Unit>\n");
-                }
-                // Not reached with the units of the table (a unit test checks them all); an
-                // undeclared unit would be worse than one without SI exponents.
-                None => {
-                    let _ = writeln!(x, "    <Unit name=\"{}\"/>", escape(u));
-                }
-            }
-        }
-        x.push_str("  </UnitDefinitions>\n");
-    }
-
-    x.push_str("\n  <LogCategories>\n");
-    for (name, description) in LOG_CATEGORIES {
-        let _ = writeln!(
-            x,
-            "    <Category name=\"{}\" description=\"{}\"/>",
-            escape(name),
-            escape(description)
-        );
-    }
-    x.push_str("  </LogCategories>\n");
-
-    x.push_str("\n  <DefaultExperiment");
-    for (name, value) in DEFAULT_EXPERIMENT {
-        let _ = write!(x, " {name}=\"{value}\"");
-    }
-    x.push_str("/>\n");
+    unit_categories_experiment(&mut x, units(kind));
 
     let states = state_indices(kind);
     x.push_str("\n  <ModelVariables>\n");
@@ -605,6 +559,62 @@ pub fn render(kind: ModelKind) -> String {
     }
     x.push_str("  </ModelStructure>\n\n</fmiModelDescription>\n");
     x
+}
+
+/// The `<UnitDefinitions>` of `units` (each with its SI base unit and display unit), the
+/// `<LogCategories>` and the `<DefaultExperiment>`: the part of the model description that FMI
+/// 2.0 and FMI 3.0 write alike.
+pub(crate) fn unit_categories_experiment<'a>(
+    x: &mut String,
+    units: impl IntoIterator<Item = &'a str>,
+) {
+    let units: Vec<&str> = units.into_iter().collect();
+    if !units.is_empty() {
+        x.push_str("\n  <UnitDefinitions>\n");
+        for u in units {
+            match base_unit(u) {
+                Some(b) => {
+                    let _ = write!(x, "    <Unit name=\"{}\">\n      <BaseUnit", escape(u));
+                    for (name, e) in b.attributes() {
+                        let _ = write!(x, " {name}=\"{e}\"");
+                    }
+                    x.push_str("/>\n");
+                    if let Some((name, factor)) = presentation(u).and_then(|p| p.display) {
+                        let _ = writeln!(
+                            x,
+                            "      <DisplayUnit name=\"{}\" factor=\"{}\"/>",
+                            escape(name),
+                            xml_double(factor)
+                        );
+                    }
+                    x.push_str("    </Unit>\n");
+                }
+                // Not reached with the units of the table (a unit test checks them all); an
+                // undeclared unit would be worse than one without SI exponents.
+                None => {
+                    let _ = writeln!(x, "    <Unit name=\"{}\"/>", escape(u));
+                }
+            }
+        }
+        x.push_str("  </UnitDefinitions>\n");
+    }
+
+    x.push_str("\n  <LogCategories>\n");
+    for (name, description) in LOG_CATEGORIES {
+        let _ = writeln!(
+            x,
+            "    <Category name=\"{}\" description=\"{}\"/>",
+            escape(name),
+            escape(description)
+        );
+    }
+    x.push_str("  </LogCategories>\n");
+
+    x.push_str("\n  <DefaultExperiment");
+    for (name, value) in DEFAULT_EXPERIMENT {
+        let _ = write!(x, " {name}=\"{value}\"");
+    }
+    x.push_str("/>\n");
 }
 
 #[cfg(test)]

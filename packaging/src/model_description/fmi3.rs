@@ -15,11 +15,11 @@
 //!   FMI 3.0 counterpart here: an input is held over a step, or set at each intermediate update.
 
 use super::{
-    base_unit, escape, initial_unknown_dependencies, initial_unknown_indices, model_variables,
+    escape, initial_unknown_dependencies, initial_unknown_indices, model_variables,
     output_dependencies, output_indices, presentation, start_text, AUTHOR, COPYRIGHT,
-    DEFAULT_EXPERIMENT, GENERATION_TOOL, LICENSE,
+    GENERATION_TOOL, LICENSE,
 };
-use leadscrew_models::table::{Causality, VarDef, VarType, LOG_CATEGORIES};
+use leadscrew_models::table::{Causality, VarDef, VarType};
 use leadscrew_models::ModelKind;
 use std::fmt::Write as _;
 
@@ -116,50 +116,7 @@ pub fn render_fmi3(kind: ModelKind) -> String {
         .iter()
         .filter_map(|v| v.unit)
         .collect();
-    if !units.is_empty() {
-        x.push_str("\n  <UnitDefinitions>\n");
-        for u in units {
-            match base_unit(u) {
-                Some(b) => {
-                    let _ = write!(x, "    <Unit name=\"{}\">\n      <BaseUnit", escape(u));
-                    for (name, e) in b.attributes() {
-                        let _ = write!(x, " {name}=\"{e}\"");
-                    }
-                    x.push_str("/>\n");
-                    if let Some((name, factor)) = presentation(u).and_then(|p| p.display) {
-                        let _ = writeln!(
-                            x,
-                            "      <DisplayUnit name=\"{}\" factor=\"{}\"/>",
-                            escape(name),
-                            super::xml_double(factor)
-                        );
-                    }
-                    x.push_str("    </Unit>\n");
-                }
-                None => {
-                    let _ = writeln!(x, "    <Unit name=\"{}\"/>", escape(u));
-                }
-            }
-        }
-        x.push_str("  </UnitDefinitions>\n");
-    }
-
-    x.push_str("\n  <LogCategories>\n");
-    for (name, description) in LOG_CATEGORIES {
-        let _ = writeln!(
-            x,
-            "    <Category name=\"{}\" description=\"{}\"/>",
-            escape(name),
-            escape(description)
-        );
-    }
-    x.push_str("  </LogCategories>\n");
-
-    x.push_str("\n  <DefaultExperiment");
-    for (name, value) in DEFAULT_EXPERIMENT {
-        let _ = write!(x, " {name}=\"{value}\"");
-    }
-    x.push_str("/>\n");
+    super::unit_categories_experiment(&mut x, units);
 
     let states = leadscrew_models::model_exchange::states(kind);
     x.push_str("\n  <ModelVariables>\n");
