@@ -583,7 +583,6 @@ impl<'a> Master<'a> {
     /// step, and event mode where either asks for it (a master that handles every event late,
     /// by up to a step).
     pub fn advance_rk4_unlocated(&mut self, t_end: f64, h: f64) {
-        let a = self.i.api;
         self.derivatives(self.t, &self.x.clone());
         let mut z_prev = self.indicators();
         while self.t < t_end - 1e-15 {
@@ -591,25 +590,7 @@ impl<'a> Master<'a> {
             let y = self.rk4(self.t, &self.x, step);
             self.t += step;
             self.x = y;
-            let (mut enter, mut stop) = (0, 0);
-            // SAFETY: live instance, valid pointers.
-            let st = unsafe { (a.completed_integrator_step)(self.i.c, 1, &mut enter, &mut stop) };
-            self.check("fmi2CompletedIntegratorStep", st);
-            let z = self.indicators();
-            let crossed = z
-                .iter()
-                .zip(&z_prev)
-                .any(|(now, before)| (*now > 0.0) != (*before > 0.0));
-            if enter != 0 || crossed {
-                // SAFETY: live instance.
-                let st = unsafe { (a.enter_event_mode)(self.i.c) };
-                self.check("fmi2EnterEventMode", st);
-                self.events += 1;
-                self.event_iteration();
-                z_prev = self.indicators();
-            } else {
-                z_prev = z;
-            }
+            z_prev = self.after_unlocated_step(z_prev);
         }
         self.derivatives(self.t, &self.x.clone());
     }
@@ -620,7 +601,6 @@ impl<'a> Master<'a> {
     /// last step, and event mode where either asks for it. Every step lands where it lands:
     /// past a slip stop, a flank change, a contact or a stop by up to a step's worth.
     pub fn advance_euler(&mut self, t_end: f64, h: f64) {
-        let a = self.i.api;
         self.derivatives(self.t, &self.x.clone());
         let mut z_prev = self.indicators();
         while self.t < t_end - 1e-15 {
@@ -630,27 +610,35 @@ impl<'a> Master<'a> {
             self.t += step;
             self.x = x;
             self.derivatives(self.t, &self.x.clone());
-            let (mut enter, mut stop) = (0, 0);
-            // SAFETY: live instance, valid pointers.
-            let st = unsafe { (a.completed_integrator_step)(self.i.c, 1, &mut enter, &mut stop) };
-            self.check("fmi2CompletedIntegratorStep", st);
-            let z = self.indicators();
-            let crossed = z
-                .iter()
-                .zip(&z_prev)
-                .any(|(now, before)| (*now > 0.0) != (*before > 0.0));
-            if enter != 0 || crossed {
-                // SAFETY: live instance.
-                let st = unsafe { (a.enter_event_mode)(self.i.c) };
-                self.check("fmi2EnterEventMode", st);
-                self.events += 1;
-                self.event_iteration();
-                z_prev = self.indicators();
-            } else {
-                z_prev = z;
-            }
+            z_prev = self.after_unlocated_step(z_prev);
         }
         self.derivatives(self.t, &self.x.clone());
+    }
+
+    /// What a master without event location does after each step: fmi2CompletedIntegratorStep,
+    /// then the indicators' signs against `z_prev` (those after the last step), and event mode
+    /// with the event iteration where either asks for it. Returns the indicators to compare the
+    /// next step with.
+    fn after_unlocated_step(&mut self, z_prev: Vec<f64>) -> Vec<f64> {
+        let a = self.i.api;
+        let (mut enter, mut stop) = (0, 0);
+        // SAFETY: live instance, valid pointers.
+        let st = unsafe { (a.completed_integrator_step)(self.i.c, 1, &mut enter, &mut stop) };
+        self.check("fmi2CompletedIntegratorStep", st);
+        let z = self.indicators();
+        let crossed = z
+            .iter()
+            .zip(&z_prev)
+            .any(|(now, before)| (*now > 0.0) != (*before > 0.0));
+        if enter == 0 && !crossed {
+            return z;
+        }
+        // SAFETY: live instance.
+        let st = unsafe { (a.enter_event_mode)(self.i.c) };
+        self.check("fmi2EnterEventMode", st);
+        self.events += 1;
+        self.event_iteration();
+        self.indicators()
     }
 
     /// Steps of `h` (the last one shorter) until `t_end`.
